@@ -1,0 +1,236 @@
+//! Assembling, validating, compiling and reflecting the WGSL kernels with naga.
+//!
+//! This file is compiled by `build.rs` (and by the tests that check error reporting), not by
+//! the library: the library only embeds what it produced. WGSL has no include mechanism, so a
+//! kernel names the library files it needs with `#include "lib/name.wgsl"` lines (paths relative
+//! to the including file); each is pasted in once, and a line map turns every naga error
+//! location back into the original file and line.
+
+use std::collections::HashSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// WGSL text assembled from a kernel and its includes, with the origin of every line.
+pub struct Assembled {
+    pub source: String,
+    /// `origins[i]` is the (file, 1-based line) that line `i + 1` of `source` came from.
+    pub origins: Vec<(PathBuf, u32)>,
+    /// Every file that went into `source` (for build-script change tracking).
+    pub files: Vec<PathBuf>,
+}
+
+/// A WGSL struct as naga lays it out: name, size, and each member's name and offset.
+pub type StructLayout = (String, u32, Vec<(String, u32)>);
+
+/// What the host needs to know about a compiled kernel, reflected from the naga module.
+pub struct Reflection {
+    pub workgroup_size: [u32; 3],
+    pub immediate_size: u32,
+    /// (group, binding, variable name, writable)
+    pub bindings: Vec<(u32, u32, String, bool)>,
+    /// (struct name, size, [(member name, offset)])
+    pub structs: Vec<StructLayout>,
+}
+
+pub struct Compiled {
+    pub spirv: Vec<u32>,
+    pub reflection: Reflection,
+    pub files: Vec<PathBuf>,
+}
+
+/// Pastes the `#include`d files into the kernel at `path`, each at most once.
+pub fn assemble(path: &Path) -> Result<Assembled, String> {
+    let mut out = Assembled {
+        source: String::new(),
+        origins: Vec::new(),
+        files: Vec::new(),
+    };
+    let mut seen = HashSet::new();
+    append_file(path, &mut out, &mut seen, &mut Vec::new())?;
+    Ok(out)
+}
+
+fn append_file(
+    path: &Path,
+    out: &mut Assembled,
+    seen: &mut HashSet<PathBuf>,
+    stack: &mut Vec<PathBuf>,
+) -> Result<(), String> {
+    let canonical = path
+        .canonicalize()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if stack.contains(&canonical) {
+        return Err(format!("{}: include cycle", path.display()));
+    }
+    if !seen.insert(canonical.clone()) {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    out.files.push(path.to_path_buf());
+    stack.push(canonical);
+    for (index, line) in text.lines().enumerate() {
+        let line_number = index as u32 + 1;
+        if let Some(rest) = line.trim_start().strip_prefix("#include") {
+            let name = rest.trim().trim_matches('"');
+            if name.is_empty() {
+                return Err(format!(
+                    "{}:{line_number}: #include needs a file name",
+                    path.display()
+                ));
+            }
+            let included = path.parent().unwrap_or(Path::new(".")).join(name);
+            if !included.is_file() {
+                return Err(format!(
+                    "{}:{line_number}: cannot include {}: no such file",
+                    path.display(),
+                    included.display()
+                ));
+            }
+            append_file(&included, out, seen, stack)?;
+        } else {
+            out.source.push_str(line);
+            out.source.push('\n');
+            out.origins.push((path.to_path_buf(), line_number));
+        }
+    }
+    stack.pop();
+    Ok(())
+}
+
+impl Assembled {
+    /// "file:line:column" for a byte offset into `source`.
+    fn locate(&self, line_number: u32, column: u32) -> String {
+        match self.origins.get(line_number.saturating_sub(1) as usize) {
+            Some((file, line)) => format!("{}:{line}:{column}", file.display()),
+            None => format!("<assembled>:{line_number}:{column}"),
+        }
+    }
+
+    fn locate_span(&self, span: naga::Span) -> String {
+        let location = span.location(&self.source);
+        self.locate(location.line_number, location.line_position)
+    }
+}
+
+/// Assembles, parses, validates and compiles the kernel at `path` to SPIR-V 1.3.
+/// Errors name the original WGSL file and line.
+pub fn compile(path: &Path) -> Result<Compiled, String> {
+    let assembled = assemble(path)?;
+    let module = naga::front::wgsl::parse_str(&assembled.source).map_err(|e| {
+        let at = match e.location(&assembled.source) {
+            Some(l) => assembled.locate(l.line_number, l.line_position),
+            None => path.display().to_string(),
+        };
+        let mut message = format!("{at}: error: {}", e.message());
+        for (span, label) in e.labels() {
+            if !label.is_empty() {
+                let _ = write!(message, "\n  {}: {label}", assembled.locate_span(span));
+            }
+        }
+        message
+    })?;
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::IMMEDIATES,
+    )
+    .validate(&module)
+    .map_err(|e| {
+        let at = match e.spans().next() {
+            Some((span, _)) => assembled.locate_span(*span),
+            None => path.display().to_string(),
+        };
+        let mut message = format!("{at}: validation error: {}", e.as_inner());
+        let mut source: Option<&dyn std::error::Error> = std::error::Error::source(e.as_inner());
+        while let Some(cause) = source {
+            let _ = write!(message, ": {cause}");
+            source = cause.source();
+        }
+        for (span, label) in e.spans() {
+            if !label.is_empty() {
+                let _ = write!(message, "\n  {}: {label}", assembled.locate_span(*span));
+            }
+        }
+        message
+    })?;
+    let reflection = reflect(&module, path)?;
+    let options = naga::back::spv::Options {
+        lang_version: (1, 3),
+        flags: naga::back::spv::WriterFlags::LABEL_VARYINGS,
+        ..Default::default()
+    };
+    let entry = &module.entry_points[0];
+    let pipeline = naga::back::spv::PipelineOptions {
+        shader_stage: entry.stage,
+        entry_point: entry.name.clone(),
+    };
+    let spirv = naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
+        .map_err(|e| format!("{}: SPIR-V output: {e}", path.display()))?;
+    Ok(Compiled {
+        spirv,
+        reflection,
+        files: assembled.files,
+    })
+}
+
+fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
+    let [entry] = module.entry_points.as_slice() else {
+        return Err(format!(
+            "{}: a kernel file must have exactly one entry point, found {}",
+            path.display(),
+            module.entry_points.len()
+        ));
+    };
+    if entry.stage != naga::ShaderStage::Compute || entry.name != "main" {
+        return Err(format!(
+            "{}: the entry point must be `@compute fn main`",
+            path.display()
+        ));
+    }
+    let mut layouter = naga::proc::Layouter::default();
+    layouter
+        .update(module.to_ctx())
+        .map_err(|e| format!("{}: layout: {e}", path.display()))?;
+    let mut reflection = Reflection {
+        workgroup_size: entry.workgroup_size,
+        immediate_size: 0,
+        bindings: Vec::new(),
+        structs: Vec::new(),
+    };
+    for (_, var) in module.global_variables.iter() {
+        let name = var.name.clone().unwrap_or_default();
+        match var.space {
+            naga::AddressSpace::Immediate => {
+                reflection.immediate_size = layouter[var.ty].size;
+            }
+            naga::AddressSpace::Storage { access } => {
+                let Some(binding) = &var.binding else {
+                    return Err(format!("{}: `{name}` has no binding", path.display()));
+                };
+                let writable = access.contains(naga::StorageAccess::STORE);
+                reflection
+                    .bindings
+                    .push((binding.group, binding.binding, name, writable));
+            }
+            naga::AddressSpace::Uniform | naga::AddressSpace::Handle => {
+                return Err(format!(
+                    "{}: `{name}`: only storage buffers and immediates are supported",
+                    path.display()
+                ));
+            }
+            _ => {}
+        }
+    }
+    reflection.bindings.sort();
+    for (handle, ty) in module.types.iter() {
+        if let (Some(name), naga::TypeInner::Struct { members, .. }) = (&ty.name, &ty.inner) {
+            let members = members
+                .iter()
+                .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                .collect();
+            reflection
+                .structs
+                .push((name.clone(), layouter[handle].size, members));
+        }
+    }
+    Ok(reflection)
+}
