@@ -1,0 +1,99 @@
+//! The bounding volume hierarchy over the scene's triangles: a binned-SAH builder, the flat
+//! node layout the GPU reads, and the CPU traversal that GPU results are tested against.
+//!
+//! `shaders/lib/bvh.wgsl` is this module's twin: it traverses the same nodes with the same
+//! arithmetic, operation for operation, so that both agree on which triangle a ray hits.
+
+mod aabb;
+mod build;
+mod flatten;
+mod ray;
+mod stats;
+mod traverse;
+mod triangle;
+
+#[cfg(test)]
+mod test_meshes;
+#[cfg(test)]
+mod wgsl_tests;
+
+pub use aabb::Aabb;
+pub use build::build;
+pub use glam::Vec3;
+pub use ray::{Hit, Ray};
+pub use stats::BvhStats;
+pub use triangle::{intersect_brute_force, intersect_triangle};
+
+/// "No index": the `index` of a child slot that holds nothing.
+pub const EMPTY: u32 = u32::MAX;
+
+/// The most nodes on any root-to-leaf path. Nearest-first traversal keeps at most one deferred
+/// child per level on its stack, so the GPU's 64-entry stack can never overflow.
+pub const MAX_DEPTH: usize = 60;
+
+/// The most triangles the builder puts in one leaf.
+pub const MAX_LEAF_SIZE: usize = 8;
+
+/// Entries in the traversal stack, on the CPU and in `bvh.wgsl`.
+pub const STACK_SIZE: usize = 64;
+
+/// One child slot, laid out as the GPU reads it (`BvhChild` in `shaders/lib/scene.wgsl`; a
+/// test checks the offsets against naga's layout).
+///
+/// - `count > 0`: a leaf holding the triangles `order[index .. index + count]`;
+/// - `count == 0 && index != EMPTY`: the interior node `nodes[index]`;
+/// - `index == EMPTY`: no child. Only the root of a scene that fits in one leaf has one (its
+///   second slot); its box is empty (`min = +inf`, `max = -inf`), which every ray misses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Child {
+    pub min: [f32; 3],
+    pub index: u32,
+    pub max: [f32; 3],
+    pub count: u32,
+}
+
+impl Child {
+    /// The slot that holds nothing.
+    pub const NONE: Child = Child {
+        min: [f32::INFINITY; 3],
+        index: EMPTY,
+        max: [f32::NEG_INFINITY; 3],
+        count: 0,
+    };
+
+    /// The slot's bounds.
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: Vec3::from(self.min),
+            max: Vec3::from(self.max),
+        }
+    }
+
+    /// True for a leaf slot.
+    pub fn is_leaf(&self) -> bool {
+        self.count > 0
+    }
+
+    /// True for a slot pointing at an interior node.
+    pub fn is_interior(&self) -> bool {
+        self.count == 0 && self.index != EMPTY
+    }
+}
+
+/// A two-wide node: both children's boxes, so that one fetch decides which children a ray visits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Node {
+    pub children: [Child; 2],
+}
+
+/// A flattened BVH. `nodes[0]` is the root; nodes are stored depth first (a node's first
+/// interior child directly follows it). `order[k]` is the original index of the k-th triangle in
+/// leaf order, so leaves address `order` and the GPU's triangle array is `order` applied to the
+/// scene's triangles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bvh {
+    pub nodes: Vec<Node>,
+    pub order: Vec<u32>,
+}
