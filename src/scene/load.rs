@@ -1,0 +1,456 @@
+//! `load`: a glTF file to a flat world-space [`Scene`] (document checks, node traversal, instancing).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat3, Mat4, Quat, Vec3};
+use gltf::json;
+
+use super::accessor::AccessorReader;
+use super::camera::{self, Converted};
+use super::container;
+use super::document;
+use super::error::SceneError;
+use super::material;
+use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
+use super::{Bounds, MeshInstance, Scene};
+
+/// Node chains deeper than this are treated as malformed rather than walked.
+const MAX_DEPTH: usize = 1024;
+/// Instancing can multiply triangles; this bounds the memory a small file can demand
+/// (about 76 bytes per triangle in the flat arrays).
+const MAX_TRIANGLES: usize = 1 << 25;
+
+/// Loads a `.gltf` (external or data-URI buffers) or `.glb` file into a flat scene.
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    load_with(path, NoScene::Error)
+}
+
+/// What to do with a document that has no scene.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) enum NoScene {
+    /// glTF 2.0 §3.5.1: nothing is rendered, so there is nothing to load.
+    Error,
+    /// Walk every root node instead: lets the corpus tests exercise the geometry path on
+    /// files that only test accessors or meshes.
+    #[cfg(test)]
+    AllRoots,
+}
+
+pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneError> {
+    let file = path.to_path_buf();
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Read {
+        file: file.clone(),
+        source,
+    })?;
+    let container = container::split(path, &bytes)?;
+    let mut warnings = Vec::new();
+    if container.trailing_bytes > 0 {
+        warnings.push(format!(
+            "ignoring {} bytes after the GLB's declared length",
+            container.trailing_bytes
+        ));
+    }
+    let root = document::parse(&file, container.json, &mut warnings)?;
+    let buffers = container::load_buffers(path, &root, container.bin);
+    let quantization = root
+        .extensions_used
+        .iter()
+        .chain(&root.extensions_required)
+        .any(|e| e == "KHR_mesh_quantization");
+    let reader = AccessorReader::new(&root, &buffers, quantization);
+    let materials = material::convert_all(&file, &root, &mut warnings)?;
+    let mut builder = Builder {
+        file,
+        root: &root,
+        reader,
+        default_material: (materials.len() - 1) as u32,
+        cache: HashMap::new(),
+        skipped_primitives: 0,
+        no_scene,
+        scene: Scene {
+            positions: Vec::new(),
+            normals: Vec::new(),
+            triangle_materials: Vec::new(),
+            materials,
+            meshes: Vec::new(),
+            cameras: Vec::new(),
+            bounds: Bounds {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+            },
+            warnings,
+        },
+    };
+    builder.walk_scene()?;
+    builder.finish()
+}
+
+/// "kind 'name'" when the object has a name, else "kind index".
+pub(crate) fn label(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(name) => format!("{kind} '{name}'"),
+        None => format!("{kind} {index}"),
+    }
+}
+
+/// The node's local transform: `matrix` (column-major) or T * R * S (glTF 2.0 §3.5.3).
+fn local_transform(node: &json::Node) -> Result<Mat4, String> {
+    if let Some(m) = node.matrix {
+        return Ok(Mat4::from_cols_array(&m));
+    }
+    let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
+    let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
+    let [x, y, z, w] = node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |r| r.0);
+    let q = Quat::from_xyzw(x, y, z, w);
+    // The spec requires unit quaternions; renormalising absorbs exporters' rounding.
+    let length = q.length();
+    if !(length > 0.0 && length.is_finite()) {
+        return Err(format!(
+            "rotation [{x}, {y}, {z}, {w}] is not a unit quaternion"
+        ));
+    }
+    Ok(Mat4::from_scale_rotation_translation(s, q / length, t))
+}
+
+/// Node state during the depth-first walk.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Visit {
+    Unseen,
+    OnPath,
+    Done,
+}
+
+struct Frame {
+    node: usize,
+    world: Mat4,
+    next_child: usize,
+}
+
+struct Builder<'a> {
+    file: PathBuf,
+    root: &'a json::Root,
+    reader: AccessorReader<'a>,
+    default_material: u32,
+    /// Local geometry per (mesh, primitive), read once however often it is instanced;
+    /// `None` marks a skipped primitive.
+    cache: HashMap<(usize, usize), Option<LocalGeometry>>,
+    skipped_primitives: usize,
+    no_scene: NoScene,
+    scene: Scene,
+}
+
+impl Builder<'_> {
+    fn object_error(&self, object: String, cause: String) -> SceneError {
+        SceneError::Object {
+            file: self.file.clone(),
+            object,
+            cause,
+        }
+    }
+
+    /// Walks the default scene (else scene 0) depth first, children in order, with an
+    /// explicit stack so that deep hierarchies cannot overflow the call stack.
+    fn walk_scene(&mut self) -> Result<(), SceneError> {
+        let root = self.root;
+        let scene_index = root.scene.map_or(0, |s| s.value());
+        let starts: Vec<usize> = match (root.scenes.get(scene_index), self.no_scene) {
+            (Some(scene), _) => scene.nodes.iter().map(|n| n.value()).collect(),
+            (None, NoScene::Error) => {
+                return Err(SceneError::NoScene {
+                    file: self.file.clone(),
+                })
+            }
+            #[cfg(test)]
+            (None, NoScene::AllRoots) => {
+                let mut is_child = vec![false; root.nodes.len()];
+                for child in root.nodes.iter().flat_map(|n| n.children.iter().flatten()) {
+                    if let Some(flag) = is_child.get_mut(child.value()) {
+                        *flag = true;
+                    }
+                }
+                (0..root.nodes.len())
+                    .filter(|&i| is_child.get(i) == Some(&false))
+                    .collect()
+            }
+        };
+        let mut visit = vec![Visit::Unseen; root.nodes.len()];
+        let mut stack: Vec<Frame> = Vec::new();
+        for start in starts {
+            self.enter(start, Mat4::IDENTITY, &mut visit, &mut stack)?;
+            while let Some(top) = stack.last_mut() {
+                let children = root
+                    .nodes
+                    .get(top.node)
+                    .and_then(|n| n.children.as_deref())
+                    .unwrap_or_default();
+                match children.get(top.next_child) {
+                    Some(child) => {
+                        top.next_child += 1;
+                        let world = top.world;
+                        self.enter(child.value(), world, &mut visit, &mut stack)?;
+                    }
+                    None => {
+                        if let Some(slot) = visit.get_mut(top.node) {
+                            *slot = Visit::Done;
+                        }
+                        stack.pop();
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Visits one node: checks it is new, computes its world matrix, emits its meshes and
+    /// camera, and pushes it so its children are walked next.
+    fn enter(
+        &mut self,
+        index: usize,
+        parent: Mat4,
+        visit: &mut [Visit],
+        stack: &mut Vec<Frame>,
+    ) -> Result<(), SceneError> {
+        let root = self.root;
+        let Some(node) = root.nodes.get(index) else {
+            return Err(self.object_error(format!("node {index}"), "does not exist".into()));
+        };
+        let name = label("node", index, node.name.as_deref());
+        match visit.get(index) {
+            Some(Visit::OnPath) => {
+                return Err(self.object_error(
+                    name,
+                    "is its own ancestor (the node hierarchy has a cycle)".into(),
+                ))
+            }
+            Some(Visit::Done) => {
+                return Err(self.object_error(
+                    name,
+                    "is reached twice (glTF nodes may have only one parent)".into(),
+                ))
+            }
+            _ => {}
+        }
+        if stack.len() >= MAX_DEPTH {
+            return Err(
+                self.object_error(name, format!("is nested more than {MAX_DEPTH} levels deep"))
+            );
+        }
+        if let Some(slot) = visit.get_mut(index) {
+            *slot = Visit::OnPath;
+        }
+        let local =
+            local_transform(node).map_err(|cause| self.object_error(name.clone(), cause))?;
+        let world = parent * local;
+        if !world.is_finite() {
+            return Err(self.object_error(name, "world transform is not finite".into()));
+        }
+        if let Some(mesh) = node.mesh {
+            if node.skin.is_some() {
+                self.scene.warnings.push(format!(
+                    "{name}: skinning is not supported; mesh drawn in its bind pose"
+                ));
+            }
+            self.instance_mesh(mesh.value(), node, &name, world)?;
+        }
+        if let Some(cam) = node.camera {
+            let ordinal = self.scene.cameras.len();
+            match camera::convert(root, cam.value(), node.name.as_deref(), world, ordinal) {
+                Ok(Converted::Perspective(c)) => self.scene.cameras.push(c),
+                Ok(Converted::Skipped(why)) => self.scene.warnings.push(format!("{name}: {why}")),
+                Err(cause) => return Err(self.object_error(name, cause)),
+            }
+        }
+        stack.push(Frame {
+            node: index,
+            world,
+            next_child: 0,
+        });
+        Ok(())
+    }
+
+    /// Emits every triangle primitive of mesh `mesh_index` transformed by `world`.
+    fn instance_mesh(
+        &mut self,
+        mesh_index: usize,
+        node: &json::Node,
+        node_label: &str,
+        world: Mat4,
+    ) -> Result<(), SceneError> {
+        let root = self.root;
+        let Some(mesh) = root.meshes.get(mesh_index) else {
+            return Err(self.object_error(
+                node_label.to_string(),
+                format!("mesh {mesh_index} does not exist"),
+            ));
+        };
+        let mesh_label = label("mesh", mesh_index, mesh.name.as_deref());
+        // glTF 2.0 §3.7.3.1: normals transform by the inverse transpose; a mirroring
+        // transform (negative determinant) flips the winding, which is swapped back below.
+        let linear = Mat3::from_mat4(world);
+        let det = linear.determinant();
+        if det == 0.0 || !det.is_finite() {
+            self.scene.warnings.push(format!(
+                "{node_label}: {mesh_label} has a singular transform (zero scale); not drawn"
+            ));
+            return Ok(());
+        }
+        let normal_matrix = linear.inverse().transpose();
+        if mesh.primitives.iter().any(|p| p.targets.is_some()) {
+            self.scene.warnings.push(format!(
+                "{mesh_label}: morph targets are not supported; base shape drawn"
+            ));
+        }
+        let instance_name = mesh
+            .name
+            .as_deref()
+            .or(node.name.as_deref())
+            .map_or_else(|| format!("mesh {mesh_index}"), str::to_string);
+        for (p_index, prim) in mesh.primitives.iter().enumerate() {
+            let object = format!("{mesh_label} primitive {p_index}");
+            if !self.cache.contains_key(&(mesh_index, p_index)) {
+                let geometry = match primitive::read(&self.reader, prim) {
+                    Ok(Outcome::Triangles(g)) => {
+                        if let Some(note) = &g.note {
+                            self.scene.warnings.push(format!("{object}: {note}"));
+                        }
+                        Some(g)
+                    }
+                    Ok(Outcome::Skipped(why)) => {
+                        self.skipped_primitives += 1;
+                        self.scene.warnings.push(format!("{object}: {why}"));
+                        None
+                    }
+                    Err(PrimitiveError::Accessor(source)) => {
+                        return Err(SceneError::Accessor {
+                            file: self.file.clone(),
+                            object,
+                            source: Box::new(source),
+                        })
+                    }
+                    Err(PrimitiveError::Data(cause)) => {
+                        return Err(self.object_error(object, cause))
+                    }
+                };
+                self.cache.insert((mesh_index, p_index), geometry);
+            }
+            let Some(Some(geometry)) = self.cache.get(&(mesh_index, p_index)) else {
+                continue;
+            };
+            let material = match prim.material {
+                Some(m) if m.value() < root.materials.len() => m.value() as u32,
+                Some(m) => {
+                    return Err(
+                        self.object_error(object, format!("material {} does not exist", m.value()))
+                    )
+                }
+                None => self.default_material,
+            };
+            if self.scene.positions.len() + geometry.triangles.len() > MAX_TRIANGLES {
+                return Err(self.object_error(
+                    object,
+                    format!("the scene would exceed {MAX_TRIANGLES} triangles"),
+                ));
+            }
+            let first_triangle = self.scene.positions.len() as u32;
+            emit(
+                &mut self.scene,
+                geometry,
+                world,
+                normal_matrix,
+                det < 0.0,
+                material,
+            )
+            .map_err(|cause| SceneError::Object {
+                file: self.file.clone(),
+                object: format!("{object} (in {node_label})"),
+                cause,
+            })?;
+            let name = if mesh.primitives.len() > 1 {
+                format!("{instance_name}[{p_index}]")
+            } else {
+                instance_name.clone()
+            };
+            self.scene.meshes.push(MeshInstance {
+                name,
+                first_triangle,
+                triangle_count: geometry.triangles.len() as u32,
+            });
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<Scene, SceneError> {
+        if self.scene.positions.is_empty() {
+            return Err(SceneError::NoTriangles {
+                file: self.file,
+                skipped: self.skipped_primitives,
+            });
+        }
+        let mut min = Vec3::INFINITY;
+        let mut max = Vec3::NEG_INFINITY;
+        for p in self.scene.positions.iter().flatten() {
+            min = min.min(*p);
+            max = max.max(*p);
+        }
+        self.scene.bounds = Bounds { min, max };
+        Ok(self.scene)
+    }
+}
+
+/// Appends one instance's triangles in world space. Shading normals that vanish or turn
+/// non-finite fall back to the face normal; `flip` swaps two vertices to keep the front face.
+fn emit(
+    scene: &mut Scene,
+    g: &LocalGeometry,
+    world: Mat4,
+    normal_matrix: Mat3,
+    flip: bool,
+    material: u32,
+) -> Result<(), String> {
+    let positions: Vec<Vec3> = g
+        .positions
+        .iter()
+        .map(|&p| world.transform_point3(p))
+        .collect();
+    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+        return Err(format!("vertex {i} is {p} in world space, not finite"));
+    }
+    let normals: Option<Vec<Vec3>> = g.normals.as_ref().map(|ns| {
+        ns.iter()
+            .map(|&n| (normal_matrix * n).normalize_or_zero())
+            .collect()
+    });
+    scene.positions.reserve(g.triangles.len());
+    scene.normals.reserve(g.triangles.len());
+    scene.triangle_materials.reserve(g.triangles.len());
+    for &[a, b, c] in &g.triangles {
+        let corners = if flip { [a, c, b] } else { [a, b, c] };
+        let fetch = |i: u32| {
+            positions
+                .get(i as usize)
+                .copied()
+                .ok_or_else(|| format!("index {i} is out of range"))
+        };
+        let p = [fetch(corners[0])?, fetch(corners[1])?, fetch(corners[2])?];
+        let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        // A degenerate triangle has no face normal; it is never hit, so any unit vector serves.
+        let face = if face == Vec3::ZERO { Vec3::Z } else { face };
+        let shading = |i: u32| {
+            normals
+                .as_ref()
+                .and_then(|ns| ns.get(i as usize))
+                .copied()
+                .filter(|n| *n != Vec3::ZERO)
+                .unwrap_or(face)
+        };
+        scene.positions.push(p);
+        scene.normals.push([
+            shading(corners[0]),
+            shading(corners[1]),
+            shading(corners[2]),
+        ]);
+        scene.triangle_materials.push(material);
+    }
+    Ok(())
+}

@@ -1,0 +1,97 @@
+//! glTF 2.0 import into a flat, world-space scene: triangles, materials, mesh instances, cameras.
+//!
+//! The scene is plain `Vec`s of plain values with `u32` indices, ready to upload as storage
+//! buffers. Pure CPU: this module knows glTF, not Vulkan.
+
+mod accessor;
+mod camera;
+mod container;
+mod document;
+mod error;
+mod load;
+mod material;
+mod primitive;
+mod uri;
+
+#[cfg(test)]
+mod tests;
+
+use glam::{Mat4, Vec3};
+
+pub use accessor::{AccessorError, AccessorFault};
+pub use error::SceneError;
+pub use load::load;
+
+/// Everything the renderer needs from a glTF file, flattened into world space.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Per triangle, world space; front face counter-clockwise (winding fixed for mirroring transforms).
+    pub positions: Vec<[Vec3; 3]>,
+    /// Per triangle, world-space unit shading normals (the face normal where the primitive has no NORMAL).
+    pub normals: Vec<[Vec3; 3]>,
+    /// Per triangle, an index into `materials`.
+    pub triangle_materials: Vec<u32>,
+    /// The glTF materials in order, then one default material for primitives without one.
+    pub materials: Vec<Material>,
+    /// One per (node, primitive) instance, in traversal order.
+    pub meshes: Vec<MeshInstance>,
+    /// Perspective cameras in node traversal order.
+    pub cameras: Vec<CameraInstance>,
+    /// World bounds of all triangles.
+    pub bounds: Bounds,
+    /// Things that were ignored or skipped, for the user to see.
+    pub warnings: Vec<String>,
+}
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+/// A material reduced to what the renderer uses today.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    pub name: String,
+    /// baseColorFactor rgb, clamped to [0, 1]: the Lambertian albedo.
+    pub base_color: Vec3,
+    /// emissiveFactor × KHR_materials_emissive_strength (default 1), never negative.
+    pub emission: Vec3,
+}
+
+/// A contiguous run of triangles from one primitive placed by one node.
+#[derive(Clone, Debug)]
+pub struct MeshInstance {
+    pub name: String,
+    pub first_triangle: u32,
+    pub triangle_count: u32,
+}
+
+/// A perspective camera placed in the world.
+#[derive(Clone, Debug)]
+pub struct CameraInstance {
+    /// The camera's name, else its node's name, else "camera N" (N = index in `Scene::cameras`).
+    pub name: String,
+    /// The node's world matrix; the camera looks down -Z with +Y up. It may contain scale:
+    /// the renderer orthonormalises it.
+    pub world_from_camera: Mat4,
+    /// Vertical field of view in radians.
+    pub yfov: f32,
+    pub aspect_ratio: Option<f32>,
+    pub znear: f32,
+}
+
+impl Scene {
+    /// The number of triangles whose material emits light.
+    pub fn emissive_triangle_count(&self) -> usize {
+        self.triangle_materials
+            .iter()
+            .filter(|&&m| {
+                self.materials
+                    .get(m as usize)
+                    .is_some_and(|m| m.emission != Vec3::ZERO)
+            })
+            .count()
+    }
+}

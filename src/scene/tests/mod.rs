@@ -1,0 +1,6 @@
+//! Tests of `scene::load` on small generated files and on the shared glTF corpora.
+
+mod corpus;
+mod errors;
+mod fixture;
+mod geometry;
