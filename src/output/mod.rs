@@ -1,0 +1,136 @@
+//! Image output: linear EXR and tone-mapped sRGB PNG writers, the tone mappers, and atomic file replacement.
+//!
+//! Pure CPU; knows images, not scenes. Every file is written through
+//! [`atomic_write`], so an interrupted or failed write never leaves a partial image
+//! where a previous one was.
+
+mod agx;
+mod atomic;
+mod error;
+mod exr_header;
+mod exr_io;
+mod neutral;
+mod png_io;
+mod rgba_image;
+mod srgb;
+mod tonemap;
+
+use std::path::Path;
+
+pub use self::atomic::atomic_write;
+pub use self::error::OutputError;
+pub use self::exr_io::{read_exr, write_exr};
+pub use self::png_io::write_png;
+pub use self::rgba_image::Image;
+pub use self::srgb::linear_to_srgb;
+pub use self::tonemap::{tonemap_rgb, ParseTonemapError, PngSettings, Tonemap};
+
+/// String attributes written into the EXR header (e.g. sample count, seed, bounce
+/// version); ignored for PNG.
+pub type Metadata = Vec<(String, String)>;
+
+/// An output file format, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// OpenEXR: scene-linear RGBA `f32` with metadata.
+    Exr,
+    /// PNG: tone-mapped, sRGB-encoded 8-bit RGB.
+    Png,
+}
+
+/// The format for `path` from its extension, ignoring case (`.exr`, `.png`).
+pub fn format_for(path: &Path) -> Result<Format, OutputError> {
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if extension.eq_ignore_ascii_case("exr") {
+        Ok(Format::Exr)
+    } else if extension.eq_ignore_ascii_case("png") {
+        Ok(Format::Png)
+    } else {
+        Err(OutputError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// Writes `image` to `path` in the format its extension names: EXR with
+/// `metadata`, or PNG with the `png` settings.
+pub fn write(
+    path: &Path,
+    image: &Image,
+    png: &PngSettings,
+    metadata: &Metadata,
+) -> Result<(), OutputError> {
+    match format_for(path)? {
+        Format::Exr => write_exr(path, image, metadata),
+        Format::Png => write_png(path, image, png),
+    }
+}
+
+/// A fresh, empty directory for one test, unique to the test name and process.
+#[cfg(test)]
+fn test_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("bounce-output-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create a test directory");
+    dir
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn format_follows_the_extension_ignoring_case() {
+        assert_eq!(format_for(Path::new("a/b.exr")).unwrap(), Format::Exr);
+        assert_eq!(format_for(Path::new("B.EXR")).unwrap(), Format::Exr);
+        assert_eq!(format_for(Path::new("c.png")).unwrap(), Format::Png);
+        assert_eq!(format_for(Path::new("c.PnG")).unwrap(), Format::Png);
+    }
+
+    #[test]
+    fn unknown_extension_names_the_path_and_the_supported_ones() {
+        let message = format_for(Path::new("renders/out.jpg"))
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("renders/out.jpg"), "{message}");
+        assert!(message.contains(".jpg"), "{message}");
+        assert!(
+            message.contains(".exr") && message.contains(".png"),
+            "{message}"
+        );
+        let message = format_for(Path::new("noext")).unwrap_err().to_string();
+        assert!(
+            message.contains("noext") && message.contains("no extension"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn write_dispatches_by_extension() {
+        let dir = test_dir("dispatch");
+        let mut image = Image::new(2, 1);
+        image.pixels = vec![[0.5, 0.25, 1.0, 1.0], [2.0, 0.0, 0.1, 0.5]];
+        let metadata = vec![("spp".to_owned(), "16".to_owned())];
+        let exr_path = dir.join("out.EXR");
+        write(&exr_path, &image, &PngSettings::default(), &metadata).unwrap();
+        assert_eq!(
+            read_exr(&exr_path).unwrap(),
+            (image.clone(), metadata.clone())
+        );
+        let png_path = dir.join("out.png");
+        write(&png_path, &image, &PngSettings::default(), &metadata).unwrap();
+        assert_eq!(
+            std::fs::read(&png_path).unwrap()[..8],
+            *b"\x89PNG\r\n\x1a\n"
+        );
+        let jpg = write(
+            &dir.join("out.jpg"),
+            &image,
+            &PngSettings::default(),
+            &metadata,
+        );
+        assert!(matches!(jpg, Err(OutputError::UnsupportedFormat { .. })));
+        assert!(!dir.join("out.jpg").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
