@@ -1,0 +1,363 @@
+//! The logical device: one compute queue, the memory allocator, a command buffer for
+//! one-shot submissions, and the upload / download paths through staging buffers.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use gpu_allocator::MemoryLocation;
+
+use super::buffer::Buffer;
+use super::instance::{choose, DeviceInfo, Instance, Validation};
+use super::GpuError;
+
+/// What buffers and pipelines need to free themselves: shared, destroyed last.
+pub(crate) struct Shared {
+    pub device: ash::Device,
+    pub allocator: Mutex<Option<Allocator>>,
+    pub debug_utils: Option<ash::ext::debug_utils::Device>,
+    pub instance: Instance,
+}
+
+impl Shared {
+    /// Gives a Vulkan object a debug name (shown by validation messages and capture tools).
+    pub fn name_object<H: vk::Handle>(&self, handle: H, name: &str) {
+        if let (Some(debug_utils), Ok(name)) = (&self.debug_utils, std::ffi::CString::new(name)) {
+            let info = vk::DebugUtilsObjectNameInfoEXT::default()
+                .object_handle(handle)
+                .object_name(&name);
+            // SAFETY: the handle belongs to this device; naming is purely informational.
+            let _ = unsafe { debug_utils.set_debug_utils_object_name(&info) };
+        }
+    }
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        // Every buffer and pipeline holds an Arc<Shared>, so none is left.
+        if let Ok(mut allocator) = self.allocator.lock() {
+            allocator.take();
+        }
+        // SAFETY: all child objects are gone (see above) and the device is idle.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.device.destroy_device(None);
+        }
+    }
+}
+
+/// A Vulkan device ready for compute work.
+pub struct Context {
+    pub(crate) shared: Arc<Shared>,
+    info: DeviceInfo,
+    queue: vk::Queue,
+    command_pool: vk::CommandPool,
+    command_buffer: vk::CommandBuffer,
+    fence: vk::Fence,
+}
+
+/// Lists the devices Vulkan reports.
+pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
+    let instance = Instance::new(Validation::from_env())?;
+    Ok(instance.devices()?.into_iter().map(|(_, d)| d).collect())
+}
+
+impl Context {
+    /// Opens the device picked by `selector` (see [`choose`]), with validation as
+    /// `BOUNCE_VALIDATION` asks.
+    pub fn new(selector: Option<&str>) -> Result<Context, GpuError> {
+        Context::with_validation(selector, Validation::from_env())
+    }
+
+    /// As [`Context::new`], with validation set explicitly (tests always validate).
+    pub fn with_validation(
+        selector: Option<&str>,
+        validation: Validation,
+    ) -> Result<Context, GpuError> {
+        let instance = Instance::new(validation)?;
+        let devices = instance.devices()?;
+        let (physical, info) = choose(&devices, selector)?.clone();
+        // SAFETY: plain query on a valid physical device.
+        let families = unsafe {
+            instance
+                .raw
+                .get_physical_device_queue_family_properties(physical)
+        };
+        let family = families
+            .iter()
+            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
+            .ok_or_else(|| GpuError::NoComputeQueue(info.name.clone()))?
+            as u32;
+        let priorities = [1.0];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(family)
+            .queue_priorities(&priorities)];
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        // SAFETY: the create info points at locals that outlive the call.
+        let device = unsafe { instance.raw.create_device(physical, &device_info, None) }
+            .map_err(|e| GpuError::vk("creating the logical device", e))?;
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.raw.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        });
+        let allocator = match allocator {
+            Ok(a) => a,
+            Err(e) => {
+                // SAFETY: nothing was created on the device yet.
+                unsafe { device.destroy_device(None) };
+                return Err(GpuError::Allocation(format!("creating the allocator: {e}")));
+            }
+        };
+        let debug_utils = instance
+            .debug_utils
+            .as_ref()
+            .map(|_| ash::ext::debug_utils::Device::new(&instance.raw, &device));
+        let shared = Arc::new(Shared {
+            device,
+            allocator: Mutex::new(Some(allocator)),
+            debug_utils,
+            instance,
+        });
+        let device = &shared.device;
+        // SAFETY: valid device and family index.
+        let queue = unsafe { device.get_device_queue(family, 0) };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device; objects are destroyed in Drop.
+        let (command_pool, command_buffer, fence) = unsafe {
+            let pool = device
+                .create_command_pool(&pool_info, None)
+                .map_err(|e| GpuError::vk("creating a command pool", e))?;
+            let alloc = vk::CommandBufferAllocateInfo::default()
+                .command_pool(pool)
+                .level(vk::CommandBufferLevel::PRIMARY)
+                .command_buffer_count(1);
+            let buffers = device
+                .allocate_command_buffers(&alloc)
+                .map_err(|e| GpuError::vk("allocating a command buffer", e))?;
+            let fence = device
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+                .map_err(|e| GpuError::vk("creating a fence", e))?;
+            (pool, buffers[0], fence)
+        };
+        shared.name_object(queue, "bounce compute queue");
+        shared.name_object(command_buffer, "bounce one-shot commands");
+        let context = Context {
+            shared,
+            info,
+            queue,
+            command_pool,
+            command_buffer,
+            fence,
+        };
+        context.check_validation("opening the device")?;
+        Ok(context)
+    }
+
+    pub fn info(&self) -> &DeviceInfo {
+        &self.info
+    }
+
+    pub fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    pub fn check_validation(&self, during: &str) -> Result<(), GpuError> {
+        self.shared.instance.check_validation(during)
+    }
+
+    /// Records commands with `record`, submits them and waits; returns the wall time from
+    /// submission to completion.
+    pub fn submit<F: FnOnce(&ash::Device, vk::CommandBuffer)>(
+        &self,
+        what: &str,
+        record: F,
+    ) -> Result<Duration, GpuError> {
+        let device = &self.shared.device;
+        let cb = self.command_buffer;
+        // SAFETY: the command buffer is idle (every submission is waited for) and only used here.
+        unsafe {
+            device
+                .reset_command_buffer(cb, vk::CommandBufferResetFlags::empty())
+                .map_err(|e| GpuError::vk(what, e))?;
+            let begin = vk::CommandBufferBeginInfo::default()
+                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            device
+                .begin_command_buffer(cb, &begin)
+                .map_err(|e| GpuError::vk(what, e))?;
+            record(device, cb);
+            device
+                .end_command_buffer(cb)
+                .map_err(|e| GpuError::vk(what, e))?;
+            let cbs = [cb];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cbs)];
+            let start = Instant::now();
+            device
+                .queue_submit(self.queue, &submit, self.fence)
+                .map_err(|e| GpuError::vk(what, e))?;
+            device
+                .wait_for_fences(&[self.fence], true, u64::MAX)
+                .map_err(|e| GpuError::vk(what, e))?;
+            let elapsed = start.elapsed();
+            device
+                .reset_fences(&[self.fence])
+                .map_err(|e| GpuError::vk(what, e))?;
+            self.check_validation(what)?;
+            Ok(elapsed)
+        }
+    }
+
+    /// Fails early, with the sizes, when a buffer would not fit one storage binding.
+    pub fn check_binding_size(&self, name: &str, size: u64) -> Result<(), GpuError> {
+        if size > self.info.max_storage_buffer_range {
+            return Err(GpuError::TooLarge {
+                what: name.to_string(),
+                size,
+                limit: self.info.max_storage_buffer_range,
+                device: self.info.name.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    /// A device-local storage buffer holding `bytes` (copied through a staging buffer).
+    pub fn upload(&self, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError> {
+        // Vulkan forbids empty buffers; keep a minimum so an empty array still binds.
+        let size = (bytes.len() as u64).max(16);
+        self.check_binding_size(name, size)?;
+        let buffer = Buffer::new(
+            &self.shared,
+            name,
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        if bytes.is_empty() {
+            return Ok(buffer);
+        }
+        let mut staging = Buffer::new(
+            &self.shared,
+            &format!("{name} (staging)"),
+            bytes.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        staging.write(bytes)?;
+        self.submit(&format!("uploading {name}"), |device, cb| {
+            let region = [vk::BufferCopy::default().size(bytes.len() as u64)];
+            // SAFETY: both buffers are alive until the submission completes (it is waited for).
+            unsafe {
+                device.cmd_copy_buffer(cb, staging.raw, buffer.raw, &region);
+                transfer_to_compute_barrier(device, cb);
+            }
+        })?;
+        Ok(buffer)
+    }
+
+    /// A zero-filled device-local storage buffer of `size` bytes.
+    pub fn zeroed(&self, name: &str, size: u64) -> Result<Buffer, GpuError> {
+        let size = size.max(16).next_multiple_of(4);
+        let buffer = Buffer::new(
+            &self.shared,
+            name,
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST
+                | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        self.submit(&format!("clearing {name}"), |device, cb| {
+            // SAFETY: the buffer is alive until the submission completes.
+            unsafe {
+                device.cmd_fill_buffer(cb, buffer.raw, 0, vk::WHOLE_SIZE, 0);
+                transfer_to_compute_barrier(device, cb);
+            }
+        })?;
+        Ok(buffer)
+    }
+
+    /// Copies a device buffer back to the host.
+    pub fn download(&self, buffer: &Buffer) -> Result<Vec<u8>, GpuError> {
+        let staging = Buffer::new(
+            &self.shared,
+            &format!("{} (readback)", buffer.name),
+            buffer.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        self.submit(&format!("reading back {}", buffer.name), |device, cb| {
+            let before = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)];
+            let after = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(vk::AccessFlags::HOST_READ)];
+            let region = [vk::BufferCopy::default().size(buffer.size)];
+            // SAFETY: both buffers are alive until the submission completes.
+            unsafe {
+                device.cmd_pipeline_barrier(
+                    cb,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::DependencyFlags::empty(),
+                    &before,
+                    &[],
+                    &[],
+                );
+                device.cmd_copy_buffer(cb, buffer.raw, staging.raw, &region);
+                device.cmd_pipeline_barrier(
+                    cb,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::PipelineStageFlags::HOST,
+                    vk::DependencyFlags::empty(),
+                    &after,
+                    &[],
+                    &[],
+                );
+            }
+        })?;
+        staging.read()
+    }
+}
+
+/// Makes transfer writes visible to compute shaders that follow.
+///
+/// # Safety
+/// `cb` must be a command buffer of `device` in the recording state.
+unsafe fn transfer_to_compute_barrier(device: &ash::Device, cb: vk::CommandBuffer) {
+    let barrier = [vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
+    // SAFETY: guaranteed by the caller.
+    unsafe {
+        device.cmd_pipeline_barrier(
+            cb,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::DependencyFlags::empty(),
+            &barrier,
+            &[],
+            &[],
+        );
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        let device = &self.shared.device;
+        // SAFETY: waited idle first; these objects were created by this context.
+        unsafe {
+            let _ = device.device_wait_idle();
+            device.destroy_fence(self.fence, None);
+            device.destroy_command_pool(self.command_pool, None);
+        }
+    }
+}

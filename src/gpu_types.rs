@@ -1,0 +1,101 @@
+//! `#[repr(C)]` mirrors of the WGSL structs the host writes or reads, in one place. A test
+//! checks each against the size and member offsets naga computes for the WGSL declaration.
+
+use bytemuck::{Pod, Zeroable};
+
+/// shaders/lib/scene.wgsl `BvhChild`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BvhChild {
+    pub lo: [f32; 3],
+    pub index: u32,
+    pub hi: [f32; 3],
+    pub count: u32,
+}
+
+/// shaders/lib/scene.wgsl `BvhNode`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct BvhNode {
+    pub a: BvhChild,
+    pub b: BvhChild,
+}
+
+/// shaders/lib/scene.wgsl `TriangleVerts`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TriangleVerts {
+    pub p0: [f32; 4],
+    pub p1: [f32; 4],
+    pub p2: [f32; 4],
+}
+
+/// shaders/lib/scene.wgsl `TriangleShading`; `n0[3]` holds the material index's bits.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TriangleShading {
+    pub n0: [f32; 4],
+    pub n1: [f32; 4],
+    pub n2: [f32; 4],
+}
+
+/// shaders/lib/scene.wgsl `Material`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Material {
+    pub base_color: [f32; 4],
+    pub emission: [f32; 4],
+}
+
+/// shaders/trace.wgsl `FrameParams`: what stays fixed for a whole render.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct FrameParams {
+    /// xyz: pinhole position; w: near-plane distance.
+    pub camera_origin: [f32; 4],
+    /// Half extents of the image plane at unit distance, along the image's right and up.
+    pub camera_right: [f32; 4],
+    pub camera_up: [f32; 4],
+    pub camera_forward: [f32; 4],
+    pub background: [f32; 4],
+    pub width: u32,
+    pub height: u32,
+    pub max_bounces: u32,
+    pub seed: u32,
+}
+
+/// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Dispatch {
+    pub sample_start: u32,
+    pub sample_count: u32,
+    pub row_start: u32,
+    pub row_count: u32,
+}
+
+/// shaders/bvh_query.wgsl `QueryRay`: xyz origin / direction, origin.w = tmax.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct QueryRay {
+    pub origin: [f32; 4],
+    pub dir: [f32; 4],
+}
+
+/// shaders/bvh_query.wgsl `QueryHit`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct QueryHit {
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+    pub prim: u32,
+    pub any: u32,
+}
+
+/// shaders/bvh_query.wgsl `QueryParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct QueryParams {
+    pub count: u32,
+}
