@@ -1,0 +1,244 @@
+#include "scene.wgsl"
+// BVH traversal and the watertight ray/triangle test: the GPU twin of src/bvh (ray.rs,
+// triangle.rs, traverse.rs). Every arithmetic step follows the Rust code in the same order, so
+// the CPU traversal is an oracle for this one. tri_verts is in BVH leaf order, so hits name
+// leaf-order triangle indices.
+
+// A ray segment: points origin + t * dir with 0 < t < tmax. dir need not be normalised.
+struct Ray {
+    origin: vec3f,
+    dir: vec3f,
+    tmax: f32,
+}
+
+// prim: the leaf-order index of the triangle hit, or BVH_MISS (then t is the ray's tmax).
+// The hit point is (1 - u - v) * p0 + u * p1 + v * p2.
+struct Hit {
+    t: f32,
+    u: f32,
+    v: f32,
+    prim: u32,
+}
+
+const BVH_MISS: u32 = 0xffffffffu;
+
+// Entries in the traversal stack. The builder bounds paths to 60 nodes and nearest-first
+// traversal defers at most one child per level, so the stack cannot overflow.
+const BVH_STACK_SIZE: u32 = 64u;
+
+// Smallest positive normal f32 (2^-126): direction components below it count as zero, as GPUs
+// flush such subnormals anyway; this keeps 1 / dir finite on all other axes.
+const BVH_DIR_EPS: f32 = 0x1p-126f;
+
+// Largest finite f32.
+const BVH_FLT_MAX: f32 = 0x1.fffffep+127f;
+
+// 1 + 2 gamma(3) with gamma(n) = n u / (1 - n u), u = 2^-24, rounded to f32 (= 1 + 3 * 2^-23):
+// scaling the far slab distance by it makes the box test conservative (Ize 2013, "Robust BVH
+// Ray Traversal", JCGT 2(2)).
+const BVH_SLAB_SCALE: f32 = 0x1.000006p+0f;
+
+// Per-ray constants of the slab and triangle tests (RayPre in src/bvh/ray.rs).
+struct BvhRayPre {
+    origin: vec3f,
+    // 1 / dir, and 0 on axes parallel to the slabs.
+    inv_dir: vec3f,
+    // inv_dir < 0: the box's max plane is the near one.
+    neg: vec3<bool>,
+    // Axes where dir is (treated as) zero.
+    par: vec3<bool>,
+    // The permutation (kx, ky, kz) of Woop et al. 2013 as selects: component i reads axis 1
+    // where k1[i], axis 2 where k2[i], else axis 0. Selects instead of dynamic vector indexing
+    // in the per-triangle code.
+    k1: vec3<bool>,
+    k2: vec3<bool>,
+    // Shear constants (Sx, Sy, Sz) of Woop et al. 2013.
+    shear: vec3f,
+    // False for a zero direction, which hits nothing.
+    valid: bool,
+}
+
+// (v[kx], v[ky], v[kz]).
+fn bvh_permute(v: vec3f, r: BvhRayPre) -> vec3f {
+    return select(select(v.xxx, v.yyy, r.k1), v.zzz, r.k2);
+}
+
+fn bvh_ray_setup(ray: Ray) -> BvhRayPre {
+    var r: BvhRayPre;
+    r.origin = ray.origin;
+    r.par = abs(ray.dir) < vec3f(BVH_DIR_EPS);
+    r.valid = !all(r.par);
+    let dir = select(ray.dir, vec3f(0.0), r.par);
+    // Dividing by 1 on the parallel axes keeps infinities out of the computation.
+    r.inv_dir = select(vec3f(1.0) / select(dir, vec3f(1.0), r.par), vec3f(0.0), r.par);
+    r.neg = r.inv_dir < vec3f(0.0);
+
+    // Woop, Benthin & Wald 2013, "Watertight Ray/Triangle Intersection", JCGT 2(1): kz is the
+    // dominant axis of dir; swapping kx and ky when dir[kz] < 0 keeps the winding.
+    let ad = abs(dir);
+    var kz = 2u;
+    if ad.x >= ad.y && ad.x >= ad.z {
+        kz = 0u;
+    } else if ad.y >= ad.z {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kx + 1u) % 3u;
+    if dir[kz] < 0.0 {
+        let tmp = kx;
+        kx = ky;
+        ky = tmp;
+    }
+    let k = vec3u(kx, ky, kz);
+    r.k1 = k == vec3u(1u);
+    r.k2 = k == vec3u(2u);
+    let pd = bvh_permute(dir, r);
+    let dz = select(1.0, pd.z, r.valid);
+    r.shear = vec3f(pd.x / dz, pd.y / dz, 1.0 / dz);
+    return r;
+}
+
+// Ize's robust slab test of one child box against (0, tmax): returns (tnear, tfar), the box is
+// visited when tnear <= tfar. Near planes are picked by the sign of inv_dir, so an empty box
+// (lo > hi) always misses; parallel axes compare the origin with the slab, so no 0 * inf NaN
+// arises (SPIR-V FMax leaves NaN operands undefined).
+fn bvh_slab(r: BvhRayPre, lo: vec3f, hi: vec3f, tmax: f32) -> vec2f {
+    let t_lo = (lo - r.origin) * r.inv_dir;
+    let t_hi = (hi - r.origin) * r.inv_dir;
+    let near = select(t_lo, t_hi, r.neg);
+    let far = select(t_hi, t_lo, r.neg);
+    let inside = (lo <= r.origin) & (r.origin <= hi);
+    let par_far = select(vec3f(-BVH_FLT_MAX), vec3f(BVH_FLT_MAX), inside);
+    let n = select(near, vec3f(0.0), r.par);
+    let f = select(far, par_far, r.par);
+    let tnear = max(max(n.x, n.y), max(n.z, 0.0));
+    let tfar = min(min(f.x, f.y), min(f.z, tmax)) * BVH_SLAB_SCALE;
+    return vec2f(tnear, tfar);
+}
+
+// The watertight ray/triangle test (Woop et al. 2013, no f64 fallback: a zero edge function
+// counts as inside). Returns (t, u, v) with 0 < t < tmax, or t = 0 for a miss.
+fn bvh_triangle(r: BvhRayPre, p0: vec3f, p1: vec3f, p2: vec3f, tmax: f32) -> vec3f {
+    let miss = vec3f(0.0);
+    let a = bvh_permute(p0 - r.origin, r);
+    let b = bvh_permute(p1 - r.origin, r);
+    let c = bvh_permute(p2 - r.origin, r);
+    let s = r.shear;
+    let ax = a.x - s.x * a.z;
+    let ay = a.y - s.y * a.z;
+    let bx = b.x - s.x * b.z;
+    let by = b.y - s.y * b.z;
+    let cx = c.x - s.x * c.z;
+    let cy = c.y - s.y * c.z;
+
+    // Origin outside the sheared triangle's 2D bounds: outside. Rounding may zero (never flip)
+    // edge functions, so without this a tiny triangle beside the ray could pass as a hit.
+    if min(min(ax, bx), cx) > 0.0 || max(max(ax, bx), cx) < 0.0
+        || min(min(ay, by), cy) > 0.0 || max(max(ay, by), cy) < 0.0 {
+        return miss;
+    }
+
+    let eu = cx * by - cy * bx;
+    let ev = ax * cy - ay * cx;
+    let ew = bx * ay - by * ax;
+    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+        return miss;
+    }
+    let det = eu + ev + ew;
+    if det == 0.0 {
+        return miss;
+    }
+
+    let az = s.z * a.z;
+    let bz = s.z * b.z;
+    let cz = s.z * c.z;
+    let tt = eu * az + ev * bz + ew * cz;
+    // Acceptance conditions, so that a NaN from overflowing coordinates rejects.
+    var in_range = false;
+    if det > 0.0 {
+        in_range = tt > 0.0 && tt < tmax * det;
+    } else {
+        in_range = tt < 0.0 && tt > tmax * det;
+    }
+    if !in_range {
+        return miss;
+    }
+    let t = tt / det;
+    if !(t > 0.0 && t < tmax) {
+        return miss;
+    }
+    return vec3f(t, ev / det, ew / det);
+}
+
+// Nearest-child-first traversal with a private stack: both child boxes are tested against the
+// closest hit so far, leaf children are intersected at once (nearer first), the farther of two
+// interior children is pushed. Of hits at exactly the same t the lowest leaf index wins, so the
+// result does not depend on visiting order.
+fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
+    var best = Hit(ray.tmax, 0.0, 0.0, BVH_MISS);
+    let r = bvh_ray_setup(ray);
+    if !r.valid {
+        return best;
+    }
+    var stack: array<u32, 64>;
+    var sp = 0u;
+    var node = 0u;
+    loop {
+        let n = bvh_nodes[node];
+        let sa = bvh_slab(r, n.a.lo, n.a.hi, best.t);
+        let sb = bvh_slab(r, n.b.lo, n.b.hi, best.t);
+        let hit_a = sa.x <= sa.y && n.a.index != BVH_EMPTY;
+        let hit_b = sb.x <= sb.y && n.b.index != BVH_EMPTY;
+        let swap = hit_b && (!hit_a || sb.x < sa.x);
+
+        var next = BVH_EMPTY;
+        for (var i = 0u; i < 2u; i++) {
+            var c = n.a;
+            var hit = hit_a;
+            if swap != (i == 1u) {
+                c = n.b;
+                hit = hit_b;
+            }
+            if !hit {
+                continue;
+            }
+            if c.count > 0u {
+                let end = c.index + c.count;
+                for (var k = c.index; k < end; k++) {
+                    let tv = tri_verts[k];
+                    let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
+                    if h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim)) {
+                        best = Hit(h.x, h.y, h.z, k);
+                        if any_hit {
+                            return best;
+                        }
+                    }
+                }
+            } else if next == BVH_EMPTY {
+                next = c.index;
+            } else if sp < BVH_STACK_SIZE {
+                stack[sp] = c.index;
+                sp += 1u;
+            }
+        }
+        if next == BVH_EMPTY {
+            if sp == 0u {
+                break;
+            }
+            sp -= 1u;
+            next = stack[sp];
+        }
+        node = next;
+    }
+    return best;
+}
+
+// The closest hit with 0 < t < ray.tmax.
+fn trace_closest(ray: Ray) -> Hit {
+    return bvh_traverse(ray, false);
+}
+
+// True when anything is hit with 0 < t < ray.tmax (shadow rays); stops at the first hit.
+fn trace_any(ray: Ray) -> bool {
+    return bvh_traverse(ray, true).prim != BVH_MISS;
+}
