@@ -1,0 +1,16 @@
+//! bounce: a physically based path tracer for glTF scenes, running as a Vulkan compute shader.
+//!
+//! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
+//! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
+//! [`kernels`] on a [`gpu`] device, and [`output`] writes the image. [`cli`] wires them
+//! together for the binary.
+
+pub mod bench;
+pub mod bvh;
+pub mod cli;
+pub mod gpu;
+pub mod gpu_types;
+pub mod kernels;
+pub mod output;
+pub mod render;
+pub mod scene;

@@ -1,0 +1,16 @@
+//! The `bounce` binary: parses arguments and hands them to the library (see cli.rs).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = bounce::cli::Cli::parse();
+    match bounce::cli::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

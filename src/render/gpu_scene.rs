@@ -1,0 +1,112 @@
+//! The scene as the kernels read it: BVH nodes, triangles in leaf order, shading data and
+//! materials, uploaded once into device storage buffers.
+
+use std::time::{Duration, Instant};
+
+use crate::bvh::{self, Bvh};
+use crate::gpu::{Buffer, BufferBinding, Context};
+use crate::gpu_types as g;
+use crate::scene::Scene;
+
+use super::RenderError;
+
+/// The host-side arrays, in exactly the layout the kernels read.
+pub struct SceneArrays {
+    pub nodes: Vec<g::BvhNode>,
+    pub verts: Vec<g::TriangleVerts>,
+    pub shading: Vec<g::TriangleShading>,
+    pub materials: Vec<g::Material>,
+}
+
+fn child(c: &bvh::Child) -> g::BvhChild {
+    g::BvhChild {
+        lo: c.min,
+        index: c.index,
+        hi: c.max,
+        count: c.count,
+    }
+}
+
+fn vec4(v: glam::Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+impl SceneArrays {
+    pub fn new(scene: &Scene, bvh: &Bvh) -> SceneArrays {
+        let nodes = bvh
+            .nodes
+            .iter()
+            .map(|n| g::BvhNode {
+                a: child(&n.children[0]),
+                b: child(&n.children[1]),
+            })
+            .collect();
+        let mut verts = Vec::with_capacity(bvh.order.len());
+        let mut shading = Vec::with_capacity(bvh.order.len());
+        for &original in &bvh.order {
+            let i = original as usize;
+            let [p0, p1, p2] = scene.positions[i];
+            let [n0, n1, n2] = scene.normals[i];
+            verts.push(g::TriangleVerts {
+                p0: vec4(p0, 0.0),
+                p1: vec4(p1, 0.0),
+                p2: vec4(p2, 0.0),
+            });
+            shading.push(g::TriangleShading {
+                n0: vec4(n0, f32::from_bits(scene.triangle_materials[i])),
+                n1: vec4(n1, 0.0),
+                n2: vec4(n2, 0.0),
+            });
+        }
+        let materials = scene
+            .materials
+            .iter()
+            .map(|m| g::Material {
+                base_color: vec4(m.base_color, 1.0),
+                emission: vec4(m.emission, 0.0),
+            })
+            .collect();
+        SceneArrays {
+            nodes,
+            verts,
+            shading,
+            materials,
+        }
+    }
+}
+
+/// The uploaded scene.
+pub struct GpuScene {
+    pub nodes: Buffer,
+    pub verts: Buffer,
+    pub shading: Buffer,
+    pub materials: Buffer,
+    pub upload_time: Duration,
+}
+
+impl GpuScene {
+    pub fn upload(context: &Context, arrays: &SceneArrays) -> Result<GpuScene, RenderError> {
+        let start = Instant::now();
+        let nodes = context.upload("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
+        let verts = context.upload("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
+        let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
+        let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
+        Ok(GpuScene {
+            nodes,
+            verts,
+            shading,
+            materials,
+            upload_time: start.elapsed(),
+        })
+    }
+
+    /// The bindings of shaders/lib/scene.wgsl.
+    pub fn bindings(&self) -> [BufferBinding<'_>; 4] {
+        [
+            BufferBinding::whole("bvh_nodes", &self.nodes),
+            BufferBinding::whole("tri_verts", &self.verts),
+            BufferBinding::whole("tri_shading", &self.shading),
+            BufferBinding::whole("materials", &self.materials),
+        ]
+    }
+}

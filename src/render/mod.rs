@@ -1,0 +1,96 @@
+//! Rendering: settings, the scene on the device, the accumulation loop and the ray-query
+//! harness. `prepare` does the CPU work (load, BVH, arrays), `render_prepared` the GPU work.
+
+mod camera;
+mod film;
+mod gpu_scene;
+mod query;
+mod renderer;
+mod settings;
+
+pub use camera::PinholeCamera;
+pub use film::{plan_bands, Band};
+pub use gpu_scene::{GpuScene, SceneArrays};
+pub use query::trace_rays;
+pub use renderer::{render, RenderStats};
+pub use settings::{resolve_size, RenderSettings, DEFAULT_ASPECT};
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use crate::bvh::{self, Bvh};
+use crate::gpu::{Context, GpuError};
+use crate::output::{Image, OutputError};
+use crate::scene::{Scene, SceneError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("{0}")]
+    Settings(String),
+}
+
+/// A scene ready to upload: loaded, its BVH built, its arrays laid out for the kernels.
+pub struct PreparedScene {
+    pub scene: Scene,
+    pub bvh: Bvh,
+    pub arrays: SceneArrays,
+    pub load_time: Duration,
+    pub bvh_time: Duration,
+}
+
+impl PreparedScene {
+    pub fn load(path: &Path) -> Result<PreparedScene, RenderError> {
+        let start = Instant::now();
+        let scene = crate::scene::load(path)?;
+        let load_time = start.elapsed();
+        Ok(PreparedScene::from_scene(scene, load_time))
+    }
+
+    pub fn from_scene(scene: Scene, load_time: Duration) -> PreparedScene {
+        let start = Instant::now();
+        let bvh = bvh::build(&scene.positions);
+        let bvh_time = start.elapsed();
+        let arrays = SceneArrays::new(&scene, &bvh);
+        PreparedScene {
+            scene,
+            bvh,
+            arrays,
+            load_time,
+            bvh_time,
+        }
+    }
+
+    /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
+    /// with the image size it implies.
+    pub fn camera(
+        &self,
+        settings: &RenderSettings,
+    ) -> Result<(PinholeCamera, (u32, u32)), RenderError> {
+        let chosen = self.scene.select_camera(settings.camera.as_deref())?;
+        let aspect = chosen.and_then(|c| c.aspect_ratio);
+        let size = resolve_size(settings.width, settings.height, aspect)?;
+        let camera = match chosen {
+            Some(c) => PinholeCamera::from_gltf(c),
+            None => PinholeCamera::framing(&self.scene.bounds, size.0 as f32 / size.1 as f32),
+        };
+        Ok((camera, size))
+    }
+}
+
+/// Uploads a prepared scene and renders it with its camera.
+pub fn render_prepared(
+    context: &Context,
+    prepared: &PreparedScene,
+    settings: &RenderSettings,
+    progress: &mut dyn FnMut(u32, u32),
+) -> Result<(Image, RenderStats), RenderError> {
+    let (camera, size) = prepared.camera(settings)?;
+    let gpu_scene = GpuScene::upload(context, &prepared.arrays)?;
+    render(context, &gpu_scene, &camera, settings, size, progress)
+}
