@@ -1,0 +1,128 @@
+//! Helpers shared by the integration tests: one validated device for the whole run, scene
+//! paths, temporary directories, running the binary, and image statistics.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Mutex, MutexGuard, OnceLock};
+
+use bounce::gpu::{Context, Validation};
+use bounce::output::Image;
+
+/// The device every GPU test shares, behind a lock: lavapipe on two cores gains nothing from
+/// running several renders at once, and one instance keeps the validation layer loaded once.
+/// Validation is always on; `BOUNCE_VALIDATION=sync` adds synchronization validation.
+pub fn gpu() -> MutexGuard<'static, Context> {
+    static CONTEXT: OnceLock<Mutex<Context>> = OnceLock::new();
+    let context = CONTEXT.get_or_init(|| {
+        let validation = match Validation::from_env() {
+            Validation::Sync => Validation::Sync,
+            _ => Validation::On,
+        };
+        let device = std::env::var("BOUNCE_TEST_DEVICE").ok();
+        let context = Context::with_validation(device.as_deref(), validation)
+            .unwrap_or_else(|e| panic!("the GPU tests need a Vulkan device: {e}"));
+        Mutex::new(context)
+    });
+    // A test that failed while holding the lock leaves the device usable.
+    context.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn scene_path(name: &str) -> PathBuf {
+    repo().join("scenes").join(name)
+}
+
+/// A fresh empty directory for one test.
+pub fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bounce-test-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create temp dir");
+    dir
+}
+
+/// Runs the bounce binary with validation on.
+pub fn bounce(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(args)
+        .env("BOUNCE_VALIDATION", validation_env())
+        .output()
+        .expect("run bounce")
+}
+
+fn validation_env() -> &'static str {
+    match Validation::from_env() {
+        Validation::Sync => "sync",
+        _ => "1",
+    }
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Rec. 709 luminance.
+pub fn luminance(p: [f32; 4]) -> f64 {
+    0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
+}
+
+pub fn mean_luminance(image: &Image) -> f64 {
+    image.pixels.iter().map(|p| luminance(*p)).sum::<f64>() / image.pixels.len() as f64
+}
+
+/// Relative MSE over pixels and channels: mean of (a - b)^2 / (reference^2 + eps), the form
+/// pbrt and Mitsuba report (eps keeps black pixels from dominating).
+pub fn rel_mse(a: &Image, b: &Image, reference: &Image) -> f64 {
+    const EPS: f64 = 1e-2;
+    let mut sum = 0.0;
+    for ((pa, pb), pr) in a.pixels.iter().zip(&b.pixels).zip(&reference.pixels) {
+        for c in 0..3 {
+            let d = f64::from(pa[c]) - f64::from(pb[c]);
+            let r = f64::from(pr[c]);
+            sum += d * d / (r * r + EPS);
+        }
+    }
+    sum / (3 * a.pixels.len()) as f64
+}
+
+/// Reads the whole of a file, for byte comparisons.
+pub fn bytes(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()))
+}
+
+/// A scene of bare triangles: one white diffuse material, face normals.
+pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Scene {
+    use bounce::scene::{Bounds, Material, Scene};
+    let normals = positions
+        .iter()
+        .map(|[a, b, c]| [(*b - *a).cross(*c - *a).normalize_or(glam::Vec3::Z); 3])
+        .collect();
+    let mut min = glam::Vec3::splat(f32::MAX);
+    let mut max = glam::Vec3::splat(f32::MIN);
+    for p in positions.iter().flatten() {
+        min = min.min(*p);
+        max = max.max(*p);
+    }
+    Scene {
+        triangle_materials: vec![0; positions.len()],
+        normals,
+        positions,
+        materials: vec![Material {
+            name: "white".into(),
+            base_color: glam::Vec3::ONE,
+            emission: glam::Vec3::ZERO,
+        }],
+        meshes: Vec::new(),
+        cameras: Vec::new(),
+        bounds: Bounds { min, max },
+        warnings: Vec::new(),
+    }
+}

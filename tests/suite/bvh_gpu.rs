@@ -1,0 +1,188 @@
+//! The GPU traversal against the CPU BVH and brute force: on random rays over several meshes
+//! they hit the same triangle at the same distance, and rays aimed at the shared edges and
+//! vertices of a closed mesh never pass through it.
+
+use bounce::bvh::{self, Ray};
+use bounce::render::{trace_rays, GpuScene, PreparedScene};
+use glam::Vec3;
+
+use crate::common;
+
+/// A small deterministic generator (xorshift64*), so failures reproduce.
+struct Rng(u64);
+
+impl Rng {
+    fn next_f32(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32) / (1u64 << 24) as f32
+    }
+
+    fn in_box(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
+        lo + (hi - lo) * Vec3::new(self.next_f32(), self.next_f32(), self.next_f32())
+    }
+
+    fn direction(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.next_f32(), self.next_f32(), self.next_f32()) * 2.0 - 1.0;
+            let l = v.length_squared();
+            if l > 1e-4 && l <= 1.0 {
+                return v / l.sqrt();
+            }
+        }
+    }
+}
+
+fn random_rays(prepared: &PreparedScene, count: usize, seed: u64) -> Vec<Ray> {
+    let b = prepared.scene.bounds;
+    let pad = (b.max - b.min) * 0.25;
+    let mut rng = Rng(seed);
+    (0..count)
+        .map(|i| {
+            let origin = rng.in_box(b.min - pad, b.max + pad);
+            // Half the rays aim at a point inside the bounds, so most of them hit.
+            let dir = if i % 2 == 0 {
+                (rng.in_box(b.min, b.max) - origin).normalize_or(Vec3::Z)
+            } else {
+                rng.direction()
+            };
+            let tmax = if i % 7 == 0 {
+                0.3 * (b.max - b.min).length()
+            } else {
+                f32::MAX
+            };
+            Ray { origin, dir, tmax }
+        })
+        .collect()
+}
+
+fn random_soup(count: usize) -> PreparedScene {
+    let mut rng = Rng(99);
+    let mut scene = common::scene_of_triangles(
+        (0..count)
+            .map(|_| {
+                let c = rng.in_box(Vec3::splat(-1.0), Vec3::splat(1.0));
+                let s = 0.2;
+                [
+                    c + rng.direction() * s,
+                    c + rng.direction() * s,
+                    c + rng.direction() * s,
+                ]
+            })
+            .collect(),
+    );
+    scene.warnings.clear();
+    PreparedScene::from_scene(scene, Default::default())
+}
+
+/// Compares GPU, CPU BVH and (for the first `brute` rays) brute force.
+fn compare(prepared: &PreparedScene, rays: &[Ray], brute: usize) {
+    let context = common::gpu();
+    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu = trace_rays(&context, &gpu_scene, rays).unwrap();
+    let tris = &prepared.scene.positions;
+    let mut hits = 0;
+    let mut ties = 0;
+    for (i, (ray, g)) in rays.iter().zip(&gpu).enumerate() {
+        let cpu = prepared.bvh.intersect(tris, ray);
+        assert_eq!(
+            g.any != 0,
+            prepared.bvh.intersect_any(tris, ray),
+            "ray {i}: any hit"
+        );
+        assert_eq!(g.any != 0, cpu.is_some(), "ray {i}: any hit vs closest hit");
+        if i < brute {
+            let reference = bvh::intersect_brute_force(tris, ray);
+            assert_eq!(cpu, reference, "ray {i}: CPU BVH vs brute force");
+        }
+        match cpu {
+            None => assert_eq!(g.prim, u32::MAX, "ray {i}: GPU hit, CPU missed"),
+            Some(c) => {
+                assert_ne!(g.prim, u32::MAX, "ray {i}: GPU missed, CPU hit {c:?}");
+                hits += 1;
+                let t_tol = 1e-5 * c.t.abs().max(1.0);
+                assert!((g.t - c.t).abs() <= t_tol, "ray {i}: t {} vs {}", g.t, c.t);
+                let original = prepared.bvh.order[g.prim as usize];
+                if original != c.triangle {
+                    // Two triangles at the same distance (a shared edge): either is right.
+                    ties += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        hits > rays.len() / 4,
+        "only {hits} of {} rays hit",
+        rays.len()
+    );
+    assert!(ties * 1000 <= hits, "{ties} ties among {hits} hits");
+}
+
+#[test]
+fn gpu_cpu_and_brute_force_agree_on_random_rays() {
+    let scenes = [
+        (
+            "cornell-box",
+            PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap(),
+        ),
+        (
+            "furnace",
+            PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap(),
+        ),
+        ("soup", random_soup(3000)),
+    ];
+    for (k, (_, prepared)) in scenes.iter().enumerate() {
+        let rays = random_rays(prepared, 20_000, 1 + k as u64);
+        compare(prepared, &rays, 2_000);
+    }
+}
+
+#[test]
+fn gpu_agrees_with_cpu_on_the_large_scene() {
+    let prepared = PreparedScene::load(&common::scene_path("blob-field.glb")).unwrap();
+    assert!(prepared.scene.positions.len() > 200_000);
+    let rays = random_rays(&prepared, 20_000, 5);
+    compare(&prepared, &rays, 20);
+}
+
+#[test]
+fn rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through() {
+    let prepared = PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap();
+    let b = prepared.scene.bounds;
+    let center = (b.min + b.max) * 0.5;
+    let far = (b.max - b.min).length() * 2.0;
+    let mut rays = Vec::new();
+    for tri in &prepared.scene.positions {
+        for (j, &p) in tri.iter().enumerate() {
+            let q = tri[(j + 1) % 3];
+            for target in [p, (p + q) * 0.5] {
+                let dir = (target - center).normalize();
+                // From outside, straight at the vertex or edge midpoint.
+                let origin = center + dir * far;
+                rays.push(Ray {
+                    origin,
+                    dir: -dir,
+                    tmax: f32::MAX,
+                });
+            }
+        }
+    }
+    let tris = &prepared.scene.positions;
+    for (i, ray) in rays.iter().enumerate() {
+        assert!(
+            prepared.bvh.intersect(tris, ray).is_some(),
+            "CPU: ray {i} passed through"
+        );
+    }
+    let context = common::gpu();
+    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let hits = trace_rays(&context, &gpu_scene, &rays).unwrap();
+    let through = hits.iter().filter(|h| h.prim == u32::MAX).count();
+    assert_eq!(
+        through,
+        0,
+        "{through} of {} GPU rays passed through",
+        rays.len()
+    );
+}

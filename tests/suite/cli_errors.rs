@@ -1,0 +1,238 @@
+//! Bad input gets a clear one-line error and exit code 1 from the binary, never a panic
+//! (which would exit 101) and never a half-written image.
+
+use std::path::{Path, PathBuf};
+
+use crate::common;
+
+/// Writes a one-mesh glTF with an external buffer holding `positions` (and `indices` when given).
+fn write_triangle_gltf(dir: &Path, name: &str, positions: &[[f32; 3]], mode: u32) -> PathBuf {
+    let mut bin = Vec::new();
+    for p in positions {
+        for c in p {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "node"}],
+        "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0}, "mode": mode}]}],
+        "buffers": [{"uri": format!("{name}.bin"), "byteLength": bin.len()}],
+        "bufferViews": [{"buffer": 0, "byteLength": bin.len()}],
+        "accessors": [{
+            "bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
+            "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]
+        }]
+    });
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+    path
+}
+
+/// Runs `bounce render` and checks it failed cleanly with a message containing `expect`.
+fn fails_with(args: &[&str], expect: &[&str]) {
+    let o = common::bounce(args);
+    let err = common::stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "args {args:?}: exit status; stderr: {err}"
+    );
+    assert!(!err.contains("panicked"), "args {args:?} panicked: {err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.starts_with("warning:")).collect();
+    assert_eq!(lines.len(), 1, "args {args:?}: not one line: {err}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    for e in expect {
+        assert!(
+            err.contains(e),
+            "args {args:?}: {err:?} does not mention {e:?}"
+        );
+    }
+}
+
+fn render_to(scene: &Path, out: &Path) -> Vec<String> {
+    vec![
+        "render".into(),
+        scene.display().to_string(),
+        "-o".into(),
+        out.display().to_string(),
+        "--width".into(),
+        "8".into(),
+        "--height".into(),
+        "8".into(),
+        "--spp".into(),
+        "1".into(),
+        "--quiet".into(),
+    ]
+}
+
+fn run_render(scene: &Path, out: &Path, expect: &[&str]) {
+    let args = render_to(scene, out);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, expect);
+    assert!(!out.exists(), "an output was written despite the error");
+}
+
+#[test]
+fn missing_file() {
+    let dir = common::temp_dir("err-missing");
+    run_render(&dir.join("nope.gltf"), &dir.join("o.png"), &["nope.gltf"]);
+}
+
+#[test]
+fn malformed_json() {
+    let dir = common::temp_dir("err-json");
+    let scene = dir.join("bad.gltf");
+    std::fs::write(
+        &scene,
+        "{ \"asset\": { \"version\": \"2.0\" }, \"nodes\": [ ",
+    )
+    .unwrap();
+    run_render(&scene, &dir.join("o.png"), &["bad.gltf"]);
+}
+
+#[test]
+fn malformed_glb() {
+    let dir = common::temp_dir("err-glb");
+    let scene = dir.join("bad.glb");
+    let mut bytes = b"glTF".to_vec();
+    bytes.extend_from_slice(&2u32.to_le_bytes());
+    bytes.extend_from_slice(&1000u32.to_le_bytes());
+    bytes.extend_from_slice(b"JSON-truncated");
+    std::fs::write(&scene, bytes).unwrap();
+    run_render(&scene, &dir.join("o.png"), &["bad.glb"]);
+}
+
+#[test]
+fn accessor_out_of_range() {
+    let dir = common::temp_dir("err-accessor");
+    let scene = write_triangle_gltf(
+        &dir,
+        "tri",
+        &[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        4,
+    );
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    json["accessors"][0]["count"] = serde_json::json!(300);
+    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
+    run_render(&scene, &dir.join("o.png"), &["tri.gltf", "accessor"]);
+}
+
+#[test]
+fn nan_position() {
+    let dir = common::temp_dir("err-nan");
+    let scene = write_triangle_gltf(
+        &dir,
+        "tri",
+        &[[0.0; 3], [1.0, 0.0, 0.0], [f32::NAN, 1.0, 0.0]],
+        4,
+    );
+    run_render(&scene, &dir.join("o.png"), &["tri.gltf", "tri"]);
+}
+
+#[test]
+fn infinite_position() {
+    let dir = common::temp_dir("err-inf");
+    let scene = write_triangle_gltf(
+        &dir,
+        "tri",
+        &[[0.0; 3], [f32::INFINITY, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        4,
+    );
+    run_render(&scene, &dir.join("o.png"), &["tri.gltf", "tri"]);
+}
+
+#[test]
+fn no_triangles() {
+    let dir = common::temp_dir("err-points");
+    // mode 0: POINTS, skipped, which leaves nothing to render.
+    let scene = write_triangle_gltf(
+        &dir,
+        "pts",
+        &[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        0,
+    );
+    run_render(&scene, &dir.join("o.png"), &["pts.gltf", "no triangles"]);
+}
+
+#[test]
+fn unknown_device() {
+    let dir = common::temp_dir("err-device");
+    let out = dir.join("o.png");
+    let scene = common::scene_path("cornell-box.gltf");
+    let mut args = render_to(&scene, &out);
+    args.extend(["--device".into(), "no-such-device-xyz".into()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, &["no-such-device-xyz"]);
+    assert!(!out.exists());
+}
+
+#[test]
+fn zero_sized_image() {
+    let dir = common::temp_dir("err-zero");
+    let out = dir.join("o.png");
+    let scene = common::scene_path("cornell-box.gltf");
+    for (w, h) in [("0", "8"), ("8", "0")] {
+        fails_with(
+            &[
+                "render",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--width",
+                w,
+                "--height",
+                h,
+            ],
+            &["at least 1"],
+        );
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn unwritable_output() {
+    let dir = common::temp_dir("err-output");
+    let scene = common::scene_path("cornell-box.gltf");
+    run_render(
+        &scene,
+        &dir.join("missing-dir").join("o.png"),
+        &["missing-dir"],
+    );
+    run_render(&scene, &dir.join("o.jpg"), &["o.jpg"]);
+}
+
+#[test]
+fn a_good_render_prints_one_summary_line() {
+    let dir = common::temp_dir("ok-render");
+    let png = dir.join("c.png");
+    let exr = dir.join("c.exr");
+    let scene = common::scene_path("cornell-box.gltf");
+    let o = common::bounce(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "-o",
+        exr.to_str().unwrap(),
+        "--width",
+        "16",
+        "--spp",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = common::stdout(&o);
+    assert_eq!(out.lines().count(), 1, "{out}");
+    // 16 wide with the camera's aspect ratio 1.
+    assert!(out.starts_with("16x16, 2 spp, "), "{out}");
+    assert!(out.contains("samples/s") && out.contains("rays/s"), "{out}");
+    let (image, _) = bounce::output::read_exr(&exr).unwrap();
+    assert_eq!((image.width, image.height), (16, 16));
+    let decoded = image::open(&png).unwrap();
+    assert_eq!((decoded.width(), decoded.height()), (16, 16));
+}

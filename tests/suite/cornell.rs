@@ -1,0 +1,64 @@
+//! The bundled Cornell box against a reference rendered by an independent renderer (Mitsuba 3,
+//! scripts/reference_cornell.py). Two independent bounce renders give the variance their
+//! noise predicts; the image must match the reference in relative MSE and mean luminance
+//! within that prediction.
+
+use bounce::output::{read_exr, Image};
+use bounce::render::{self, PreparedScene, RenderSettings};
+
+use crate::common;
+
+const SPP: u32 = 256;
+
+fn render(prepared: &PreparedScene, width: u32, height: u32, seed: u32) -> Image {
+    let settings = RenderSettings {
+        width: Some(width),
+        height: Some(height),
+        spp: SPP,
+        seed,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, prepared, &settings, &mut |_, _| {})
+        .unwrap()
+        .0
+}
+
+#[test]
+fn cornell_box_matches_the_mitsuba_reference() {
+    let (reference, _) = read_exr(&common::repo().join("tests/data/cornell-box-ref.exr"))
+        .expect("tests/data/cornell-box-ref.exr (made by scripts/reference_cornell.py)");
+    let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
+    let a = render(&prepared, reference.width, reference.height, 11);
+    let b = render(&prepared, reference.width, reference.height, 12);
+
+    // E[relMSE(a, ref)] = noise(a) + bias^2 + noise(ref), and E[relMSE(a, b)] = 2 noise(a).
+    let noise = common::rel_mse(&a, &b, &reference) / 2.0;
+    let error_a = common::rel_mse(&a, &reference, &reference);
+    let error_b = common::rel_mse(&b, &reference, &reference);
+    // The reference has 64x our spp and a lower-variance estimator, so its noise is a few
+    // percent of ours; the margin covers that and the scatter of a 12k-term mean.
+    let bound = 1.3 * noise;
+    assert!(
+        error_a <= bound && error_b <= bound,
+        "relMSE vs reference {error_a:.3e} / {error_b:.3e}, noise predicts {noise:.3e}"
+    );
+
+    // Mean luminance: pixels are independent, so Var(mean) = sum of per-pixel variances / N^2.
+    let n = a.pixels.len() as f64;
+    let var_sum: f64 = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(pa, pb)| (common::luminance(*pa) - common::luminance(*pb)).powi(2) / 2.0)
+        .sum();
+    let sigma = (var_sum / (n * n)).sqrt();
+    let mean_ref = common::mean_luminance(&reference);
+    for (image, name) in [(&a, "a"), (&b, "b")] {
+        let mean = common::mean_luminance(image);
+        assert!(
+            (mean - mean_ref).abs() <= 4.0 * sigma,
+            "render {name}: mean luminance {mean:.5} vs reference {mean_ref:.5} (sigma {sigma:.2e})"
+        );
+    }
+}

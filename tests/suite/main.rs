@@ -1,0 +1,13 @@
+//! The integration suite: one test binary, GPU tests on whichever Vulkan device is found
+//! (lavapipe in CI) with validation on; any validation message fails the test that caused it.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod bvh_gpu;
+mod cli_errors;
+mod cornell;
+mod determinism;
+mod furnace;
+mod layouts;
+mod shader_errors;
