@@ -97,8 +97,10 @@ fn radiance(pixel: vec2u, sample_index: u32, rays: ptr<function, u32>) -> vec3f 
         if below <= 0.0 {
             wi = normalize(wi - 2.0 * below * n_geo);
         }
-        if dot(wi, n_geo) <= 0.0 || s.pdf <= 0.0 {
-            break;
+        // A direction exactly in the plane (a measure-zero sample) would hit nothing useful;
+        // tilt it off the surface rather than end the path and lose its energy.
+        if dot(wi, n_geo) <= 0.0 {
+            wi = normalize(wi + 1e-4 * n_geo);
         }
         throughput *= s.weight;
         if bounce >= RR_START_BOUNCE {

@@ -236,3 +236,17 @@ fn a_good_render_prints_one_summary_line() {
     let decoded = image::open(&png).unwrap();
     assert_eq!((decoded.width(), decoded.height()), (16, 16));
 }
+
+#[test]
+fn no_vulkan_device() {
+    // A loader pointed at a driver manifest that does not exist finds no device.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .arg("devices")
+        .env("VK_DRIVER_FILES", "/nonexistent/bounce-test-icd.json")
+        .env("VK_ICD_FILENAMES", "/nonexistent/bounce-test-icd.json")
+        .output()
+        .unwrap();
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("no Vulkan device found") && err.contains("apt-get install"), "{err}");
+}

@@ -6,6 +6,7 @@ mod common;
 
 mod bvh_gpu;
 mod cli_errors;
+mod closed_forms;
 mod cornell;
 mod determinism;
 mod furnace;

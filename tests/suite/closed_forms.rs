@@ -1,0 +1,142 @@
+//! Scenes whose image is known exactly: an emissive quad seen from its front and its back
+//! (emission is one-sided by winding, also under a mirroring node transform), the automatic
+//! camera framing a scene that has none, and a 4K render whose film spans many bands.
+
+use bounce::render::{self, PreparedScene, RenderSettings};
+use serde_json::json;
+
+use crate::common;
+
+/// A unit quad in the z = 0 plane, counter-clockwise seen from +z, emitting (2, 3, 4), seen by
+/// a camera on the +z axis; `node` is merged into the quad's node (e.g. a scale).
+fn emissive_quad(test: &str, flip_winding: bool, node: serde_json::Value) -> PreparedScene {
+    let positions: [[f32; 3]; 4] = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
+    let indices: [u16; 6] = if flip_winding { [0, 2, 1, 0, 3, 2] } else { [0, 1, 2, 0, 2, 3] };
+    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|c| c.to_le_bytes()).collect();
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    let dir = common::temp_dir(test);
+    std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+    let mut quad_node = json!({"mesh": 0, "name": "quad"});
+    if let (Some(target), Some(extra)) = (quad_node.as_object_mut(), node.as_object()) {
+        target.extend(extra.clone());
+    }
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [quad_node, {"camera": 0, "translation": [0.0, 0.0, 3.0]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"name": "quad", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "materials": [{
+            "name": "light",
+            "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0]},
+            "emissiveFactor": [0.5, 0.75, 1.0],
+            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}
+        }],
+        "buffers": [{"uri": "quad.bin", "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 12}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("quad.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    PreparedScene::load(&path).unwrap()
+}
+
+/// The centre pixel of a 9x9 render with no bounces (only emission seen directly).
+fn centre(prepared: &PreparedScene) -> [f32; 4] {
+    let settings = RenderSettings {
+        width: Some(9),
+        height: Some(9),
+        spp: 4,
+        max_bounces: 0,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let (image, _) = render::render_prepared(&context, prepared, &settings, &mut |_, _| {}).unwrap();
+    image.get(4, 4)
+}
+
+#[test]
+fn emission_comes_from_the_front_face_only() {
+    let front = centre(&emissive_quad("quad-front", false, json!({})));
+    assert_eq!(&front[..3], &[2.0, 3.0, 4.0], "front face");
+    let back = centre(&emissive_quad("quad-back", true, json!({})));
+    assert_eq!(&back[..3], &[0.0, 0.0, 0.0], "back face");
+}
+
+#[test]
+fn a_mirroring_transform_keeps_the_front_face() {
+    // Scale -1 in x mirrors the quad onto itself, reversing the winding of the transformed
+    // vertices: the importer must swap it back so the same side still emits.
+    let front = centre(&emissive_quad("quad-mirror", false, json!({"scale": [-1.0, 1.0, 1.0]})));
+    assert_eq!(&front[..3], &[2.0, 3.0, 4.0]);
+    let back = centre(&emissive_quad("quad-mirror-back", true, json!({"scale": [-1.0, 1.0, 1.0]})));
+    assert_eq!(&back[..3], &[0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn a_scene_without_a_camera_is_framed() {
+    let text = std::fs::read_to_string(common::scene_path("furnace.gltf")).unwrap();
+    let mut gltf: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for node in gltf["nodes"].as_array_mut().unwrap() {
+        node.as_object_mut().unwrap().remove("camera");
+    }
+    gltf.as_object_mut().unwrap().remove("cameras");
+    gltf["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] = json!([0.5, 0.5, 0.5, 1.0]);
+    let dir = common::temp_dir("auto-camera");
+    let path = dir.join("furnace.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let prepared = PreparedScene::load(&path).unwrap();
+    assert!(prepared.scene.cameras.is_empty());
+    let settings = RenderSettings {
+        width: Some(32),
+        spp: 4,
+        background: [1.0; 3],
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let (image, _) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+    // 16:9 without a camera aspect ratio; the sphere in the middle, background at the corners.
+    assert_eq!((image.width, image.height), (32, 18));
+    assert_eq!(image.get(16, 9)[0], 0.5, "centre");
+    assert_eq!(image.get(0, 0)[0], 1.0, "corner");
+    // The sphere fits: the middle row's ends still see the background.
+    assert_eq!(image.get(0, 9)[0], 1.0);
+    assert_eq!(image.get(31, 9)[0], 1.0);
+}
+
+#[test]
+fn a_4k_film_is_complete_across_bands() {
+    // A white sphere in a white furnace is 1 everywhere, so any band the dispatch loop
+    // missed or misplaced shows up as a pixel that is not exactly 1.
+    let prepared = PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap();
+    let settings = RenderSettings {
+        width: Some(3840),
+        height: Some(2160),
+        spp: 1,
+        max_bounces: 1,
+        background: [1.0; 3],
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let bands = render::plan_bands(3840, 2160, context.info(), 8);
+    assert!(bands.len() > 1, "4K should need several bands, got {bands:?}");
+    let (image, stats) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+    assert_eq!(stats.dispatches as usize, bands.len());
+    let wrong: Vec<(usize, [f32; 4])> = image
+        .pixels
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, p)| p[..3] != [1.0, 1.0, 1.0])
+        .collect();
+    assert!(wrong.is_empty(), "pixels (index, value) that are not 1: {wrong:?}");
+}
