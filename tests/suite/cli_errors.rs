@@ -248,5 +248,8 @@ fn no_vulkan_device() {
         .unwrap();
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("no Vulkan device found") && err.contains("apt-get install"), "{err}");
+    assert!(
+        err.contains("no Vulkan device found") && err.contains("apt-get install"),
+        "{err}"
+    );
 }

@@ -10,9 +10,22 @@ use crate::common;
 /// A unit quad in the z = 0 plane, counter-clockwise seen from +z, emitting (2, 3, 4), seen by
 /// a camera on the +z axis; `node` is merged into the quad's node (e.g. a scale).
 fn emissive_quad(test: &str, flip_winding: bool, node: serde_json::Value) -> PreparedScene {
-    let positions: [[f32; 3]; 4] = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
-    let indices: [u16; 6] = if flip_winding { [0, 2, 1, 0, 3, 2] } else { [0, 1, 2, 0, 2, 3] };
-    let mut bin: Vec<u8> = positions.iter().flatten().flat_map(|c| c.to_le_bytes()).collect();
+    let positions: [[f32; 3]; 4] = [
+        [-1.0, -1.0, 0.0],
+        [1.0, -1.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ];
+    let indices: [u16; 6] = if flip_winding {
+        [0, 2, 1, 0, 3, 2]
+    } else {
+        [0, 1, 2, 0, 2, 3]
+    };
+    let mut bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
     bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
     let dir = common::temp_dir(test);
     std::fs::write(dir.join("quad.bin"), &bin).unwrap();
@@ -60,7 +73,8 @@ fn centre(prepared: &PreparedScene) -> [f32; 4] {
         ..RenderSettings::default()
     };
     let context = common::gpu();
-    let (image, _) = render::render_prepared(&context, prepared, &settings, &mut |_, _| {}).unwrap();
+    let (image, _) =
+        render::render_prepared(&context, prepared, &settings, &mut |_, _| {}).unwrap();
     image.get(4, 4)
 }
 
@@ -76,9 +90,17 @@ fn emission_comes_from_the_front_face_only() {
 fn a_mirroring_transform_keeps_the_front_face() {
     // Scale -1 in x mirrors the quad onto itself, reversing the winding of the transformed
     // vertices: the importer must swap it back so the same side still emits.
-    let front = centre(&emissive_quad("quad-mirror", false, json!({"scale": [-1.0, 1.0, 1.0]})));
+    let front = centre(&emissive_quad(
+        "quad-mirror",
+        false,
+        json!({"scale": [-1.0, 1.0, 1.0]}),
+    ));
     assert_eq!(&front[..3], &[2.0, 3.0, 4.0]);
-    let back = centre(&emissive_quad("quad-mirror-back", true, json!({"scale": [-1.0, 1.0, 1.0]})));
+    let back = centre(&emissive_quad(
+        "quad-mirror-back",
+        true,
+        json!({"scale": [-1.0, 1.0, 1.0]}),
+    ));
     assert_eq!(&back[..3], &[0.0, 0.0, 0.0]);
 }
 
@@ -103,7 +125,8 @@ fn a_scene_without_a_camera_is_framed() {
         ..RenderSettings::default()
     };
     let context = common::gpu();
-    let (image, _) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+    let (image, _) =
+        render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
     // 16:9 without a camera aspect ratio; the sphere in the middle, background at the corners.
     assert_eq!((image.width, image.height), (32, 18));
     assert_eq!(image.get(16, 9)[0], 0.5, "centre");
@@ -128,8 +151,12 @@ fn a_4k_film_is_complete_across_bands() {
     };
     let context = common::gpu();
     let bands = render::plan_bands(3840, 2160, context.info(), 8);
-    assert!(bands.len() > 1, "4K should need several bands, got {bands:?}");
-    let (image, stats) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+    assert!(
+        bands.len() > 1,
+        "4K should need several bands, got {bands:?}"
+    );
+    let (image, stats) =
+        render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
     assert_eq!(stats.dispatches as usize, bands.len());
     let wrong: Vec<(usize, [f32; 4])> = image
         .pixels
@@ -138,5 +165,8 @@ fn a_4k_film_is_complete_across_bands() {
         .enumerate()
         .filter(|(_, p)| p[..3] != [1.0, 1.0, 1.0])
         .collect();
-    assert!(wrong.is_empty(), "pixels (index, value) that are not 1: {wrong:?}");
+    assert!(
+        wrong.is_empty(),
+        "pixels (index, value) that are not 1: {wrong:?}"
+    );
 }

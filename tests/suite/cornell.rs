@@ -8,7 +8,7 @@ use bounce::render::{self, PreparedScene, RenderSettings};
 
 use crate::common;
 
-const SPP: u32 = 256;
+const SPP: u32 = 512;
 
 fn render(prepared: &PreparedScene, width: u32, height: u32, seed: u32) -> Image {
     let settings = RenderSettings {
@@ -36,9 +36,10 @@ fn cornell_box_matches_the_mitsuba_reference() {
     let noise = common::rel_mse(&a, &b, &reference) / 2.0;
     let error_a = common::rel_mse(&a, &reference, &reference);
     let error_b = common::rel_mse(&b, &reference, &reference);
-    // The reference has 64x our spp and a lower-variance estimator, so its noise is a few
+    // The reference has 256x our spp and a lower-variance estimator, so its noise is a few
     // percent of ours; the margin covers that and the scatter of a 12k-term mean.
     let bound = 1.3 * noise;
+    println!("relMSE vs reference {error_a:.3e} / {error_b:.3e}; noise predicts {noise:.3e}");
     assert!(
         error_a <= bound && error_b <= bound,
         "relMSE vs reference {error_a:.3e} / {error_b:.3e}, noise predicts {noise:.3e}"
@@ -54,6 +55,11 @@ fn cornell_box_matches_the_mitsuba_reference() {
         .sum();
     let sigma = (var_sum / (n * n)).sqrt();
     let mean_ref = common::mean_luminance(&reference);
+    println!(
+        "mean luminance {:.5} / {:.5}, reference {mean_ref:.5}, sigma {sigma:.2e}",
+        common::mean_luminance(&a),
+        common::mean_luminance(&b)
+    );
     for (image, name) in [(&a, "a"), (&b, "b")] {
         let mean = common::mean_luminance(image);
         assert!(

@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod assets;
 mod bvh_gpu;
 mod cli_errors;
 mod closed_forms;

@@ -1,0 +1,62 @@
+//! Every real-world sample model under the shared assets directory loads and renders (tiny, one
+//! sample) on the device without an error or a validation message. Materials beyond a base
+//! colour and emission are not rendered yet, so this checks robustness, not appearance.
+
+use std::path::PathBuf;
+
+use bounce::render::{self, PreparedScene, RenderSettings};
+
+use crate::common;
+
+fn assets_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("BOUNCE_GLTF_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| common::repo().join("../shared/gltf-assets"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!(
+            "skipped: {} not found (set BOUNCE_GLTF_ASSETS)",
+            dir.display()
+        );
+        None
+    }
+}
+
+#[test]
+fn every_sample_model_renders() {
+    let Some(dir) = assets_dir() else { return };
+    let mut models: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().is_dir())
+        .flat_map(|e| std::fs::read_dir(e.path()).into_iter().flatten().flatten())
+        .map(|e| e.path())
+        .filter(|p| matches!(p.extension().and_then(|x| x.to_str()), Some("gltf" | "glb")))
+        .collect();
+    models.sort();
+    assert!(models.len() >= 10, "found only {models:?}");
+    let settings = RenderSettings {
+        width: Some(16),
+        height: Some(16),
+        spp: 1,
+        background: [1.0; 3],
+        ..RenderSettings::default()
+    };
+    for model in &models {
+        let prepared =
+            PreparedScene::load(model).unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        for w in &prepared.scene.warnings {
+            println!("{}: warning: {w}", model.display());
+        }
+        let context = common::gpu();
+        let (image, _) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {})
+            .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        assert!(
+            image.pixels.iter().all(|p| p.iter().all(|c| c.is_finite())),
+            "{}: non-finite pixels",
+            model.display()
+        );
+        println!("rendered {}", model.display());
+    }
+}
