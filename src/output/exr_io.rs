@@ -2,7 +2,7 @@
 
 use std::collections::HashSet;
 use std::fs::File;
-use std::io::{BufReader, Seek, SeekFrom, Write};
+use std::io::{BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
 use exr::meta::attribute::{AttributeValue, ChannelList, Text};
@@ -18,7 +18,7 @@ use super::{Image, Metadata, OutputError};
 
 /// The largest image `read_exr` accepts: 2^28 pixels (16384 × 16384), 4 GiB as RGBA
 /// `f32`. A damaged or hostile header could otherwise ask for any allocation.
-const MAX_READ_PIXELS: u64 = 1 << 28;
+pub(super) const MAX_READ_PIXELS: u64 = 1 << 28;
 
 /// Writes `image` as a single-layer scan-line OpenEXR file with channels R, G, B, A
 /// in 32-bit float, and `metadata` as string attributes of its header.
@@ -42,14 +42,20 @@ pub fn write_exr(path: &Path, image: &Image, metadata: &Metadata) -> Result<(), 
     let layer = Layer::new(size, attributes, Encoding::SMALL_LOSSLESS, channels);
     let exr_image = exr::prelude::Image::from_layer(layer);
 
+    write_exr_atomically(path, |writer| exr_image.write().to_buffered(writer))
+}
+
+/// Runs the EXR `encode` step on a temporary file through [`atomic_write`], then
+/// sorts the header attributes so the bytes do not depend on hash order.
+pub(super) fn write_exr_atomically(
+    path: &Path,
+    encode: impl FnOnce(&mut BufWriter<File>) -> exr::error::UnitResult,
+) -> Result<(), OutputError> {
     atomic_write(path, |writer| {
-        exr_image
-            .write()
-            .to_buffered(&mut *writer)
-            .map_err(|source| OutputError::ExrEncode {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        encode(&mut *writer).map_err(|source| OutputError::ExrEncode {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let io_error = |source| OutputError::Write {
             path: path.to_path_buf(),
             source,
@@ -60,7 +66,10 @@ pub fn write_exr(path: &Path, image: &Image, metadata: &Metadata) -> Result<(), 
 }
 
 /// The layer attributes: defaults plus one text attribute per metadata entry.
-fn layer_attributes(path: &Path, metadata: &Metadata) -> Result<LayerAttributes, OutputError> {
+pub(super) fn layer_attributes(
+    path: &Path,
+    metadata: &Metadata,
+) -> Result<LayerAttributes, OutputError> {
     let mut attributes = LayerAttributes::default();
     let mut seen = HashSet::new();
     for (key, value) in metadata {
@@ -196,7 +205,7 @@ fn check_readable(path: &Path, meta: &MetaData) -> Result<(), OutputError> {
     Ok(())
 }
 
-fn too_large(path: &Path, width: usize, height: usize) -> OutputError {
+pub(super) fn too_large(path: &Path, width: usize, height: usize) -> OutputError {
     OutputError::ExrDecode {
         path: path.to_path_buf(),
         source: exr::error::Error::NotSupported(
@@ -210,7 +219,7 @@ fn too_large(path: &Path, width: usize, height: usize) -> OutputError {
 
 /// UTF-8 if it is valid UTF-8, otherwise each byte as its Latin-1 character
 /// (what OpenEXR files from older tools contain).
-fn decode_text(text: &Text) -> String {
+pub(super) fn decode_text(text: &Text) -> String {
     let bytes = text.as_slice();
     match std::str::from_utf8(bytes) {
         Ok(s) => s.to_owned(),

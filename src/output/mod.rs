@@ -1,4 +1,4 @@
-//! Image output: linear EXR and tone-mapped sRGB PNG writers, the tone mappers, and atomic file replacement.
+//! Image output: linear EXR (single or multilayer) and tone-mapped sRGB PNG writers, the tone mappers, and atomic file replacement.
 //!
 //! Pure CPU; knows images, not scenes. Every file is written through
 //! [`atomic_write`], so an interrupted or failed write never leaves a partial image
@@ -9,6 +9,7 @@ mod atomic;
 mod error;
 mod exr_header;
 mod exr_io;
+mod exr_layers;
 mod neutral;
 mod png_io;
 mod rgba_image;
@@ -20,6 +21,7 @@ use std::path::Path;
 pub use self::atomic::atomic_write;
 pub use self::error::OutputError;
 pub use self::exr_io::{read_exr, write_exr};
+pub use self::exr_layers::{read_exr_info, read_exr_layers, write_exr_layers, ExrInfo, Layer};
 pub use self::png_io::write_png;
 pub use self::rgba_image::Image;
 pub use self::srgb::linear_to_srgb;
