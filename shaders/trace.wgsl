@@ -1,13 +1,19 @@
 //! The path tracing kernel: one invocation per pixel adds `sample_count` samples to the
-//! pixel's running sum in the film. Paths are iterative (no recursion): emission is added at
+//! pixel's running sums in the film. Paths are iterative (no recursion): emission is added at
 //! every front-face hit, the background on escape, Lambertian scattering is cosine sampled,
 //! and Russian roulette starts at the third bounce (Kajiya 1986; pbrt-v4 ch. 13).
+//! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
+//! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth).
 #include "lib/scene.wgsl"
 #include "lib/rng.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/camera.wgsl"
 #include "lib/bsdf.wgsl"
 #include "lib/offset.wgsl"
+
+// FrameParams.flags bits.
+const FLAG_AOVS: u32 = 1u;
+const FLAG_ADAPTIVE: u32 = 2u;
 
 struct FrameParams {
     camera_origin: vec4f,
@@ -20,9 +26,13 @@ struct FrameParams {
     height: u32,
     max_bounces: u32,
     seed: u32,
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
-// What changes between dispatches. The film binding starts at row `row_start`.
+// What changes between dispatches. The per-pixel film bindings start at row `row_start`.
 struct Dispatch {
     sample_start: u32,
     sample_count: u32,
@@ -33,8 +43,16 @@ struct Dispatch {
 @group(0) @binding(4) var<storage, read> frame: FrameParams;
 // Per pixel of this band: rgb = sum of sample radiance, a = number of samples.
 @group(0) @binding(5) var<storage, read_write> film: array<vec4f>;
+// Per pixel of this band: rgb = sum of squared sample radiance (w unused).
+@group(0) @binding(6) var<storage, read_write> moments: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: rgb = sum of first-hit albedo, a = sum of depth.
+@group(0) @binding(7) var<storage, read_write> aov_albedo_depth: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: xyz = sum of first-hit shading normals.
+@group(0) @binding(8) var<storage, read_write> aov_normal: array<vec4f>;
+// Per pixel of the whole image, with FLAG_ADAPTIVE: 0 = converged, skip.
+@group(0) @binding(9) var<storage, read> active_mask: array<u32>;
 // Rays traced, as a 64-bit count: [0] low word, [1] high word (for rays/s in the summary).
-@group(0) @binding(6) var<storage, read_write> ray_count: array<atomic<u32>, 2>;
+@group(0) @binding(10) var<storage, read_write> ray_count: array<atomic<u32>, 2>;
 var<immediate> dispatch: Dispatch;
 
 // Russian roulette starts once this many scattering events have happened.
@@ -49,16 +67,28 @@ fn is_finite3(v: vec3f) -> bool {
     return all(abs(v) <= vec3f(3.0e38));
 }
 
-fn radiance(pixel: vec2u, sample_index: u32, rays: ptr<function, u32>) -> vec3f {
+struct PathSample {
+    radiance: vec3f,
+    // First hit: base colour, world-space shading normal facing the camera, distance from
+    // the camera. All zero when the camera ray escapes.
+    albedo: vec3f,
+    normal: vec3f,
+    depth: f32,
+    rays: u32,
+}
+
+fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
+    var out = PathSample(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0, 0u);
     let size = vec2u(frame.width, frame.height);
     var rng = rng_for_sample(pixel.y * frame.width + pixel.x, sample_index, frame.seed);
     let camera = Camera(frame.camera_origin, frame.camera_right, frame.camera_up, frame.camera_forward);
     var ray = camera_ray(camera, pixel, size, rng_next_2d(&rng));
+    let camera_position = frame.camera_origin.xyz;
     var throughput = vec3f(1.0);
     var sum = vec3f(0.0);
     for (var bounce = 0u; ; bounce++) {
         let hit = trace_closest(ray);
-        *rays += 1u;
+        out.rays += 1u;
         if hit.prim == BVH_MISS {
             sum += throughput * frame.background.xyz;
             break;
@@ -72,9 +102,6 @@ fn radiance(pixel: vec2u, sample_index: u32, rays: ptr<function, u32>) -> vec3f 
         if front {
             sum += throughput * material.emission.xyz;
         }
-        if bounce >= frame.max_bounces {
-            break;
-        }
         // Every surface reflects on both sides: work on the side the ray came from.
         let n_geo = select(-ng, ng, front);
         let w = 1.0 - hit.u - hit.v;
@@ -84,6 +111,15 @@ fn radiance(pixel: vec2u, sample_index: u32, rays: ptr<function, u32>) -> vec3f 
         }
         if dot(n_shade, n_geo) < 0.0 {
             n_shade = -n_shade;
+        }
+        let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+        if bounce == 0u {
+            out.albedo = material.base_color.xyz;
+            out.normal = n_shade;
+            out.depth = distance(p, camera_position);
+        }
+        if bounce >= frame.max_bounces {
+            break;
         }
         let to_world = frame_from_normal(n_shade);
         let wo = -ray.dir * to_world;
@@ -110,11 +146,11 @@ fn radiance(pixel: vec2u, sample_index: u32, rays: ptr<function, u32>) -> vec3f 
             }
             throughput /= survive;
         }
-        let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
         ray = Ray(offset_ray_origin(p, n_geo), wi, 3.0e38);
     }
     // A NaN or infinite sample would poison the pixel for good; drop it.
-    return select(vec3f(0.0), sum, is_finite3(sum));
+    out.radiance = select(vec3f(0.0), sum, is_finite3(sum));
+    return out;
 }
 
 @compute @workgroup_size(8, 8, 1)
@@ -123,15 +159,37 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     if id.x >= frame.width || id.y >= dispatch.row_count || row >= frame.height {
         return;
     }
+    let pixel_index = row * frame.width + id.x;
+    if (frame.flags & FLAG_ADAPTIVE) != 0u && active_mask[pixel_index] == 0u {
+        return;
+    }
+    let with_aovs = (frame.flags & FLAG_AOVS) != 0u;
     let index = id.y * frame.width + id.x;
+    // Add sample by sample onto the stored sums, so that any batching gives the same bits.
     let before = film[index];
-    // Add sample by sample onto the stored sum, so that any batching gives the same bits.
     var acc = before.xyz;
+    var acc_sq = moments[index].xyz;
+    var albedo_depth = vec4f(0.0);
+    var normal = vec3f(0.0);
+    if with_aovs {
+        albedo_depth = aov_albedo_depth[index];
+        normal = aov_normal[index].xyz;
+    }
     var rays = 0u;
     for (var s = 0u; s < dispatch.sample_count; s++) {
-        acc += radiance(vec2u(id.x, row), dispatch.sample_start + s, &rays);
+        let sample = trace_path(vec2u(id.x, row), dispatch.sample_start + s);
+        acc += sample.radiance;
+        acc_sq += sample.radiance * sample.radiance;
+        albedo_depth += vec4f(sample.albedo, sample.depth);
+        normal += sample.normal;
+        rays += sample.rays;
     }
     film[index] = vec4f(acc, before.w + f32(dispatch.sample_count));
+    moments[index] = vec4f(acc_sq, 0.0);
+    if with_aovs {
+        aov_albedo_depth[index] = albedo_depth;
+        aov_normal[index] = vec4f(normal, 0.0);
+    }
     // 64-bit add: carry into the high word when the low word wraps.
     let old = atomicAdd(&ray_count[0], rays);
     if old > 0xffffffffu - rays {

@@ -62,7 +62,17 @@ pub struct FrameParams {
     pub height: u32,
     pub max_bounces: u32,
     pub seed: u32,
+    /// FLAG_AOVS | FLAG_ADAPTIVE.
+    pub flags: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
+
+/// `FrameParams::flags`: accumulate the first-hit AOVs.
+pub const FLAG_AOVS: u32 = 1;
+/// `FrameParams::flags`: skip pixels whose `active` entry is 0.
+pub const FLAG_ADAPTIVE: u32 = 2;
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
 #[repr(C)]

@@ -284,6 +284,35 @@ impl Context {
         Ok(buffer)
     }
 
+    /// Copies `src` into `dst` on the device (the smaller size), ordered after earlier work.
+    pub fn copy(&self, src: &Buffer, dst: &Buffer) -> Result<(), GpuError> {
+        let size = src.size.min(dst.size);
+        self.submit(
+            &format!("copying {} to {}", src.name, dst.name),
+            |device, cb| {
+                let before = [vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)];
+                let region = [vk::BufferCopy::default().size(size)];
+                // SAFETY: both buffers are alive until the submission completes.
+                unsafe {
+                    device.cmd_pipeline_barrier(
+                        cb,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::DependencyFlags::empty(),
+                        &before,
+                        &[],
+                        &[],
+                    );
+                    device.cmd_copy_buffer(cb, src.raw, dst.raw, &region);
+                    transfer_to_compute_barrier(device, cb);
+                }
+            },
+        )?;
+        Ok(())
+    }
+
     /// Copies a device buffer back to the host.
     pub fn download(&self, buffer: &Buffer) -> Result<Vec<u8>, GpuError> {
         let staging = Buffer::new(

@@ -63,15 +63,5 @@ pub fn plan_bands(width: u32, height: u32, device: &DeviceInfo, rows_per_group: 
         .collect()
 }
 
-/// Averages the film sums into linear RGBA (alpha 1).
-pub fn resolve(film: &[[f32; 4]]) -> Vec<[f32; 4]> {
-    film.iter()
-        .map(|p| {
-            let n = p[3].max(1.0);
-            [p[0] / n, p[1] / n, p[2] / n, 1.0]
-        })
-        .collect()
-}
-
 const _: () = assert!(std::mem::size_of::<[f32; 4]>() as u64 == PIXEL_BYTES);
 const _: () = assert!(std::mem::size_of::<gpu_types::Dispatch>() == 16);

@@ -2,18 +2,28 @@
 //! harness. `prepare` does the CPU work (load, BVH, arrays), `render_prepared` the GPU work.
 
 mod camera;
+pub mod checkpoint;
 mod film;
 mod gpu_scene;
+pub mod merge;
 mod query;
 mod renderer;
+mod session;
 mod settings;
+mod state;
 
 pub use camera::PinholeCamera;
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
 pub use query::trace_rays;
-pub use renderer::{render, RenderStats};
-pub use settings::{resolve_size, RenderSettings, DEFAULT_ASPECT};
+pub use renderer::{
+    render, render_state, Observer, Progress, ProgressFn, Quiet, RenderStats, StopReason,
+};
+pub use settings::{
+    identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
+    RenderSettings, DEFAULT_ASPECT,
+};
+pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -33,6 +43,10 @@ pub enum RenderError {
     Output(#[from] OutputError),
     #[error("{0}")]
     Settings(String),
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::CheckpointError),
+    #[error(transparent)]
+    Merge(#[from] merge::MergeError),
 }
 
 /// A scene ready to upload: loaded, its BVH built, its arrays laid out for the kernels.
@@ -88,9 +102,9 @@ pub fn render_prepared(
     context: &Context,
     prepared: &PreparedScene,
     settings: &RenderSettings,
-    progress: &mut dyn FnMut(u32, u32),
+    observer: &mut dyn Observer,
 ) -> Result<(Image, RenderStats), RenderError> {
     let (camera, size) = prepared.camera(settings)?;
     let gpu_scene = GpuScene::upload(context, &prepared.arrays)?;
-    render(context, &gpu_scene, &camera, settings, size, progress)
+    render(context, &gpu_scene, &camera, settings, size, observer)
 }

@@ -1,19 +1,19 @@
-//! The progressive accumulation loop: dispatch the trace kernel over every band, k samples per
-//! pixel at a time, until the target spp; read the film back once at the end. The batch size
-//! adapts to the measured dispatch time, which never changes the image: each pixel adds its
-//! samples one by one onto its stored sum, in sample order.
+//! The progressive accumulation loop: sample passes over every film band until the sample,
+//! time or noise budget is met (whichever first) or the caller asks to stop, with snapshots
+//! of the state along the way. The batch size adapts to the measured dispatch time, which
+//! never changes the image: each pixel adds its samples one by one onto its stored sums, in
+//! sample order, and noise checks happen at fixed sample counts.
 
 use std::time::{Duration, Instant};
 
-use crate::gpu::{BufferBinding, Context, Pipeline};
-use crate::gpu_types::{Dispatch, FrameParams};
-use crate::kernels;
+use crate::gpu::Context;
 use crate::output::Image;
 
 use super::camera::PinholeCamera;
-use super::film::{plan_bands, resolve, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
+use super::session::Session;
 use super::settings::RenderSettings;
+use super::state::{next_milestone, FilmState};
 use super::RenderError;
 
 /// A dispatch should take about this long: short for a GPU watchdog, long enough that
@@ -25,19 +25,25 @@ const TARGET_DISPATCH: Duration = Duration::from_millis(40);
 pub struct RenderStats {
     pub width: u32,
     pub height: u32,
+    /// Samples per pixel in the image (passes; inactive pixels may have fewer).
     pub spp: u32,
-    /// Pipeline creation to readback.
+    /// Pipeline creation to the final readback (this run only, when resumed).
     pub wall: Duration,
     /// Pipeline creation (shader compile) to the end of the first dispatch.
     pub first_sample: Duration,
+    /// Camera and bounce rays traced in this run.
     pub rays: u64,
+    /// Pixel samples taken in this run.
+    pub samples: u64,
     pub dispatches: u32,
+    /// The noise estimate at the end (see `FilmState::noise`), when it was computed.
+    pub noise: Option<f64>,
+    pub stop: StopReason,
 }
 
 impl RenderStats {
     pub fn samples_per_second(&self) -> f64 {
-        let samples = f64::from(self.width) * f64::from(self.height) * f64::from(self.spp);
-        samples / self.wall.as_secs_f64().max(1e-9)
+        self.samples as f64 / self.wall.as_secs_f64().max(1e-9)
     }
 
     pub fn rays_per_second(&self) -> f64 {
@@ -45,104 +51,199 @@ impl RenderStats {
     }
 }
 
-/// Renders `settings.spp` samples per pixel of a `width`×`height` image.
+/// Why the loop ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    Samples,
+    Time,
+    Noise,
+    Interrupted,
+}
+
+/// Where the render stands, for progress displays.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub done: u32,
+    pub target: u32,
+    pub elapsed: Duration,
+    pub samples_per_second: f64,
+    pub noise: Option<f64>,
+    pub active_pixels: Option<usize>,
+}
+
+/// What the loop reports to and asks of its driver. The defaults do nothing.
+pub trait Observer {
+    fn progress(&mut self, _progress: &Progress) {}
+    /// Snapshot interval; `None` takes none.
+    fn snapshot_every(&self) -> Option<Duration> {
+        None
+    }
+    /// Called with the state read back every `snapshot_every`.
+    fn snapshot(&mut self, _state: &FilmState) -> Result<(), RenderError> {
+        Ok(())
+    }
+    /// Polled after every pass; true ends the render after that pass.
+    fn should_stop(&self) -> bool {
+        false
+    }
+}
+
+/// An observer that does nothing.
+pub struct Quiet;
+
+impl Observer for Quiet {}
+
+/// An observer that only forwards progress.
+pub struct ProgressFn<F: FnMut(&Progress)>(pub F);
+
+impl<F: FnMut(&Progress)> Observer for ProgressFn<F> {
+    fn progress(&mut self, progress: &Progress) {
+        (self.0)(progress)
+    }
+}
+
+/// Continues `state` (fresh or from a checkpoint) on the device until a budget in `settings`
+/// is met; returns the final state, read back.
+pub fn render_state(
+    context: &Context,
+    scene: &GpuScene,
+    camera: &PinholeCamera,
+    settings: &RenderSettings,
+    mut state: FilmState,
+    observer: &mut dyn Observer,
+) -> Result<(FilmState, RenderStats), RenderError> {
+    if settings.spp == 0 {
+        return Err(RenderError::Settings("--spp must be at least 1".into()));
+    }
+    let start = Instant::now();
+    let session = Session::new(
+        context,
+        scene,
+        camera,
+        settings.seed,
+        settings.max_bounces,
+        settings.background,
+        &state,
+    )?;
+    let pixels = u64::from(state.width) * u64::from(state.height);
+    let mut batch = settings.batch.unwrap_or(1).max(1);
+    let mut first_sample = None;
+    let mut dispatches = 0u32;
+    let mut samples = 0u64;
+    let mut noise = None;
+    let mut active_pixels = state
+        .active
+        .as_ref()
+        .map(|a| a.iter().filter(|x| **x != 0).count());
+    let mut last_snapshot = Instant::now();
+    let stop = loop {
+        if state.samples_done >= settings.spp {
+            break StopReason::Samples;
+        }
+        if active_pixels == Some(0) {
+            break StopReason::Noise;
+        }
+        let mut count = batch.min(settings.spp - state.samples_done);
+        let milestone = next_milestone(state.samples_done);
+        if settings.noise.is_some() {
+            // Noise checks happen at fixed counts, so no batch runs past one.
+            count = count.min(milestone - state.samples_done);
+        }
+        let slowest = session.pass(settings.sample_start + state.samples_done, count)?;
+        first_sample.get_or_insert_with(|| start.elapsed());
+        dispatches += session.band_count() as u32;
+        samples += active_pixels.map_or(pixels, |a| a as u64) * u64::from(count);
+        state.samples_done += count;
+
+        let mut reached_noise = false;
+        if let Some(target) = settings.noise {
+            if state.samples_done == milestone {
+                session.download(&mut state)?;
+                noise = state.noise();
+                reached_noise = noise.is_some_and(|n| n <= f64::from(target));
+                if let Some(mask) = &state.active {
+                    let before = mask.clone();
+                    active_pixels = Some(state.update_active(f64::from(target)));
+                    if state.active.as_ref() != Some(&before) {
+                        session.upload_mask(state.active.as_deref().unwrap_or(&[]))?;
+                    }
+                }
+            }
+        }
+        observer.progress(&Progress {
+            done: state.samples_done,
+            target: settings.spp,
+            elapsed: start.elapsed(),
+            samples_per_second: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            noise,
+            active_pixels,
+        });
+        if reached_noise {
+            break StopReason::Noise;
+        }
+        if settings.time.is_some_and(|t| start.elapsed() >= t) {
+            break StopReason::Time;
+        }
+        if observer.should_stop() {
+            break StopReason::Interrupted;
+        }
+        if observer
+            .snapshot_every()
+            .is_some_and(|every| last_snapshot.elapsed() >= every)
+            && state.samples_done < settings.spp
+        {
+            session.download(&mut state)?;
+            observer.snapshot(&state)?;
+            last_snapshot = Instant::now();
+        }
+        if settings.batch.is_none() {
+            // Aim the next batch at the target time, growing at most twofold per step so
+            // one fast measurement cannot overshoot a real GPU's watchdog; near a time
+            // budget, keep the batch within what is left.
+            let per_sample = slowest.as_secs_f64() / f64::from(count);
+            let mut fit = TARGET_DISPATCH.as_secs_f64() / per_sample.max(1e-9);
+            if let Some(t) = settings.time {
+                let left = t.saturating_sub(start.elapsed()).as_secs_f64();
+                let passes_left = left / (per_sample * session.band_count() as f64).max(1e-9);
+                fit = fit.min(passes_left.max(1.0));
+            }
+            batch = (fit.floor() as u32).clamp(1, count.saturating_mul(2));
+        }
+    };
+    session.download(&mut state)?;
+    if settings.noise.is_some() || noise.is_some() {
+        noise = state.noise();
+    }
+    let stats = RenderStats {
+        width: state.width,
+        height: state.height,
+        spp: state.samples_done,
+        wall: start.elapsed(),
+        first_sample: first_sample.unwrap_or_default(),
+        rays: session.rays()?,
+        samples,
+        dispatches,
+        noise,
+        stop,
+    };
+    Ok((state, stats))
+}
+
+/// Renders `settings.spp` samples per pixel of a `width`×`height` image from scratch.
 pub fn render(
     context: &Context,
     scene: &GpuScene,
     camera: &PinholeCamera,
     settings: &RenderSettings,
     (width, height): (u32, u32),
-    progress: &mut dyn FnMut(u32, u32),
+    observer: &mut dyn Observer,
 ) -> Result<(Image, RenderStats), RenderError> {
-    let start = Instant::now();
-    let kernel = &kernels::TRACE;
-    let pipeline = Pipeline::new(context, kernel)?;
-    let [b0, b1, b2] = settings.background;
-    if settings.spp == 0 {
-        return Err(RenderError::Settings("--spp must be at least 1".into()));
-    }
-    let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
-    let frame = FrameParams {
-        camera_origin: origin,
-        camera_right: right,
-        camera_up: up,
-        camera_forward: forward,
-        background: [b0, b1, b2, 0.0],
+    let state = FilmState::new(
         width,
         height,
-        max_bounces: settings.max_bounces,
-        seed: settings.seed,
-    };
-    let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
-    let film_size = u64::from(width) * u64::from(height) * PIXEL_BYTES;
-    let film = context.zeroed("film", film_size)?;
-    let counter = context.zeroed("ray count", 8)?;
-    let [group_w, group_h, _] = kernel.workgroup_size;
-    let bands = plan_bands(width, height, context.info(), group_h);
-    let groups: Vec<_> = bands
-        .iter()
-        .map(|band| {
-            let mut bindings = scene.bindings().to_vec();
-            bindings.push(BufferBinding::whole("frame", &frame_buffer));
-            bindings.push(BufferBinding {
-                name: "film",
-                buffer: &film,
-                offset: band.byte_offset(width),
-                range: band.byte_len(width),
-            });
-            bindings.push(BufferBinding::whole("ray_count", &counter));
-            pipeline.bind(&bindings)
-        })
-        .collect::<Result<_, _>>()?;
-
-    let mut done = 0u32;
-    let mut batch = settings.batch.unwrap_or(1).max(1);
-    let mut first_sample = None;
-    let mut dispatches = 0u32;
-    while done < settings.spp {
-        let count = batch.min(settings.spp - done);
-        let mut slowest = Duration::ZERO;
-        for (band, group) in bands.iter().zip(&groups) {
-            let dispatch = Dispatch {
-                sample_start: done,
-                sample_count: count,
-                row_start: band.row_start,
-                row_count: band.row_count,
-            };
-            let grid = [width.div_ceil(group_w), band.row_count.div_ceil(group_h), 1];
-            let took = pipeline.dispatch(context, group, bytemuck::bytes_of(&dispatch), grid)?;
-            slowest = slowest.max(took);
-            dispatches += 1;
-        }
-        first_sample.get_or_insert_with(|| start.elapsed());
-        done += count;
-        progress(done, settings.spp);
-        if settings.batch.is_none() {
-            // Aim the next batch at the target time, growing at most twofold per step so
-            // one fast measurement cannot overshoot a real GPU's watchdog.
-            let per_sample = slowest.as_secs_f64() / f64::from(count);
-            let fit = (TARGET_DISPATCH.as_secs_f64() / per_sample.max(1e-9)).floor() as u32;
-            batch = fit.clamp(1, count.saturating_mul(2));
-        }
-    }
-
-    let film_bytes = context.download(&film)?;
-    let film_pixels: Vec<[f32; 4]> =
-        bytemuck::pod_collect_to_vec(&film_bytes[..film_size as usize]);
-    let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&context.download(&counter)?[..8]);
-    let image = Image {
-        width,
-        height,
-        pixels: resolve(&film_pixels),
-    };
-    let stats = RenderStats {
-        width,
-        height,
-        spp: settings.spp,
-        wall: start.elapsed(),
-        first_sample: first_sample.unwrap_or_default(),
-        rays: u64::from(counts[0]) | (u64::from(counts[1]) << 32),
-        dispatches,
-    };
-    Ok((image, stats))
+        !settings.aovs.is_empty(),
+        settings.noise.is_some(),
+    );
+    let (state, stats) = render_state(context, scene, camera, settings, state, observer)?;
+    Ok((state.image(), stats))
 }

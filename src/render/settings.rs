@@ -1,12 +1,26 @@
 //! What a render is asked to do, independent of how it is driven (CLI, tests, bench).
 
+use std::time::Duration;
+
+use super::state::Aov;
+
 /// Settings of one render. `width`/`height` of `None` follow the camera's aspect ratio
 /// (1280 wide when both are absent).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
     pub width: Option<u32>,
     pub height: Option<u32>,
+    /// Samples per pixel: this render takes samples [sample_start, sample_start + spp).
     pub spp: u32,
+    /// First sample index, so parts of one render can run on different machines.
+    pub sample_start: u32,
+    /// Stop after the pass that crosses this much wall time.
+    pub time: Option<Duration>,
+    /// Stop once the estimated relative error (`FilmState::noise`) is at most this; also
+    /// retires pixels whose own error is below it (adaptive sampling).
+    pub noise: Option<f32>,
+    /// First-hit AOVs to accumulate.
+    pub aovs: Vec<Aov>,
     pub max_bounces: u32,
     pub seed: u32,
     /// Constant environment radiance, seen by camera rays and escaping paths.
@@ -24,6 +38,10 @@ impl Default for RenderSettings {
             width: None,
             height: None,
             spp: 64,
+            sample_start: 0,
+            time: None,
+            noise: None,
+            aovs: Vec::new(),
             max_bounces: 16,
             seed: 0,
             background: [0.0; 3],
@@ -68,4 +86,152 @@ pub fn resolve_size(
         )));
     }
     Ok((w, h))
+}
+
+impl RenderSettings {
+    /// Every setting that decides what the samples are, as `key=value` pairs. Two renders can
+    /// be resumed into or merged with each other only when these agree (the sample range and
+    /// budgets may differ). `size` and `camera` are the resolved ones.
+    pub fn identity(
+        &self,
+        size: (u32, u32),
+        camera: &super::PinholeCamera,
+    ) -> Vec<(String, String)> {
+        let v = |x: glam::Vec3| format!("{},{},{}", x.x, x.y, x.z);
+        let [r, g, b] = self.background;
+        let aovs: Vec<String> = self.aovs.iter().map(|a| a.to_string()).collect();
+        vec![
+            ("size".into(), format!("{}x{}", size.0, size.1)),
+            ("seed".into(), self.seed.to_string()),
+            ("max_bounces".into(), self.max_bounces.to_string()),
+            ("background".into(), format!("{r},{g},{b}")),
+            (
+                "camera".into(),
+                format!(
+                    "{};{};{};yfov={};znear={}",
+                    v(camera.position),
+                    v(camera.forward),
+                    v(camera.up),
+                    camera.yfov,
+                    camera.znear
+                ),
+            ),
+            ("aovs".into(), aovs.join(",")),
+        ]
+    }
+}
+
+/// One line "key=value;key=value" of `identity` pairs, for file headers.
+pub fn join_identity(pairs: &[(String, String)]) -> String {
+    pairs
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Which identity keys differ between two `join_identity` strings, with both values.
+pub fn identity_differences(a: &str, b: &str) -> Vec<String> {
+    let parse = |s: &str| -> Vec<(String, String)> {
+        s.split(' ')
+            .filter_map(|kv| kv.split_once('='))
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    };
+    let (a, b) = (parse(a), parse(b));
+    let mut out = Vec::new();
+    for (k, va) in &a {
+        match b.iter().find(|(kb, _)| kb == k) {
+            Some((_, vb)) if vb == va => {}
+            Some((_, vb)) => out.push(format!("{k}: {va} vs {vb}")),
+            None => out.push(format!("{k}: {va} vs (absent)")),
+        }
+    }
+    for (k, vb) in &b {
+        if !a.iter().any(|(ka, _)| ka == k) {
+            out.push(format!("{k}: (absent) vs {vb}"));
+        }
+    }
+    out
+}
+
+/// Parses a duration: "90s", "10m", "1h", "250ms", "1.5h" or plain seconds.
+pub fn parse_duration(s: &str) -> Result<Duration, String> {
+    let s = s.trim();
+    let split = s.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(s.len());
+    let (number, unit) = s.split_at(split);
+    let value: f64 = number
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a duration (e.g. 90s, 10m, 1h)"))?;
+    let scale = match unit.trim() {
+        "" | "s" => 1.0,
+        "ms" => 1e-3,
+        "m" | "min" => 60.0,
+        "h" => 3600.0,
+        other => {
+            return Err(format!(
+                "unknown time unit {other:?} in {s:?} (use ms, s, m or h)"
+            ))
+        }
+    };
+    let seconds = value * scale;
+    if !seconds.is_finite() || seconds <= 0.0 || seconds > 1e9 {
+        return Err(format!("{s:?} is not a positive duration"));
+    }
+    Ok(Duration::from_secs_f64(seconds))
+}
+
+/// Parses "START..END" (END > START) into (start, count).
+pub fn parse_sample_range(s: &str) -> Result<(u32, u32), String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("{s:?} is not a sample range START..END"))?;
+    let start: u32 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad range start in {s:?}"))?;
+    let end: u32 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad range end in {s:?}"))?;
+    if end <= start {
+        return Err(format!(
+            "the sample range {s:?} is empty: END must exceed START"
+        ));
+    }
+    Ok((start, end - start))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations() {
+        assert_eq!(parse_duration("90s"), Ok(Duration::from_secs(90)));
+        assert_eq!(parse_duration("10m"), Ok(Duration::from_secs(600)));
+        assert_eq!(parse_duration("1.5h"), Ok(Duration::from_secs(5400)));
+        assert_eq!(parse_duration("250ms"), Ok(Duration::from_millis(250)));
+        assert_eq!(parse_duration("5"), Ok(Duration::from_secs(5)));
+        assert!(parse_duration("0s").is_err());
+        assert!(parse_duration("5 parsecs").is_err());
+        assert!(parse_duration("-3s").is_err());
+    }
+
+    #[test]
+    fn sample_ranges() {
+        assert_eq!(parse_sample_range("0..32"), Ok((0, 32)));
+        assert_eq!(parse_sample_range("32..64"), Ok((32, 32)));
+        assert!(parse_sample_range("5..5").is_err());
+        assert!(parse_sample_range("7").is_err());
+    }
+
+    #[test]
+    fn identity_differences_name_the_keys() {
+        let a = "size=8x8 seed=1 aovs=";
+        let b = "size=8x8 seed=2 aovs=";
+        assert_eq!(identity_differences(a, b), vec!["seed: 1 vs 2".to_string()]);
+        assert!(identity_differences(a, a).is_empty());
+    }
 }

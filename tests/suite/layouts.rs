@@ -62,7 +62,11 @@ fn trace_structs_match_wgsl() {
             width,
             height,
             max_bounces,
-            seed
+            seed,
+            flags,
+            _pad0,
+            _pad1,
+            _pad2
         ]
     );
     mirror!(

@@ -1,0 +1,215 @@
+//! The device side of one render: the trace pipeline, the film buffers (radiance, moments,
+//! AOVs, adaptive mask) and one bind group per film band. It runs sample passes and moves the
+//! accumulation state between host and device.
+
+use std::time::Duration;
+
+use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
+use crate::gpu_types::{Dispatch, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS};
+use crate::kernels;
+
+use super::camera::PinholeCamera;
+use super::film::{plan_bands, Band, PIXEL_BYTES};
+use super::gpu_scene::GpuScene;
+use super::state::{AovSums, FilmState};
+use super::RenderError;
+
+pub struct Session<'a> {
+    context: &'a Context,
+    pipeline: Pipeline,
+    width: u32,
+    bands: Vec<Band>,
+    groups: Vec<BindGroup>,
+    film: Buffer,
+    moments: Buffer,
+    aovs: Option<(Buffer, Buffer)>,
+    active: Option<Buffer>,
+    counter: Buffer,
+    // Bound but never used (binding must be valid) when AOVs or the mask are off.
+    _placeholder: Buffer,
+    _frame: Buffer,
+}
+
+/// `buffer`'s rows of `band`, bound to `name`.
+fn banded<'b>(
+    name: &'static str,
+    buffer: &'b Buffer,
+    band: &Band,
+    width: u32,
+) -> BufferBinding<'b> {
+    BufferBinding {
+        name,
+        buffer,
+        offset: band.byte_offset(width),
+        range: band.byte_len(width),
+    }
+}
+
+impl<'a> Session<'a> {
+    /// Sets up the device for `state`'s image, starting from its sums.
+    pub fn new(
+        context: &'a Context,
+        scene: &GpuScene,
+        camera: &PinholeCamera,
+        seed: u32,
+        max_bounces: u32,
+        background: [f32; 3],
+        state: &FilmState,
+    ) -> Result<Session<'a>, RenderError> {
+        let (width, height) = (state.width, state.height);
+        let kernel = &kernels::TRACE;
+        let pipeline = Pipeline::new(context, kernel)?;
+        let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
+        let [b0, b1, b2] = background;
+        let mut flags = 0;
+        if state.aovs.is_some() {
+            flags |= FLAG_AOVS;
+        }
+        if state.active.is_some() {
+            flags |= FLAG_ADAPTIVE;
+        }
+        let frame = FrameParams {
+            camera_origin: origin,
+            camera_right: right,
+            camera_up: up,
+            camera_forward: forward,
+            background: [b0, b1, b2, 0.0],
+            width,
+            height,
+            max_bounces,
+            seed,
+            flags,
+            ..Default::default()
+        };
+        let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
+        let upload =
+            |name: &str, data: &[[f32; 4]]| context.upload(name, bytemuck::cast_slice(data));
+        let film = upload("film", &state.film)?;
+        let moments = upload("film moments", &state.moments)?;
+        let aovs = match &state.aovs {
+            Some(sums) => Some((
+                upload("albedo and depth AOVs", &sums.albedo_depth)?,
+                upload("normal AOV", &sums.normal)?,
+            )),
+            None => None,
+        };
+        let active = match &state.active {
+            Some(mask) => Some(context.upload("adaptive mask", bytemuck::cast_slice(mask))?),
+            None => None,
+        };
+        let counter = context.zeroed("ray count", 8)?;
+        let placeholder = context.zeroed("unused binding", 16)?;
+        let [_, group_h, _] = kernel.workgroup_size;
+        let bands = plan_bands(width, height, context.info(), group_h);
+        let groups = bands
+            .iter()
+            .map(|band| {
+                let banded = |name, buffer| banded(name, buffer, band, width);
+                let mut bindings = scene.bindings().to_vec();
+                bindings.push(BufferBinding::whole("frame", &frame_buffer));
+                bindings.push(banded("film", &film));
+                bindings.push(banded("moments", &moments));
+                match &aovs {
+                    Some((albedo_depth, normal)) => {
+                        bindings.push(banded("aov_albedo_depth", albedo_depth));
+                        bindings.push(banded("aov_normal", normal));
+                    }
+                    None => {
+                        bindings.push(BufferBinding::whole("aov_albedo_depth", &placeholder));
+                        bindings.push(BufferBinding::whole("aov_normal", &placeholder));
+                    }
+                }
+                bindings.push(BufferBinding::whole(
+                    "active_mask",
+                    active.as_ref().unwrap_or(&placeholder),
+                ));
+                bindings.push(BufferBinding::whole("ray_count", &counter));
+                pipeline.bind(&bindings)
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Session {
+            context,
+            pipeline,
+            width,
+            bands,
+            groups,
+            film,
+            moments,
+            aovs,
+            active,
+            counter,
+            _placeholder: placeholder,
+            _frame: frame_buffer,
+        })
+    }
+
+    pub fn band_count(&self) -> usize {
+        self.bands.len()
+    }
+
+    /// Adds samples [sample_start, sample_start + count) to every (active) pixel, one
+    /// dispatch per band; returns the slowest dispatch's time.
+    pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
+        let [group_w, group_h, _] = kernels::TRACE.workgroup_size;
+        let mut slowest = Duration::ZERO;
+        for (band, group) in self.bands.iter().zip(&self.groups) {
+            let dispatch = Dispatch {
+                sample_start,
+                sample_count: count,
+                row_start: band.row_start,
+                row_count: band.row_count,
+            };
+            let grid = [
+                self.width.div_ceil(group_w),
+                band.row_count.div_ceil(group_h),
+                1,
+            ];
+            let took =
+                self.pipeline
+                    .dispatch(self.context, group, bytemuck::bytes_of(&dispatch), grid)?;
+            slowest = slowest.max(took);
+        }
+        Ok(slowest)
+    }
+
+    fn read(&self, buffer: &Buffer, into: &mut Vec<[f32; 4]>) -> Result<(), RenderError> {
+        let bytes = self.context.download(buffer)?;
+        let len = into.len() * PIXEL_BYTES as usize;
+        *into = bytemuck::pod_collect_to_vec(&bytes[..len]);
+        Ok(())
+    }
+
+    /// Copies the device sums into `state` (its sample count is the caller's to set).
+    pub fn download(&self, state: &mut FilmState) -> Result<(), RenderError> {
+        self.read(&self.film, &mut state.film)?;
+        self.read(&self.moments, &mut state.moments)?;
+        if let (Some((albedo_depth, normal)), Some(sums)) = (&self.aovs, &mut state.aovs) {
+            let AovSums {
+                albedo_depth: a,
+                normal: n,
+            } = sums;
+            self.read(albedo_depth, a)?;
+            self.read(normal, n)?;
+        }
+        Ok(())
+    }
+
+    /// Replaces the adaptive mask on the device.
+    pub fn upload_mask(&self, mask: &[u32]) -> Result<(), RenderError> {
+        if let Some(active) = &self.active {
+            // The bind groups refer to the existing buffer, so the new mask is copied into it.
+            let staged = self
+                .context
+                .upload("adaptive mask update", bytemuck::cast_slice(mask))?;
+            self.context.copy(&staged, active)?;
+        }
+        Ok(())
+    }
+
+    /// Rays traced so far.
+    pub fn rays(&self) -> Result<u64, RenderError> {
+        let counts: Vec<u32> =
+            bytemuck::pod_collect_to_vec(&self.context.download(&self.counter)?[..8]);
+        Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
+    }
+}
