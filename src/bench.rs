@@ -90,7 +90,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 .with_context(|| format!("bench scene {}", path.display()))?;
             triangles = prepared.scene.positions.len();
             let (_, stats) =
-                render::render_prepared(&context, &prepared, &settings, &mut |_, _| {})?;
+                render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)?;
             bvh.push(prepared.bvh_time.as_secs_f64());
             first.push(stats.first_sample.as_secs_f64());
             sps.push(stats.samples_per_second());

@@ -7,7 +7,8 @@ use clap::Parser;
 fn main() -> ExitCode {
     let cli = bounce::cli::Cli::parse();
     match bounce::cli::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(bounce::cli::Outcome::Done) => ExitCode::SUCCESS,
+        Ok(bounce::cli::Outcome::Interrupted) => ExitCode::from(bounce::cli::EXIT_INTERRUPTED),
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE

@@ -1,0 +1,65 @@
+//! `bounce info` and `bounce devices`.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use super::format_duration;
+use crate::gpu;
+use crate::render::PreparedScene;
+
+pub fn info(path: &Path) -> Result<()> {
+    let prepared = PreparedScene::load(path)?;
+    super::render_cmd::print_warnings(path, &prepared.scene.warnings);
+    let scene = &prepared.scene;
+    let stats = prepared.bvh.stats();
+    let b = scene.bounds;
+    println!("scene      {}", path.display());
+    println!("triangles  {}", scene.positions.len());
+    println!("meshes     {} (primitive instances)", scene.meshes.len());
+    println!("materials  {}", scene.materials.len());
+    println!(
+        "emitters   {} emissive triangles",
+        scene.emissive_triangle_count()
+    );
+    println!(
+        "bounds     [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]",
+        b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
+    );
+    match scene.select_camera(None)? {
+        Some(c) => println!(
+            "camera     {:?}, yfov {:.2}°, the first of {}",
+            c.name,
+            c.yfov.to_degrees(),
+            scene.cameras.len()
+        ),
+        None => println!("camera     none: an automatic camera frames the bounds"),
+    }
+    println!(
+        "bvh        {} nodes, {} leaves, depth {}, SAH cost {:.2}, largest leaf {}",
+        stats.node_count, stats.leaf_count, stats.depth, stats.sah_cost, stats.max_leaf_size
+    );
+    println!(
+        "time       load {}, BVH build {}",
+        format_duration(prepared.load_time),
+        format_duration(prepared.bvh_time)
+    );
+    Ok(())
+}
+
+pub fn devices() -> Result<()> {
+    let devices = gpu::list_devices()?;
+    if devices.is_empty() {
+        return Err(gpu::GpuError::NoDevice.into());
+    }
+    let default = gpu::preferred(&devices);
+    for (i, d) in devices.iter().enumerate() {
+        let mark = if Some(i) == default {
+            "  (default)"
+        } else {
+            ""
+        };
+        println!("{}{mark}", d.describe());
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! The command line: argument parsing (clap derive) and the wiring of library stages for each
+//! subcommand. Exit codes: 0 success, 1 error (one-line cause chain on stderr), 2 bad usage,
+//! 3 stopped by SIGINT or SIGTERM after writing the outputs and the checkpoint.
+
+mod info;
+mod progress;
+mod render_cmd;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+use crate::bench;
+use crate::render::RenderStats;
+
+pub use render_cmd::{RenderArgs, ResumeArgs};
+
+/// Exit code of a render stopped by SIGINT or SIGTERM (outputs and checkpoint written).
+pub const EXIT_INTERRUPTED: u8 = 3;
+
+/// How a command ended, when it did not fail.
+#[derive(Debug, PartialEq, Eq)]
+pub enum Outcome {
+    Done,
+    Interrupted,
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "bounce",
+    version,
+    about = "A physically based path tracer for glTF scenes, on Vulkan compute"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a glTF 2.0 scene (.gltf or .glb) to PNG and/or EXR.
+    Render(RenderArgs),
+    /// Continue a render from its checkpoint.
+    Resume(ResumeArgs),
+    /// Combine partial renders of disjoint sample ranges into one EXR.
+    Merge {
+        /// Partial renders (EXR files from `render --sample-range`).
+        inputs: Vec<PathBuf>,
+        /// The merged EXR.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Print what a scene contains and how its BVH came out.
+    Info {
+        /// The glTF scene.
+        scene: PathBuf,
+    },
+    /// List the Vulkan devices (the index or a name substring goes to --device).
+    Devices,
+    /// Render the bundled scenes at fixed settings and report speed.
+    Bench(bench::BenchArgs),
+}
+
+pub fn run(cli: Cli) -> Result<Outcome> {
+    let done = |r: Result<()>| r.map(|()| Outcome::Done);
+    match cli.command {
+        Command::Render(args) => render_cmd::render(&args),
+        Command::Resume(args) => render_cmd::resume(&args),
+        Command::Merge { inputs, output } => done(render_cmd::merge(&inputs, &output)),
+        Command::Info { scene } => done(info::info(&scene)),
+        Command::Devices => done(info::devices()),
+        Command::Bench(args) => done(bench::run(&args)),
+    }
+}
+
+/// The one-line summary of a render.
+pub fn summary(stats: &RenderStats) -> String {
+    format!(
+        "{}x{}, {} spp, {}, {} samples/s, {} rays/s",
+        stats.width,
+        stats.height,
+        stats.spp,
+        format_duration(stats.wall),
+        si(stats.samples_per_second()),
+        si(stats.rays_per_second())
+    )
+}
+
+pub fn format_duration(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s < 1.0 {
+        format!("{:.1} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
+/// A count with an SI prefix: 1.23 M.
+pub fn si(x: f64) -> String {
+    if x >= 1e9 {
+        format!("{:.2} G", x / 1e9)
+    } else if x >= 1e6 {
+        format!("{:.2} M", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.2} k", x / 1e3)
+    } else {
+        format!("{x:.1}")
+    }
+}
