@@ -50,8 +50,9 @@ fn every_sample_model_renders() {
             println!("{}: warning: {w}", model.display());
         }
         let context = common::gpu();
-        let (image, _) = render::render_prepared(&context, &prepared, &settings, &mut |_, _| {})
-            .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        let (image, _) =
+            render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+                .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
         assert!(
             image.pixels.iter().all(|p| p.iter().all(|c| c.is_finite())),
             "{}: non-finite pixels",

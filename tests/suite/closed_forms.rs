@@ -10,6 +10,16 @@ use crate::common;
 /// A unit quad in the z = 0 plane, counter-clockwise seen from +z, emitting (2, 3, 4), seen by
 /// a camera on the +z axis; `node` is merged into the quad's node (e.g. a scale).
 fn emissive_quad(test: &str, flip_winding: bool, node: serde_json::Value) -> PreparedScene {
+    let dir = common::temp_dir(test);
+    PreparedScene::load(&write_quad(&dir, flip_winding, node)).unwrap()
+}
+
+/// Writes the quad scene of `emissive_quad` into `dir`; returns its path.
+pub fn write_quad(
+    dir: &std::path::Path,
+    flip_winding: bool,
+    node: serde_json::Value,
+) -> std::path::PathBuf {
     let positions: [[f32; 3]; 4] = [
         [-1.0, -1.0, 0.0],
         [1.0, -1.0, 0.0],
@@ -27,7 +37,6 @@ fn emissive_quad(test: &str, flip_winding: bool, node: serde_json::Value) -> Pre
         .flat_map(|c| c.to_le_bytes())
         .collect();
     bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-    let dir = common::temp_dir(test);
     std::fs::write(dir.join("quad.bin"), &bin).unwrap();
     let mut quad_node = json!({"mesh": 0, "name": "quad"});
     if let (Some(target), Some(extra)) = (quad_node.as_object_mut(), node.as_object()) {
@@ -60,7 +69,7 @@ fn emissive_quad(test: &str, flip_winding: bool, node: serde_json::Value) -> Pre
     });
     let path = dir.join("quad.gltf");
     std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
-    PreparedScene::load(&path).unwrap()
+    path
 }
 
 /// The centre pixel of a 9x9 render with no bounces (only emission seen directly).
@@ -74,7 +83,7 @@ fn centre(prepared: &PreparedScene) -> [f32; 4] {
     };
     let context = common::gpu();
     let (image, _) =
-        render::render_prepared(&context, prepared, &settings, &mut |_, _| {}).unwrap();
+        render::render_prepared(&context, prepared, &settings, &mut render::Quiet).unwrap();
     image.get(4, 4)
 }
 
@@ -126,7 +135,7 @@ fn a_scene_without_a_camera_is_framed() {
     };
     let context = common::gpu();
     let (image, _) =
-        render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet).unwrap();
     // 16:9 without a camera aspect ratio; the sphere in the middle, background at the corners.
     assert_eq!((image.width, image.height), (32, 18));
     assert_eq!(image.get(16, 9)[0], 0.5, "centre");
@@ -156,7 +165,7 @@ fn a_4k_film_is_complete_across_bands() {
         "4K should need several bands, got {bands:?}"
     );
     let (image, stats) =
-        render::render_prepared(&context, &prepared, &settings, &mut |_, _| {}).unwrap();
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet).unwrap();
     assert_eq!(stats.dispatches as usize, bands.len());
     let wrong: Vec<(usize, [f32; 4])> = image
         .pixels

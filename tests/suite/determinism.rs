@@ -15,7 +15,7 @@ fn render_batched(prepared: &PreparedScene, batch: u32, seed: u32) -> (Vec<[f32;
     };
     let context = common::gpu();
     let (image, stats) =
-        render::render_prepared(&context, prepared, &settings, &mut |_, _| {}).unwrap();
+        render::render_prepared(&context, prepared, &settings, &mut render::Quiet).unwrap();
     (image.pixels, stats.dispatches)
 }
 

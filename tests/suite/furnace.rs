@@ -34,7 +34,7 @@ fn render(prepared: &PreparedScene, seed: u32) -> Image {
         ..RenderSettings::default()
     };
     let context = common::gpu();
-    render::render_prepared(&context, prepared, &settings, &mut |_, _| {})
+    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
         .unwrap()
         .0
 }

@@ -12,4 +12,5 @@ mod cornell;
 mod determinism;
 mod furnace;
 mod layouts;
+mod progressive;
 mod shader_errors;
