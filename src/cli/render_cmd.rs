@@ -262,8 +262,8 @@ impl Job {
             ("exposure".into(), self.png.exposure_ev.to_string()),
             ("tonemap".into(), self.png.tonemap.to_string()),
         ];
-        for out in &self.outputs {
-            header.push(("output".into(), out.display().to_string()));
+        for (i, out) in self.outputs.iter().enumerate() {
+            header.push((format!("output.{i}"), out.display().to_string()));
         }
         let mut buffers = vec![
             ("film".to_string(), state.film.clone()),
@@ -358,6 +358,10 @@ impl Observer for CliObserver<'_> {
 fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // The first signal asks for a clean stop; a second one, while that is under way,
+        // exits at once (registered first, so it sees the flag before the first sets it).
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&stop))
+            .context("installing the signal handler")?;
         signal_hook::flag::register(signal, Arc::clone(&stop))
             .context("installing the signal handler")?;
     }
@@ -551,7 +555,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
     let outputs: Vec<PathBuf> = c
         .header
         .iter()
-        .filter(|(k, _)| k == "output")
+        .filter(|(k, _)| k.starts_with("output."))
         .map(|(_, v)| PathBuf::from(v))
         .collect();
     check_outputs(&outputs)?;
@@ -591,6 +595,12 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
 
 pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<()> {
     check_outputs(&[output.to_path_buf()])?;
+    if output::format_for(output)? != Format::Exr {
+        bail!(
+            "cannot write {}: merged renders are EXR files",
+            output.display()
+        );
+    }
     let merged = render::merge::merge(inputs, output)?;
     let ranges: Vec<String> = merged
         .ranges

@@ -108,9 +108,17 @@ fn a_run_killed_and_resumed_matches_an_uninterrupted_one_byte_for_byte() {
     assert!(o.status.success(), "{}", common::stderr(&o));
 
     let part = dir.join("part.exr");
+    let part_png = dir.join("part.png");
     let ck = dir.join("part.ckpt");
     let mut args = render_args(s(&scene), s(&part), "1536");
-    args.extend(["--checkpoint", s(&ck), "--snapshot-every", "300ms"]);
+    args.extend([
+        "-o",
+        s(&part_png),
+        "--checkpoint",
+        s(&ck),
+        "--snapshot-every",
+        "300ms",
+    ]);
     let mut child = spawn(&args);
     wait_for(&ck, Duration::from_secs(60));
     std::thread::sleep(Duration::from_millis(400));
