@@ -287,29 +287,27 @@ impl Context {
     /// Copies `src` into `dst` on the device (the smaller size), ordered after earlier work.
     pub fn copy(&self, src: &Buffer, dst: &Buffer) -> Result<(), GpuError> {
         let size = src.size.min(dst.size);
-        self.submit(
-            &format!("copying {} to {}", src.name, dst.name),
-            |device, cb| {
-                let before = [vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)];
-                let region = [vk::BufferCopy::default().size(size)];
-                // SAFETY: both buffers are alive until the submission completes.
-                unsafe {
-                    device.cmd_pipeline_barrier(
-                        cb,
+        let what = format!("copying {} to {}", src.name, dst.name);
+        self.submit(&what, |device, cb| {
+            let region = [vk::BufferCopy::default().size(size)];
+            // SAFETY: both buffers are alive until the submission completes.
+            unsafe {
+                memory_barrier(
+                    device,
+                    cb,
+                    (
                         vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (
                         vk::PipelineStageFlags::TRANSFER,
-                        vk::DependencyFlags::empty(),
-                        &before,
-                        &[],
-                        &[],
-                    );
-                    device.cmd_copy_buffer(cb, src.raw, dst.raw, &region);
-                    transfer_to_compute_barrier(device, cb);
-                }
-            },
-        )?;
+                        vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                );
+                device.cmd_copy_buffer(cb, src.raw, dst.raw, &region);
+                transfer_to_compute_barrier(device, cb);
+            }
+        })?;
         Ok(())
     }
 
@@ -323,37 +321,62 @@ impl Context {
             MemoryLocation::GpuToCpu,
         )?;
         self.submit(&format!("reading back {}", buffer.name), |device, cb| {
-            let before = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                .dst_access_mask(vk::AccessFlags::TRANSFER_READ)];
-            let after = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ)];
             let region = [vk::BufferCopy::default().size(buffer.size)];
             // SAFETY: both buffers are alive until the submission completes.
             unsafe {
-                device.cmd_pipeline_barrier(
+                memory_barrier(
+                    device,
                     cb,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::DependencyFlags::empty(),
-                    &before,
-                    &[],
-                    &[],
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_READ,
+                    ),
                 );
                 device.cmd_copy_buffer(cb, buffer.raw, staging.raw, &region);
-                device.cmd_pipeline_barrier(
+                memory_barrier(
+                    device,
                     cb,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::PipelineStageFlags::HOST,
-                    vk::DependencyFlags::empty(),
-                    &after,
-                    &[],
-                    &[],
+                    (
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                    (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
                 );
             }
         })?;
         staging.read()
+    }
+}
+
+/// Records a global memory barrier: work in `src` stages with `src_access` happens before,
+/// and is visible to, work in `dst` stages with `dst_access`.
+///
+/// # Safety
+/// `cb` must be a command buffer of `device` in the recording state.
+pub(crate) unsafe fn memory_barrier(
+    device: &ash::Device,
+    cb: vk::CommandBuffer,
+    (src, src_access): (vk::PipelineStageFlags, vk::AccessFlags),
+    (dst, dst_access): (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let barrier = [vk::MemoryBarrier::default()
+        .src_access_mask(src_access)
+        .dst_access_mask(dst_access)];
+    // SAFETY: guaranteed by the caller.
+    unsafe {
+        device.cmd_pipeline_barrier(
+            cb,
+            src,
+            dst,
+            vk::DependencyFlags::empty(),
+            &barrier,
+            &[],
+            &[],
+        );
     }
 }
 
@@ -362,20 +385,20 @@ impl Context {
 /// # Safety
 /// `cb` must be a command buffer of `device` in the recording state.
 unsafe fn transfer_to_compute_barrier(device: &ash::Device, cb: vk::CommandBuffer) {
-    let barrier = [vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
     // SAFETY: guaranteed by the caller.
     unsafe {
-        device.cmd_pipeline_barrier(
+        memory_barrier(
+            device,
             cb,
-            vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::DependencyFlags::empty(),
-            &barrier,
-            &[],
-            &[],
-        );
+            (
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+            (
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ),
+        )
     }
 }
 

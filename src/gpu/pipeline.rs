@@ -7,7 +7,7 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::context::{Context, Shared};
+use super::context::{memory_barrier, Context, Shared};
 use super::GpuError;
 use crate::kernels::Kernel;
 
@@ -225,9 +225,6 @@ impl Pipeline {
         immediates: &[u8],
         groups: [u32; 3],
     ) {
-        let barrier = [vk::MemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE)];
         // SAFETY: guaranteed by the caller.
         unsafe {
             device.cmd_bind_pipeline(cb, vk::PipelineBindPoint::COMPUTE, self.raw);
@@ -249,14 +246,17 @@ impl Pipeline {
                 );
             }
             device.cmd_dispatch(cb, groups[0], groups[1], groups[2]);
-            device.cmd_pipeline_barrier(
+            memory_barrier(
+                device,
                 cb,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                ),
             );
         }
     }
