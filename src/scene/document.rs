@@ -7,9 +7,10 @@ use gltf::json;
 use gltf::json::validation::Validate;
 
 use super::error::SceneError;
+use super::light;
 use super::load::label;
 
-/// Extensions bounce honours (or, for KHR_lights_punctual, will parse) when a file requires them.
+/// Extensions bounce honours when a file requires them.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_mesh_quantization",
@@ -30,6 +31,7 @@ pub(crate) fn parse(
     })?;
     check_extensions(file, &root, warnings)?;
     check_position_indices(file, &root)?;
+    check_light_indices(file, &root)?;
     validate(file, &root)?;
     Ok(root)
 }
@@ -135,6 +137,24 @@ fn check_position_indices(file: &Path, root: &json::Root) -> Result<(), SceneErr
                     ),
                 });
             }
+        }
+    }
+    Ok(())
+}
+
+/// A node's KHR_lights_punctual light index must name a defined light. Schema validation would
+/// also catch it, but only by JSON path; this error names the node and what the file defines.
+fn check_light_indices(file: &Path, root: &json::Root) -> Result<(), SceneError> {
+    let defined = light::defined(root).len();
+    for (n, node) in root.nodes.iter().enumerate() {
+        if let Some(index) = light::referenced(node).filter(|&i| i >= defined) {
+            return Err(SceneError::Object {
+                file: file.to_path_buf(),
+                object: label("node", n, node.name.as_deref()),
+                cause: format!(
+                    "KHR_lights_punctual light {index} does not exist (the file defines {defined})"
+                ),
+            });
         }
     }
     Ok(())

@@ -11,6 +11,7 @@ use super::camera::{self, Converted};
 use super::container;
 use super::document;
 use super::error::SceneError;
+use super::light;
 use super::material;
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
 use super::{Bounds, MeshInstance, Scene};
@@ -75,6 +76,7 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
             materials,
             meshes: Vec::new(),
             cameras: Vec::new(),
+            lights: Vec::new(),
             bounds: Bounds {
                 min: Vec3::ZERO,
                 max: Vec3::ZERO,
@@ -202,8 +204,8 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// Visits one node: checks it is new, computes its world matrix, emits its meshes and
-    /// camera, and pushes it so its children are walked next.
+    /// Visits one node: checks it is new, computes its world matrix, emits its meshes,
+    /// camera and light, and pushes it so its children are walked next.
     fn enter(
         &mut self,
         index: usize,
@@ -258,6 +260,18 @@ impl Builder<'_> {
             match camera::convert(root, cam.value(), node.name.as_deref(), world, ordinal) {
                 Ok(Converted::Perspective(c)) => self.scene.cameras.push(c),
                 Ok(Converted::Skipped(why)) => self.scene.warnings.push(format!("{name}: {why}")),
+                Err(cause) => return Err(self.object_error(name, cause)),
+            }
+        }
+        if let Some(light_index) = light::referenced(node) {
+            let ordinal = self.scene.lights.len();
+            match light::convert(root, light_index, node.name.as_deref(), world, ordinal) {
+                Ok((light, warning)) => {
+                    if let Some(why) = warning {
+                        self.scene.warnings.push(format!("{name}: {why}"));
+                    }
+                    self.scene.lights.push(light);
+                }
                 Err(cause) => return Err(self.object_error(name, cause)),
             }
         }

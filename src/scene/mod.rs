@@ -1,4 +1,5 @@
-//! glTF 2.0 import into a flat, world-space scene: triangles, materials, mesh instances, cameras.
+//! glTF 2.0 import into a flat, world-space scene: triangles, materials, mesh instances, cameras,
+//! punctual lights.
 //!
 //! The scene is plain `Vec`s of plain values with `u32` indices, ready to upload as storage
 //! buffers. Pure CPU: this module knows glTF, not Vulkan.
@@ -8,6 +9,7 @@ mod camera;
 mod container;
 mod document;
 mod error;
+mod light;
 mod load;
 mod material;
 mod primitive;
@@ -37,6 +39,9 @@ pub struct Scene {
     pub meshes: Vec<MeshInstance>,
     /// Perspective cameras in node traversal order.
     pub cameras: Vec<CameraInstance>,
+    /// KHR_lights_punctual lights in node traversal order: one entry per node that references a
+    /// light, so a light shared by two nodes appears twice.
+    pub lights: Vec<PunctualLight>,
     /// World bounds of all triangles.
     pub bounds: Bounds,
     /// Things that were ignored or skipped, for the user to see.
@@ -80,6 +85,38 @@ pub struct CameraInstance {
     pub yfov: f32,
     pub aspect_ratio: Option<f32>,
     pub znear: f32,
+}
+
+/// The kind of a KHR_lights_punctual light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// Emits equally in all directions from `position`.
+    Point,
+    /// Emits in a cone around `direction`: full intensity within `inner_cone`, falling to zero
+    /// at `outer_cone` (radians from the axis, 0 <= inner < outer <= pi/2).
+    Spot { inner_cone: f32, outer_cone: f32 },
+    /// Emits along `direction` from infinitely far away; `position` is unused.
+    Directional,
+}
+
+/// A KHR_lights_punctual light placed in the world.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PunctualLight {
+    /// The light's name, else its node's name, else "light N" (N = index in `Scene::lights`).
+    pub name: String,
+    pub kind: LightKind,
+    /// World space: the node's world translation (unused for directional lights).
+    pub position: Vec3,
+    /// World space, unit: the direction the light travels (the node's -Z, transformed and
+    /// normalised). For point lights it is unused, and -Z where the node collapses that axis.
+    pub direction: Vec3,
+    /// Linear RGB, each component >= 0.
+    pub color: Vec3,
+    /// >= 0: candela (lm/sr) for point and spot lights, lux (lm/m^2) for directional ones.
+    pub intensity: f32,
+    /// Distance beyond which the light may be treated as zero; `None` = infinite (always
+    /// `None` for directional lights).
+    pub range: Option<f32>,
 }
 
 impl Scene {

@@ -122,6 +122,7 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         }],
         meshes: Vec::new(),
         cameras: Vec::new(),
+        lights: Vec::new(),
         bounds: Bounds { min, max },
         warnings: Vec::new(),
     }

@@ -4,3 +4,4 @@ mod corpus;
 mod errors;
 mod fixture;
 mod geometry;
+mod lights;
