@@ -1,7 +1,8 @@
 //! The path tracing kernel: one invocation per pixel adds `sample_count` samples to the
-//! pixel's running sums in the film. Paths are iterative (no recursion): emission is added at
-//! every front-face hit, the background on escape, Lambertian scattering is cosine sampled,
-//! and Russian roulette starts at the third bounce (Kajiya 1986; pbrt-v4 ch. 13).
+//! pixel's running sums in the film. Paths are iterative (no recursion): at every vertex a
+//! light is sampled (next-event estimation) and combined with the cosine-sampled Lambertian
+//! bounce by multiple importance sampling with the power heuristic (Veach 1997, ch. 9); the
+//! background is added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth).
 #include "lib/scene.wgsl"
@@ -10,10 +11,16 @@
 #include "lib/camera.wgsl"
 #include "lib/bsdf.wgsl"
 #include "lib/offset.wgsl"
+#include "lib/lights.wgsl"
 
 // FrameParams.flags bits.
 const FLAG_AOVS: u32 = 1u;
 const FLAG_ADAPTIVE: u32 = 2u;
+
+// FrameParams.sampling: how paths find light.
+const SAMPLING_MIS: u32 = 0u;
+const SAMPLING_BSDF: u32 = 1u;
+const SAMPLING_LIGHT: u32 = 2u;
 
 struct FrameParams {
     camera_origin: vec4f,
@@ -27,9 +34,9 @@ struct FrameParams {
     max_bounces: u32,
     seed: u32,
     flags: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    light_count: u32,
+    sampling: u32,
+    _pad: u32,
 }
 
 // What changes between dispatches. The per-pixel film bindings start at row `row_start`.
@@ -57,6 +64,13 @@ var<immediate> dispatch: Dispatch;
 
 // Russian roulette starts once this many scattering events have happened.
 const RR_START_BOUNCE: u32 = 2u;
+
+// The power heuristic with beta = 2 (Veach 1997, eq. 9.13) for one sample of each strategy.
+fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let a = pdf_a * pdf_a;
+    let b = pdf_b * pdf_b;
+    return select(0.0, a / (a + b), a + b > 0.0);
+}
 
 fn max3(v: vec3f) -> f32 {
     return max(v.x, max(v.y, v.z));
@@ -86,6 +100,9 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
     let camera_position = frame.camera_origin.xyz;
     var throughput = vec3f(1.0);
     var sum = vec3f(0.0);
+    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
+    var bsdf_pdf = 0.0;
+    let use_lights = frame.light_count > 0u && frame.sampling != SAMPLING_BSDF;
     for (var bounce = 0u; ; bounce++) {
         let hit = trace_closest(ray);
         out.rays += 1u;
@@ -98,9 +115,19 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         let material = materials[bitcast<u32>(shading.n0.w)];
         let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
         let front = dot(ray.dir, ng) < 0.0;
-        // Emission is one-sided: only the counter-clockwise face emits.
-        if front {
-            sum += throughput * material.emission.xyz;
+        // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
+        // sample, it is weighted against next-event estimation having found it.
+        if front && any(material.emission.xyz > vec3f(0.0)) {
+            var weight = 1.0;
+            if bounce > 0u && use_lights {
+                if frame.sampling == SAMPLING_LIGHT {
+                    weight = 0.0;
+                } else {
+                    let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, hit.t);
+                    weight = power_heuristic(bsdf_pdf, light_pdf);
+                }
+            }
+            sum += throughput * material.emission.xyz * weight;
         }
         // Every surface reflects on both sides: work on the side the ray came from.
         let n_geo = select(-ng, ng, front);
@@ -123,6 +150,26 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         }
         let to_world = frame_from_normal(n_shade);
         let wo = -ray.dir * to_world;
+        let origin = offset_ray_origin(p, n_geo);
+        if use_lights {
+            // Next-event estimation: one light, chosen by power, tested with a shadow ray.
+            let choice = rng_next_f32(&rng);
+            let ls = sample_light(choose_light(choice, frame.light_count), p, rng_next_2d(&rng));
+            let wi_local = ls.wi * to_world;
+            if ls.pdf > 0.0 && wi_local.z > 0.0 && dot(ls.wi, n_geo) > 0.0 {
+                let f = eval_lambert(material.base_color.xyz, wo, wi_local);
+                // Stop just short of the light so its own triangle does not shadow it.
+                let shadow = Ray(origin, ls.wi, ls.distance * (1.0 - 1e-4));
+                out.rays += 1u;
+                if any(f > vec3f(0.0)) && !trace_any(shadow) {
+                    var weight = 1.0;
+                    if !ls.is_delta && frame.sampling == SAMPLING_MIS {
+                        weight = power_heuristic(ls.pdf, pdf_lambert(wo, wi_local));
+                    }
+                    sum += throughput * f * wi_local.z * ls.value * (weight / ls.pdf);
+                }
+            }
+        }
         let s = sample_lambert(material.base_color.xyz, wo, rng_next_2d(&rng));
         var wi = to_world * s.wi;
         // Where the shading normal tilts away from the geometric one, a sampled direction can
@@ -139,6 +186,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             wi = normalize(wi + 1e-4 * n_geo);
         }
         throughput *= s.weight;
+        bsdf_pdf = s.pdf;
         if bounce >= RR_START_BOUNCE {
             let survive = min(max3(throughput), 1.0);
             if rng_next_f32(&rng) >= survive {
@@ -146,7 +194,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             }
             throughput /= survive;
         }
-        ray = Ray(offset_ray_origin(p, n_geo), wi, 3.0e38);
+        ray = Ray(origin, wi, 3.0e38);
     }
     // A NaN or infinite sample would poison the pixel for good; drop it.
     out.radiance = select(vec3f(0.0), sum, is_finite3(sum));

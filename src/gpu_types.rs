@@ -64,10 +64,19 @@ pub struct FrameParams {
     pub seed: u32,
     /// FLAG_AOVS | FLAG_ADAPTIVE.
     pub flags: u32,
-    pub _pad0: u32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// Entries in the light table (0: no next-event estimation).
+    pub light_count: u32,
+    /// SAMPLING_MIS, SAMPLING_BSDF or SAMPLING_LIGHT.
+    pub sampling: u32,
+    pub _pad: u32,
 }
+
+/// `FrameParams::sampling`: next-event estimation and BSDF sampling, combined by MIS.
+pub const SAMPLING_MIS: u32 = 0;
+/// `FrameParams::sampling`: BSDF sampling only (paths find lights by chance).
+pub const SAMPLING_BSDF: u32 = 1;
+/// `FrameParams::sampling`: next-event estimation only for sampled lights.
+pub const SAMPLING_LIGHT: u32 = 2;
 
 /// `FrameParams::flags`: accumulate the first-hit AOVs.
 pub const FLAG_AOVS: u32 = 1;
@@ -109,3 +118,33 @@ pub struct QueryHit {
 pub struct QueryParams {
     pub count: u32,
 }
+
+/// shaders/lib/lights.wgsl `Light`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Light {
+    /// xyz: position (point, spot); w: area (area lights).
+    pub position: [f32; 4],
+    /// xyz: direction the light travels; w: range (0 = unlimited).
+    pub direction: [f32; 4],
+    /// rgb: radiance, intensity or irradiance; w: selection probability.
+    pub emission: [f32; 4],
+    pub kind: u32,
+    pub triangle: u32,
+    pub cos_inner: f32,
+    pub cos_outer: f32,
+}
+
+/// shaders/lib/lights.wgsl `AliasEntry`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct AliasEntry {
+    pub threshold: f32,
+    pub other: u32,
+}
+
+/// `Light::kind` values.
+pub const LIGHT_AREA: u32 = 0;
+pub const LIGHT_POINT: u32 = 1;
+pub const LIGHT_SPOT: u32 = 2;
+pub const LIGHT_DIRECTIONAL: u32 = 3;

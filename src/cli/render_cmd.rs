@@ -60,6 +60,9 @@ pub struct RenderArgs {
     /// Most scattering events per path.
     #[arg(long, default_value_t = 16)]
     pub max_bounces: u32,
+    /// How paths find light: mis (light sampling and BSDF sampling combined), bsdf or light.
+    #[arg(long, default_value = "mis")]
+    pub sampling: render::Sampling,
     /// Seed of the sample sequence; the same seed gives the same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
@@ -239,6 +242,7 @@ impl Job {
             ("height".into(), self.size.1.to_string()),
             ("seed".into(), s.seed.to_string()),
             ("max_bounces".into(), s.max_bounces.to_string()),
+            ("sampling".into(), s.sampling.to_string()),
             ("background".into(), {
                 let [r, g, b] = s.background;
                 format!("{r},{g},{b}")
@@ -428,6 +432,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         noise: args.noise,
         aovs: args.aov.clone(),
         max_bounces: args.max_bounces,
+        sampling: args.sampling,
         seed: args.seed,
         background: args.background,
         camera: args.camera.clone(),
@@ -544,6 +549,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         noise,
         aovs,
         max_bounces: header_value(&c, "max_bounces")?,
+        sampling: ck("sampling").parse().map_err(anyhow::Error::msg)?,
         seed: header_value(&c, "seed")?,
         background: parse_rgb(&ck("background")).map_err(anyhow::Error::msg)?,
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),

@@ -8,6 +8,7 @@ use crate::gpu::{Buffer, BufferBinding, Context};
 use crate::gpu_types as g;
 use crate::scene::Scene;
 
+use super::lights::LightArrays;
 use super::RenderError;
 
 /// The host-side arrays, in exactly the layout the kernels read.
@@ -16,6 +17,7 @@ pub struct SceneArrays {
     pub verts: Vec<g::TriangleVerts>,
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
+    pub lights: LightArrays,
 }
 
 fn child(c: &bvh::Child) -> g::BvhChild {
@@ -71,6 +73,7 @@ impl SceneArrays {
             verts,
             shading,
             materials,
+            lights: LightArrays::new(scene, bvh),
         }
     }
 }
@@ -81,6 +84,10 @@ pub struct GpuScene {
     pub verts: Buffer,
     pub shading: Buffer,
     pub materials: Buffer,
+    pub lights: Buffer,
+    pub light_alias: Buffer,
+    pub tri_light_pmf: Buffer,
+    pub light_count: u32,
     pub upload_time: Duration,
 }
 
@@ -91,13 +98,31 @@ impl GpuScene {
         let verts = context.upload("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
+        let l = &arrays.lights;
+        let lights = context.upload("lights", bytemuck::cast_slice(&l.lights))?;
+        let light_alias = context.upload("light alias table", bytemuck::cast_slice(&l.alias))?;
+        let tri_light_pmf =
+            context.upload("triangle light pmf", bytemuck::cast_slice(&l.tri_light_pmf))?;
         Ok(GpuScene {
             nodes,
             verts,
             shading,
             materials,
+            lights,
+            light_alias,
+            tri_light_pmf,
+            light_count: l.lights.len() as u32,
             upload_time: start.elapsed(),
         })
+    }
+
+    /// The bindings of shaders/lib/lights.wgsl.
+    pub fn light_bindings(&self) -> [BufferBinding<'_>; 3] {
+        [
+            BufferBinding::whole("lights", &self.lights),
+            BufferBinding::whole("light_alias", &self.light_alias),
+            BufferBinding::whole("tri_light_pmf", &self.tri_light_pmf),
+        ]
     }
 
     /// The bindings of shaders/lib/scene.wgsl.

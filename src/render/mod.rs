@@ -5,6 +5,7 @@ mod camera;
 pub mod checkpoint;
 mod film;
 mod gpu_scene;
+mod lights;
 pub mod merge;
 mod query;
 mod renderer;
@@ -15,13 +16,14 @@ mod state;
 pub use camera::PinholeCamera;
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
+pub use lights::{alias_table, LightArrays};
 pub use query::trace_rays;
 pub use renderer::{
     render, render_state, Observer, Progress, ProgressFn, Quiet, RenderStats, StopReason,
 };
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
-    RenderSettings, DEFAULT_ASPECT,
+    RenderSettings, Sampling, DEFAULT_ASPECT,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 

@@ -116,15 +116,7 @@ pub fn render_state(
         return Err(RenderError::Settings("--spp must be at least 1".into()));
     }
     let start = Instant::now();
-    let session = Session::new(
-        context,
-        scene,
-        camera,
-        settings.seed,
-        settings.max_bounces,
-        settings.background,
-        &state,
-    )?;
+    let session = Session::new(context, scene, camera, settings, &state)?;
     let pixels = u64::from(state.width) * u64::from(state.height);
     let mut batch = settings.batch.unwrap_or(1).max(1);
     let mut first_sample = None;

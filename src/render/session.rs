@@ -11,6 +11,7 @@ use crate::kernels;
 use super::camera::PinholeCamera;
 use super::film::{plan_bands, Band, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
+use super::settings::RenderSettings;
 use super::state::{AovSums, FilmState};
 use super::RenderError;
 
@@ -51,16 +52,14 @@ impl<'a> Session<'a> {
         context: &'a Context,
         scene: &GpuScene,
         camera: &PinholeCamera,
-        seed: u32,
-        max_bounces: u32,
-        background: [f32; 3],
+        settings: &RenderSettings,
         state: &FilmState,
     ) -> Result<Session<'a>, RenderError> {
         let (width, height) = (state.width, state.height);
         let kernel = &kernels::TRACE;
         let pipeline = Pipeline::new(context, kernel)?;
         let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
-        let [b0, b1, b2] = background;
+        let [b0, b1, b2] = settings.background;
         let mut flags = 0;
         if state.aovs.is_some() {
             flags |= FLAG_AOVS;
@@ -76,9 +75,11 @@ impl<'a> Session<'a> {
             background: [b0, b1, b2, 0.0],
             width,
             height,
-            max_bounces,
-            seed,
+            max_bounces: settings.max_bounces,
+            seed: settings.seed,
             flags,
+            light_count: scene.light_count,
+            sampling: settings.sampling.gpu_value(),
             ..Default::default()
         };
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
@@ -106,6 +107,7 @@ impl<'a> Session<'a> {
             .map(|band| {
                 let banded = |name, buffer| banded(name, buffer, band, width);
                 let mut bindings = scene.bindings().to_vec();
+                bindings.extend(scene.light_bindings());
                 bindings.push(BufferBinding::whole("frame", &frame_buffer));
                 bindings.push(banded("film", &film));
                 bindings.push(banded("moments", &moments));

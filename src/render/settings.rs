@@ -22,6 +22,8 @@ pub struct RenderSettings {
     /// First-hit AOVs to accumulate.
     pub aovs: Vec<Aov>,
     pub max_bounces: u32,
+    /// How paths find light (MIS of next-event estimation and BSDF sampling by default).
+    pub sampling: Sampling,
     pub seed: u32,
     /// Constant environment radiance, seen by camera rays and escaping paths.
     pub background: [f32; 3],
@@ -43,11 +45,58 @@ impl Default for RenderSettings {
             noise: None,
             aovs: Vec::new(),
             max_bounces: 16,
+            sampling: Sampling::Mis,
             seed: 0,
             background: [0.0; 3],
             camera: None,
             batch: None,
         }
+    }
+}
+
+/// How paths find light.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampling {
+    /// Next-event estimation and BSDF sampling, combined by the power heuristic.
+    #[default]
+    Mis,
+    /// BSDF sampling only: paths find lights by chance (a reference for the others).
+    Bsdf,
+    /// Next-event estimation only for the lights it samples.
+    Light,
+}
+
+impl Sampling {
+    pub fn gpu_value(self) -> u32 {
+        match self {
+            Sampling::Mis => crate::gpu_types::SAMPLING_MIS,
+            Sampling::Bsdf => crate::gpu_types::SAMPLING_BSDF,
+            Sampling::Light => crate::gpu_types::SAMPLING_LIGHT,
+        }
+    }
+}
+
+impl std::str::FromStr for Sampling {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Sampling, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "mis" => Ok(Sampling::Mis),
+            "bsdf" => Ok(Sampling::Bsdf),
+            "light" => Ok(Sampling::Light),
+            other => Err(format!(
+                "unknown light sampling {other:?}; use mis, bsdf or light"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Sampling {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Sampling::Mis => "mis",
+            Sampling::Bsdf => "bsdf",
+            Sampling::Light => "light",
+        })
     }
 }
 
@@ -104,6 +153,7 @@ impl RenderSettings {
             ("size".into(), format!("{}x{}", size.0, size.1)),
             ("seed".into(), self.seed.to_string()),
             ("max_bounces".into(), self.max_bounces.to_string()),
+            ("sampling".into(), self.sampling.to_string()),
             ("background".into(), format!("{r},{g},{b}")),
             (
                 "camera".into(),

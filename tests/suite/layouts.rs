@@ -64,9 +64,9 @@ fn trace_structs_match_wgsl() {
             max_bounces,
             seed,
             flags,
-            _pad0,
-            _pad1,
-            _pad2
+            light_count,
+            sampling,
+            _pad
         ]
     );
     mirror!(
@@ -76,6 +76,17 @@ fn trace_structs_match_wgsl() {
         [sample_start, sample_count, row_start, row_count]
     );
     assert_eq!(TRACE.immediate_size as usize, size_of::<g::Dispatch>());
+}
+
+#[test]
+fn light_structs_match_wgsl() {
+    mirror!(
+        &TRACE,
+        g::Light,
+        "Light",
+        [position, direction, emission, kind, triangle, cos_inner, cos_outer]
+    );
+    mirror!(&TRACE, g::AliasEntry, "AliasEntry", [threshold, other]);
 }
 
 #[test]

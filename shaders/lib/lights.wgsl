@@ -1,0 +1,136 @@
+//! Light sampling for next-event estimation: every emissive triangle and punctual light is
+//! one entry of `lights`, chosen in proportion to its power through an alias table (Walker
+//! 1977, Vose 1991); area lights are then sampled uniformly by area. `tri_light_pmf` gives
+//! each triangle's selection probability so BSDF-sampled hits can be weighted by MIS.
+#include "scene.wgsl"
+
+const LIGHT_AREA: u32 = 0u;
+const LIGHT_POINT: u32 = 1u;
+const LIGHT_SPOT: u32 = 2u;
+const LIGHT_DIRECTIONAL: u32 = 3u;
+
+struct Light {
+    // xyz: position (point, spot); w: area (area lights).
+    position: vec4f,
+    // xyz: direction the light travels (spot, directional); w: range, 0 = unlimited.
+    direction: vec4f,
+    // rgb: emitted radiance (area), intensity in W/sr (point, spot) or irradiance in W/m^2
+    // (directional); w: probability of choosing this light.
+    emission: vec4f,
+    kind: u32,
+    // Leaf-order triangle index of an area light.
+    triangle: u32,
+    cos_inner: f32,
+    cos_outer: f32,
+}
+
+// One alias-table entry: keep index i when the uniform fraction is below `threshold`, else take `other`.
+struct AliasEntry {
+    threshold: f32,
+    other: u32,
+}
+
+@group(0) @binding(11) var<storage, read> lights: array<Light>;
+@group(0) @binding(12) var<storage, read> light_alias: array<AliasEntry>;
+@group(0) @binding(13) var<storage, read> tri_light_pmf: array<f32>;
+
+struct LightSample {
+    // Unit direction from the shading point toward the light.
+    wi: vec3f,
+    // Distance to the sampled point (3e38 for directional lights).
+    distance: f32,
+    // Radiance (area) or the incident radiance-like term I / r^2, E (punctual), before the pdf.
+    value: vec3f,
+    // Solid-angle pdf, including the selection probability; for delta lights only the
+    // selection probability.
+    pdf: f32,
+    is_delta: bool,
+}
+
+// u: a uniform number selecting the light; count > 0.
+fn choose_light(u: f32, count: u32) -> u32 {
+    let x = u * f32(count);
+    let i = min(u32(x), count - 1u);
+    let entry = light_alias[i];
+    return select(entry.other, i, x - f32(i) < entry.threshold);
+}
+
+// The glTF range attenuation the KHR_lights_punctual spec recommends: smooth to zero at range.
+fn range_falloff(distance: f32, range: f32) -> f32 {
+    if range <= 0.0 {
+        return 1.0;
+    }
+    let r = distance / range;
+    return clamp(1.0 - r * r * r * r, 0.0, 1.0);
+}
+
+// The KHR_lights_punctual spot cone: a squared linear ramp from the outer to the inner cone.
+fn spot_falloff(light: Light, wi: vec3f) -> f32 {
+    let cd = dot(-wi, light.direction.xyz);
+    let scale = 1.0 / max(0.001, light.cos_inner - light.cos_outer);
+    let t = clamp((cd - light.cos_outer) * scale, 0.0, 1.0);
+    return t * t;
+}
+
+// Samples light `index` as seen from point p; u: two uniform numbers for area sampling.
+// value = 0 when the light cannot reach p (its back face, outside its cone or range).
+fn sample_light(index: u32, p: vec3f, u: vec2f) -> LightSample {
+    let light = lights[index];
+    let pmf = light.emission.w;
+    var s = LightSample(vec3f(0.0, 0.0, 1.0), 0.0, vec3f(0.0), 0.0, true);
+    if light.kind == LIGHT_AREA {
+        let v = tri_verts[light.triangle];
+        // Uniform point on the triangle (pbrt-v4 4.10; Osada et al. 2002).
+        let su = sqrt(u.x);
+        let b0 = 1.0 - su;
+        let b1 = u.y * su;
+        let q = b0 * v.p0.xyz + b1 * v.p1.xyz + (1.0 - b0 - b1) * v.p2.xyz;
+        let n = normalize(cross(v.p1.xyz - v.p0.xyz, v.p2.xyz - v.p0.xyz));
+        let d = q - p;
+        let dist2 = dot(d, d);
+        s.distance = sqrt(dist2);
+        s.wi = d / s.distance;
+        s.is_delta = false;
+        let cos_light = dot(-s.wi, n);
+        // Emission is one-sided, like the hit itself.
+        if cos_light > 0.0 && dist2 > 0.0 {
+            s.value = light.emission.xyz;
+            s.pdf = pmf * dist2 / (cos_light * light.position.w);
+        }
+        return s;
+    }
+    s.pdf = pmf;
+    if light.kind == LIGHT_DIRECTIONAL {
+        s.wi = -light.direction.xyz;
+        s.distance = 3.0e38;
+        s.value = light.emission.xyz;
+        return s;
+    }
+    let d = light.position.xyz - p;
+    let dist2 = dot(d, d);
+    s.distance = sqrt(dist2);
+    s.wi = d / s.distance;
+    var falloff = range_falloff(s.distance, light.direction.w) / dist2;
+    if light.kind == LIGHT_SPOT {
+        falloff *= spot_falloff(light, s.wi);
+    }
+    s.value = light.emission.xyz * falloff;
+    return s;
+}
+
+// Solid-angle pdf of next-event estimation having chosen the point a ray from `origin` hit
+// on leaf-order triangle `prim` at distance t (unit direction dir), for MIS.
+fn light_pdf_of_hit(prim: u32, dir: vec3f, t: f32) -> f32 {
+    let pmf = tri_light_pmf[prim];
+    if pmf <= 0.0 {
+        return 0.0;
+    }
+    let v = tri_verts[prim];
+    let c = cross(v.p1.xyz - v.p0.xyz, v.p2.xyz - v.p0.xyz);
+    let area = 0.5 * length(c);
+    let cos_light = abs(dot(dir, normalize(c)));
+    if cos_light <= 0.0 || area <= 0.0 {
+        return 0.0;
+    }
+    return pmf * t * t / (cos_light * area);
+}
