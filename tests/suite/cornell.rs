@@ -36,12 +36,13 @@ fn cornell_box_matches_the_mitsuba_reference() {
     let noise = common::rel_mse(&a, &b, &reference) / 2.0;
     let error_a = common::rel_mse(&a, &reference, &reference);
     let error_b = common::rel_mse(&b, &reference, &reference);
-    // The reference has 256x our spp and a lower-variance estimator, so its noise is a few
-    // percent of ours; the margin covers that and the scatter of a 12k-term mean.
-    let bound = 1.3 * noise;
+    // The reference has 256x our spp, so its own noise is well under 1% of ours. The mean of
+    // the two errors scatters by about 10% around its expectation (measured: the two errors
+    // differ by up to 30%), which the 1.2 margin covers; a bias shows as an excess over it.
+    let bound = 1.2 * noise;
     println!("relMSE vs reference {error_a:.3e} / {error_b:.3e}; noise predicts {noise:.3e}");
     assert!(
-        error_a <= bound && error_b <= bound,
+        (error_a + error_b) / 2.0 <= bound,
         "relMSE vs reference {error_a:.3e} / {error_b:.3e}, noise predicts {noise:.3e}"
     );
 

@@ -12,5 +12,6 @@ mod cornell;
 mod determinism;
 mod furnace;
 mod layouts;
+mod lights;
 mod progressive;
 mod shader_errors;

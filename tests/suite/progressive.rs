@@ -61,9 +61,7 @@ fn a_time_budget_stops_within_one_batch() {
 
 #[test]
 fn a_noise_target_stops_where_the_reference_error_matches_it() {
-    // Without light sampling the Cornell box converges slowly: 0.15 takes ~1.5k spp at 64x64
-    // (0.02 would take ~50k; it becomes practical with next-event estimation).
-    let target = 0.15f64;
+    let target = 0.02f64;
     let (reference, _) = read_exr(&common::repo().join("tests/data/cornell-box-ref.exr")).unwrap();
     let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
     let settings = RenderSettings {

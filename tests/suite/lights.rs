@@ -1,0 +1,271 @@
+//! Light transport with next-event estimation: punctual lights against their closed forms,
+//! NEE+MIS, BSDF-only and light-only estimators agreeing, and NEE+MIS converging faster than
+//! BSDF sampling alone (and at least as fast as Mitsuba 3) against the Cornell box reference.
+
+use std::f64::consts::PI;
+
+use bounce::output::{read_exr, Image};
+use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
+use serde_json::json;
+
+use crate::common;
+
+const ALBEDO: f64 = 0.5;
+const CAMERA_HEIGHT: f64 = 3.0;
+const YFOV: f64 = 0.9;
+const SIZE: u32 = 16;
+
+/// A 20x20 m diffuse floor (albedo 0.5) at y = 0 seen straight down from y = 3, lit by `light`
+/// on a node with `light_node` (translation, rotation).
+fn floor_with_light(
+    test: &str,
+    light: serde_json::Value,
+    light_node: serde_json::Value,
+) -> PreparedScene {
+    let dir = common::temp_dir(test);
+    let positions: [[f32; 3]; 4] = [
+        [-10.0, 0.0, 10.0],
+        [10.0, 0.0, 10.0],
+        [10.0, 0.0, -10.0],
+        [-10.0, 0.0, -10.0],
+    ];
+    let indices: [u16; 6] = [0, 1, 2, 0, 2, 3];
+    let mut bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("floor.bin"), &bin).unwrap();
+    let mut node = json!({"extensions": {"KHR_lights_punctual": {"light": 0}}});
+    node.as_object_mut()
+        .unwrap()
+        .extend(light_node.as_object().unwrap().clone());
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [light]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0, "name": "floor"},
+            {"camera": 0, "translation": [0.0, CAMERA_HEIGHT, 0.0], "rotation": [-half, 0.0, 0.0, half]},
+            node
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [ALBEDO, ALBEDO, ALBEDO, 1.0]}}],
+        "buffers": [{"uri": "floor.bin", "byteLength": bin.len()}],
+        "bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-10.0, 0.0, -10.0], "max": [10.0, 0.0, 10.0]},
+            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("floor.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    PreparedScene::load(&path).unwrap()
+}
+
+/// One bounce only: what the floor reflects of the light directly.
+fn render_direct(prepared: &PreparedScene) -> Image {
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp: 32,
+        max_bounces: 1,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
+/// The floor point a camera ray through image position (x, y) (pixels, fractional) hits.
+fn floor_point(x: f64, y: f64) -> (f64, f64) {
+    let t = (YFOV / 2.0).tan();
+    let u = (x / f64::from(SIZE) * 2.0 - 1.0) * t;
+    let v = (y / f64::from(SIZE) * 2.0 - 1.0) * t;
+    // Looking down -Y with up = -Z: image right is +X, image down is +Z.
+    (u * CAMERA_HEIGHT, v * CAMERA_HEIGHT)
+}
+
+/// Every pixel's average lies between the extremes of `radiance` over its footprint (a jittered
+/// mean is an average of values in that range), found on a fine grid with 0.2% slack.
+fn check_against(image: &Image, radiance: impl Fn(f64, f64) -> f64) {
+    for py in 0..SIZE {
+        for px in 0..SIZE {
+            let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+            for i in 0..=8 {
+                for j in 0..=8 {
+                    let (x, z) = floor_point(
+                        f64::from(px) + f64::from(i) / 8.0,
+                        f64::from(py) + f64::from(j) / 8.0,
+                    );
+                    let l = radiance(x, z);
+                    lo = lo.min(l);
+                    hi = hi.max(l);
+                }
+            }
+            let value = f64::from(image.get(px, py)[0]);
+            assert!(
+                value >= lo * 0.998 - 1e-6 && value <= hi * 1.002 + 1e-6,
+                "pixel ({px},{py}): {value} outside [{lo}, {hi}]"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_point_light_over_a_diffuse_plane_gives_rho_i_cos_over_pi_r2() {
+    let (intensity, h) = (3.0, 1.2);
+    let prepared = floor_with_light(
+        "point-light",
+        json!({"type": "point", "intensity": intensity, "color": [1.0, 1.0, 1.0]}),
+        json!({"translation": [0.3, h, -0.2]}),
+    );
+    let image = render_direct(&prepared);
+    check_against(&image, |x, z| {
+        let r2 = (x - 0.3).powi(2) + h * h + (z + 0.2).powi(2);
+        let cos = h / r2.sqrt();
+        ALBEDO / PI * intensity * cos / r2
+    });
+}
+
+#[test]
+fn a_directional_light_gives_rho_e_cos_over_pi_everywhere() {
+    let irradiance = 2.0;
+    // The node turned -60 degrees about X: its -Z becomes (0, -cos 30, -sin 30), 30 degrees off
+    // the floor's normal.
+    let angle: f64 = 30f64.to_radians();
+    let half_turn = -(90f64.to_radians() - angle) / 2.0;
+    let prepared = floor_with_light(
+        "directional-light",
+        json!({"type": "directional", "intensity": irradiance}),
+        json!({"rotation": [half_turn.sin(), 0.0, 0.0, half_turn.cos()]}),
+    );
+    let direction = prepared.scene.lights[0].direction;
+    let cos = f64::from(-direction.y);
+    assert!(
+        (cos - angle.cos()).abs() < 1e-5,
+        "light direction {direction}"
+    );
+    let image = render_direct(&prepared);
+    check_against(&image, |_, _| ALBEDO / PI * irradiance * cos);
+}
+
+#[test]
+fn a_spot_light_follows_the_spec_cone_falloff() {
+    let (intensity, h) = (4.0, 1.0);
+    let (inner, outer): (f64, f64) = (0.3, 0.6);
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    // Pointing straight down: rotate the node's -Z onto -Y.
+    let prepared = floor_with_light(
+        "spot-light",
+        json!({"type": "spot", "intensity": intensity, "spot": {"innerConeAngle": inner, "outerConeAngle": outer}}),
+        json!({"translation": [0.0, h, 0.0], "rotation": [-half, 0.0, 0.0, half]}),
+    );
+    let image = render_direct(&prepared);
+    check_against(&image, |x, z| {
+        let r2 = x * x + h * h + z * z;
+        let cos = h / r2.sqrt();
+        // KHR_lights_punctual: a squared linear ramp in cos between the outer and inner cones.
+        let t = ((cos - outer.cos()) / (inner.cos() - outer.cos())).clamp(0.0, 1.0);
+        ALBEDO / PI * intensity * cos / r2 * t * t
+    });
+    // The cone is visible: the centre is lit and the corners are dark.
+    assert!(image.get(SIZE / 2, SIZE / 2)[0] > 0.1);
+    assert_eq!(image.get(0, 0)[0], 0.0);
+}
+
+fn cornell(width: u32, spp: u32, seed: u32, sampling: Sampling) -> Image {
+    let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
+    let settings = RenderSettings {
+        width: Some(width),
+        height: Some(width),
+        spp,
+        seed,
+        sampling,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
+/// Mean luminance and its standard error from two independent renders.
+fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
+    let n = a.pixels.len() as f64;
+    let var_sum: f64 = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(pa, pb)| (common::luminance(*pa) - common::luminance(*pb)).powi(2) / 2.0)
+        .sum();
+    let mean = (common::mean_luminance(a) + common::mean_luminance(b)) / 2.0;
+    // The mean of two renders: half the variance of one.
+    (mean, (var_sum / (n * n) / 2.0).sqrt())
+}
+
+#[test]
+fn mis_bsdf_only_and_light_only_converge_to_the_same_image() {
+    let modes = [
+        (Sampling::Mis, 128),
+        (Sampling::Light, 128),
+        (Sampling::Bsdf, 1024),
+    ];
+    let stats: Vec<(f64, f64)> = modes
+        .iter()
+        .enumerate()
+        // Seeds differ between modes too, so the three estimates are independent.
+        .map(|(k, (mode, spp))| {
+            let seed = 2 * k as u32 + 1;
+            mean_and_sigma(
+                &cornell(32, *spp, seed, *mode),
+                &cornell(32, *spp, seed + 1, *mode),
+            )
+        })
+        .collect();
+    println!("mean luminance (mis, light, bsdf): {stats:?}");
+    for i in 0..stats.len() {
+        for j in i + 1..stats.len() {
+            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
+            let sigma = (sa * sa + sb * sb).sqrt();
+            assert!(
+                (a - b).abs() <= 4.0 * sigma,
+                "{:?} vs {:?}: {a} vs {b} (sigma {sigma})",
+                modes[i].0,
+                modes[j].0
+            );
+        }
+    }
+}
+
+#[test]
+fn nee_with_mis_beats_bsdf_sampling_and_matches_mitsuba_at_64_spp() {
+    let root = common::repo().join("tests/data");
+    let (reference, _) = read_exr(&root.join("cornell-box-ref.exr")).unwrap();
+    let (mitsuba, _) = read_exr(&root.join("cornell-box-mitsuba-64spp.exr")).unwrap();
+    let mitsuba_error = common::rel_mse(&mitsuba, &reference, &reference);
+    let error = |sampling, seed| {
+        common::rel_mse(
+            &cornell(reference.width, 64, seed, sampling),
+            &reference,
+            &reference,
+        )
+    };
+    let mis = (error(Sampling::Mis, 31) + error(Sampling::Mis, 32)) / 2.0;
+    let bsdf = (error(Sampling::Bsdf, 31) + error(Sampling::Bsdf, 32)) / 2.0;
+    println!("relMSE at 64 spp: NEE+MIS {mis:.3e}, BSDF only {bsdf:.3e} ({:.1}x), Mitsuba 3 {mitsuba_error:.3e}", bsdf / mis);
+    assert!(
+        bsdf >= 5.0 * mis,
+        "NEE+MIS {mis:.3e} is not 5x below BSDF sampling {bsdf:.3e}"
+    );
+    assert!(
+        mis <= mitsuba_error,
+        "NEE+MIS {mis:.3e} vs Mitsuba's own 64 spp {mitsuba_error:.3e}"
+    );
+}
