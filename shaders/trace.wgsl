@@ -36,7 +36,8 @@ struct FrameParams {
     flags: u32,
     light_count: u32,
     sampling: u32,
-    _pad: u32,
+    // > 0: the most any channel of one sample may contribute (biased firefly control).
+    clamp: f32,
 }
 
 // What changes between dispatches. The per-pixel film bindings start at row `row_start`.
@@ -198,6 +199,10 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
     }
     // A NaN or infinite sample would poison the pixel for good; drop it.
     out.radiance = select(vec3f(0.0), sum, is_finite3(sum));
+    if frame.clamp > 0.0 {
+        // Scale, not clip, so the sample keeps its colour.
+        out.radiance *= min(1.0, frame.clamp / max(max3(out.radiance), 1e-30));
+    }
     return out;
 }
 

@@ -68,7 +68,8 @@ pub struct FrameParams {
     pub light_count: u32,
     /// SAMPLING_MIS, SAMPLING_BSDF or SAMPLING_LIGHT.
     pub sampling: u32,
-    pub _pad: u32,
+    /// > 0: the most any channel of one sample may contribute.
+    pub clamp: f32,
 }
 
 /// `FrameParams::sampling`: next-event estimation and BSDF sampling, combined by MIS.

@@ -63,6 +63,9 @@ pub struct RenderArgs {
     /// How paths find light: mis (light sampling and BSDF sampling combined), bsdf or light.
     #[arg(long, default_value = "mis")]
     pub sampling: render::Sampling,
+    /// Cap each sample's largest channel at L to tame fireflies (biased; off by default).
+    #[arg(long, value_name = "L", value_parser = parse_clamp)]
+    pub clamp: Option<f32>,
     /// Seed of the sample sequence; the same seed gives the same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
@@ -128,6 +131,13 @@ pub fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
         ));
     }
     Ok(rgb)
+}
+
+fn parse_clamp(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a positive radiance")),
+    }
 }
 
 fn parse_noise(s: &str) -> Result<f32, String> {
@@ -243,6 +253,10 @@ impl Job {
             ("seed".into(), s.seed.to_string()),
             ("max_bounces".into(), s.max_bounces.to_string()),
             ("sampling".into(), s.sampling.to_string()),
+            (
+                "clamp".into(),
+                s.clamp.map(|c| c.to_string()).unwrap_or_default(),
+            ),
             ("background".into(), {
                 let [r, g, b] = s.background;
                 format!("{r},{g},{b}")
@@ -433,6 +447,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         aovs: args.aov.clone(),
         max_bounces: args.max_bounces,
         sampling: args.sampling,
+        clamp: args.clamp,
         seed: args.seed,
         background: args.background,
         camera: args.camera.clone(),
@@ -550,6 +565,10 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         aovs,
         max_bounces: header_value(&c, "max_bounces")?,
         sampling: ck("sampling").parse().map_err(anyhow::Error::msg)?,
+        clamp: match ck("clamp").as_str() {
+            "" => None,
+            c => Some(c.parse().context("the checkpoint's clamp")?),
+        },
         seed: header_value(&c, "seed")?,
         background: parse_rgb(&ck("background")).map_err(anyhow::Error::msg)?,
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),

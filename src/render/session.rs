@@ -80,7 +80,7 @@ impl<'a> Session<'a> {
             flags,
             light_count: scene.light_count,
             sampling: settings.sampling.gpu_value(),
-            ..Default::default()
+            clamp: settings.clamp.unwrap_or(0.0),
         };
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
         let upload =

@@ -24,6 +24,8 @@ pub struct RenderSettings {
     pub max_bounces: u32,
     /// How paths find light (MIS of next-event estimation and BSDF sampling by default).
     pub sampling: Sampling,
+    /// Caps the largest channel of each sample at this value (firefly control; biased).
+    pub clamp: Option<f32>,
     pub seed: u32,
     /// Constant environment radiance, seen by camera rays and escaping paths.
     pub background: [f32; 3],
@@ -46,6 +48,7 @@ impl Default for RenderSettings {
             aovs: Vec::new(),
             max_bounces: 16,
             sampling: Sampling::Mis,
+            clamp: None,
             seed: 0,
             background: [0.0; 3],
             camera: None,
@@ -154,6 +157,10 @@ impl RenderSettings {
             ("seed".into(), self.seed.to_string()),
             ("max_bounces".into(), self.max_bounces.to_string()),
             ("sampling".into(), self.sampling.to_string()),
+            (
+                "clamp".into(),
+                self.clamp.map(|c| c.to_string()).unwrap_or_default(),
+            ),
             ("background".into(), format!("{r},{g},{b}")),
             (
                 "camera".into(),

@@ -66,7 +66,7 @@ fn trace_structs_match_wgsl() {
             flags,
             light_count,
             sampling,
-            _pad
+            clamp
         ]
     );
     mirror!(

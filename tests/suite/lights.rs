@@ -269,3 +269,38 @@ fn nee_with_mis_beats_bsdf_sampling_and_matches_mitsuba_at_64_spp() {
         "NEE+MIS {mis:.3e} vs Mitsuba's own 64 spp {mitsuba_error:.3e}"
     );
 }
+
+#[test]
+fn clamping_caps_each_sample_and_darkens_only_what_exceeds_it() {
+    let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
+    let render = |clamp| {
+        let settings = RenderSettings {
+            width: Some(16),
+            height: Some(16),
+            spp: 16,
+            clamp,
+            ..RenderSettings::default()
+        };
+        let context = common::gpu();
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+            .unwrap()
+            .0
+    };
+    let free = render(None);
+    let capped = render(Some(1.0));
+    // The light itself (radiance 17) is seen directly: capped at 1 there, untouched in pixels
+    // whose every sample stays under 1.
+    let brightest = free.pixels.iter().map(|p| p[0]).fold(0.0, f32::max);
+    assert!(brightest > 5.0, "the light should be visible: {brightest}");
+    assert!(capped
+        .pixels
+        .iter()
+        .all(|p| p[..3].iter().all(|c| *c <= 1.0 + 1e-6)));
+    let unchanged = free
+        .pixels
+        .iter()
+        .zip(&capped.pixels)
+        .filter(|(f, c)| f[..3].iter().all(|v| *v < 0.5) && f == c)
+        .count();
+    assert!(unchanged > 0, "dim pixels should be untouched");
+}
