@@ -349,14 +349,31 @@ fn header_value<T: std::str::FromStr>(c: &Checkpoint, key: &str) -> Result<T> {
         .map_err(|_| anyhow::anyhow!("the checkpoint's {key:?} is not valid: {text:?}"))
 }
 
-/// Stops the render loop on SIGINT or SIGTERM and takes snapshots.
-struct CliObserver<'a> {
-    job: &'a Job,
+/// Stops the render loop on SIGINT or SIGTERM and takes snapshots. A snapshot is written on
+/// a background thread from a copy of the state, so encoding and writing the files overlaps
+/// the next batches instead of stalling the device.
+struct CliObserver<'scope, 'env> {
+    job: &'env Job,
     display: ProgressDisplay,
     stop: Arc<AtomicBool>,
+    scope: &'scope std::thread::Scope<'scope, 'env>,
+    pending: Option<std::thread::ScopedJoinHandle<'scope, Result<()>>>,
 }
 
-impl Observer for CliObserver<'_> {
+impl CliObserver<'_, '_> {
+    /// Waits for the snapshot being written, if any, and reports its failure.
+    fn finish_snapshot(&mut self) -> Result<()> {
+        match self.pending.take() {
+            Some(handle) => handle
+                .join()
+                .map_err(|_| anyhow::anyhow!("the snapshot writer panicked"))?
+                .context("writing a snapshot"),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Observer for CliObserver<'_, '_> {
     fn progress(&mut self, progress: &render::Progress) {
         self.display.update(progress);
     }
@@ -364,9 +381,11 @@ impl Observer for CliObserver<'_> {
         self.job.snapshot_every
     }
     fn snapshot(&mut self, state: &FilmState) -> Result<(), RenderError> {
-        self.job
-            .save(state)
-            .map_err(|e| RenderError::Settings(format!("writing a snapshot: {e:#}")))
+        self.finish_snapshot()
+            .map_err(|e| RenderError::Settings(format!("{e:#}")))?;
+        let (job, state) = (self.job, state.clone());
+        self.pending = Some(self.scope.spawn(move || job.save(&state)));
+        Ok(())
     }
     fn should_stop(&self) -> bool {
         self.stop.load(Ordering::SeqCst)
@@ -385,20 +404,29 @@ fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
     }
     let context = Context::new(job.device.as_deref())?;
     let gpu_scene = GpuScene::upload(&context, &job.prepared.arrays)?;
-    let mut observer = CliObserver {
-        job,
-        display: ProgressDisplay::new(job.quiet, job.settings.spp),
-        stop,
-    };
-    let (state, stats) = render::render_state(
-        &context,
-        &gpu_scene,
-        &job.camera,
-        &job.settings,
-        state,
-        &mut observer,
-    )?;
-    observer.display.finish();
+    let (state, stats) = std::thread::scope(|scope| -> Result<_> {
+        let mut observer = CliObserver {
+            job,
+            display: ProgressDisplay::new(job.quiet, job.settings.spp),
+            stop,
+            scope,
+            pending: None,
+        };
+        let result = render::render_state(
+            &context,
+            &gpu_scene,
+            &job.camera,
+            &job.settings,
+            state,
+            &mut observer,
+        );
+        // The last snapshot must land before the final outputs, never after them.
+        let snapshot = observer.finish_snapshot();
+        observer.display.finish();
+        let rendered = result?;
+        snapshot?;
+        Ok(rendered)
+    })?;
     job.save(&state)?;
     let mut names: Vec<String> = job
         .outputs
