@@ -163,8 +163,18 @@ pub fn compile(path: &Path) -> Result<Compiled, String> {
         shader_stage: entry.stage,
         entry_point: entry.name.clone(),
     };
-    let spirv = naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
-        .map_err(|e| format!("{}: SPIR-V output: {e}", path.display()))?;
+    // naga's writer has internal assertions that some valid modules trip: report them as an
+    // error of this kernel rather than a bare panic of the build script.
+    let written = std::panic::catch_unwind(|| {
+        naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
+    })
+    .map_err(|_| {
+        format!(
+            "{}: naga failed writing SPIR-V (an internal error; see the panic above)",
+            path.display()
+        )
+    })?;
+    let spirv = written.map_err(|e| format!("{}: SPIR-V output: {e}", path.display()))?;
     Ok(Compiled {
         spirv,
         reflection,
