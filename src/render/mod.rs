@@ -11,6 +11,7 @@ mod query;
 mod renderer;
 mod session;
 mod settings;
+pub mod sobol;
 mod state;
 
 pub use camera::PinholeCamera;

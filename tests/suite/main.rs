@@ -14,4 +14,5 @@ mod furnace;
 mod layouts;
 mod lights;
 mod progressive;
+mod sampler;
 mod shader_errors;
