@@ -1,5 +1,7 @@
-//! The path tracing kernel: one invocation per pixel adds `sample_count` samples to the
-//! pixel's running sums in the film. Paths are iterative (no recursion): at every vertex a
+//! The path tracing kernel: one invocation per pixel adds one sample to the pixel's running
+//! sums in the film; a batch of k samples is k dispatches. (A loop over samples inside the
+//! invocation made results depend on the batch size: the compiler may generate different code
+//! for different iterations, and path tracing amplifies any rounding difference.) Paths are iterative (no recursion): at every vertex a
 //! light is sampled (next-event estimation) and combined with the cosine-sampled Lambertian
 //! bounce by multiple importance sampling with the power heuristic (Veach 1997, ch. 9); the
 //! background is added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
@@ -42,10 +44,10 @@ struct FrameParams {
 
 // What changes between dispatches. The per-pixel film bindings start at row `row_start`.
 struct Dispatch {
-    sample_start: u32,
-    sample_count: u32,
+    sample_index: u32,
     row_start: u32,
     row_count: u32,
+    _pad: u32,
 }
 
 @group(0) @binding(4) var<storage, read> frame: FrameParams;
@@ -218,31 +220,17 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     }
     let with_aovs = (frame.flags & FLAG_AOVS) != 0u;
     let index = id.y * frame.width + id.x;
-    // Add sample by sample onto the stored sums, so that any batching gives the same bits.
+    let sample = trace_path(vec2u(id.x, row), dispatch.sample_index);
+    // Each dispatch adds one sample onto the stored sums, so the sums are the same however
+    // the dispatches are grouped into batches.
     let before = film[index];
-    var acc = before.xyz;
-    var acc_sq = moments[index].xyz;
-    var albedo_depth = vec4f(0.0);
-    var normal = vec3f(0.0);
+    film[index] = vec4f(before.xyz + sample.radiance, before.w + 1.0);
+    moments[index] = vec4f(moments[index].xyz + sample.radiance * sample.radiance, 0.0);
     if with_aovs {
-        albedo_depth = aov_albedo_depth[index];
-        normal = aov_normal[index].xyz;
+        aov_albedo_depth[index] += vec4f(sample.albedo, sample.depth);
+        aov_normal[index] = vec4f(aov_normal[index].xyz + sample.normal, 0.0);
     }
-    var rays = 0u;
-    for (var s = 0u; s < dispatch.sample_count; s++) {
-        let sample = trace_path(vec2u(id.x, row), dispatch.sample_start + s);
-        acc += sample.radiance;
-        acc_sq += sample.radiance * sample.radiance;
-        albedo_depth += vec4f(sample.albedo, sample.depth);
-        normal += sample.normal;
-        rays += sample.rays;
-    }
-    film[index] = vec4f(acc, before.w + f32(dispatch.sample_count));
-    moments[index] = vec4f(acc_sq, 0.0);
-    if with_aovs {
-        aov_albedo_depth[index] = albedo_depth;
-        aov_normal[index] = vec4f(normal, 0.0);
-    }
+    let rays = sample.rays;
     // 64-bit add: carry into the high word when the low word wraps.
     let old = atomicAdd(&ray_count[0], rays);
     if old > 0xffffffffu - rays {

@@ -88,10 +88,10 @@ pub const FLAG_ADAPTIVE: u32 = 2;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Dispatch {
-    pub sample_start: u32,
-    pub sample_count: u32,
+    pub sample_index: u32,
     pub row_start: u32,
     pub row_count: u32,
+    pub _pad: u32,
 }
 
 /// shaders/bvh_query.wgsl `QueryRay`: xyz origin / direction, origin.w = tmax.

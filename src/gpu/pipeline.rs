@@ -269,6 +269,18 @@ impl Pipeline {
         immediates: &[u8],
         groups: [u32; 3],
     ) -> Result<std::time::Duration, GpuError> {
+        self.dispatch_batch(context, group, &[immediates], groups)
+    }
+
+    /// Submits one dispatch per entry of `immediates`, in order and each ordered after the
+    /// previous by a barrier, in a single submission; waits and returns its wall time.
+    pub fn dispatch_batch(
+        &self,
+        context: &Context,
+        group: &BindGroup,
+        immediates: &[&[u8]],
+        groups: [u32; 3],
+    ) -> Result<std::time::Duration, GpuError> {
         let limits = context.info().max_workgroup_count;
         if groups.iter().zip(limits).any(|(g, l)| *g > l) {
             return Err(GpuError::Kernel(format!(
@@ -279,8 +291,10 @@ impl Pipeline {
         context.submit(
             &format!("running the {} kernel", self.kernel.name),
             |device, cb| {
-                // SAFETY: `cb` is recording; `group` outlives the waited-for submission.
-                unsafe { self.record_dispatch(device, cb, group, immediates, groups) }
+                for data in immediates {
+                    // SAFETY: `cb` is recording; `group` outlives the waited-for submission.
+                    unsafe { self.record_dispatch(device, cb, group, data, groups) }
+                }
             },
         )
     }

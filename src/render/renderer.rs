@@ -35,7 +35,10 @@ pub struct RenderStats {
     pub rays: u64,
     /// Pixel samples taken in this run.
     pub samples: u64,
+    /// Kernel dispatches (one sample pass over one film band each).
     pub dispatches: u32,
+    /// Submissions: each batch of dispatches the loop waited for.
+    pub batches: u32,
     /// The noise estimate at the end (see `FilmState::noise`), when it was computed.
     pub noise: Option<f64>,
     pub stop: StopReason,
@@ -121,6 +124,7 @@ pub fn render_state(
     let mut batch = settings.batch.unwrap_or(1).max(1);
     let mut first_sample = None;
     let mut dispatches = 0u32;
+    let mut batches = 0u32;
     let mut samples = 0u64;
     let mut noise = None;
     let mut active_pixels = state
@@ -143,7 +147,8 @@ pub fn render_state(
         }
         let slowest = session.pass(settings.sample_start + state.samples_done, count)?;
         first_sample.get_or_insert_with(|| start.elapsed());
-        dispatches += session.band_count() as u32;
+        dispatches += session.band_count() as u32 * count;
+        batches += session.band_count() as u32;
         samples += active_pixels.map_or(pixels, |a| a as u64) * u64::from(count);
         state.samples_done += count;
 
@@ -215,6 +220,7 @@ pub fn render_state(
         rays: session.rays()?,
         samples,
         dispatches,
+        batches,
         noise,
         stop,
     };

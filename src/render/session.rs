@@ -149,26 +149,29 @@ impl<'a> Session<'a> {
         self.bands.len()
     }
 
-    /// Adds samples [sample_start, sample_start + count) to every (active) pixel, one
-    /// dispatch per band; returns the slowest dispatch's time.
+    /// Adds samples [sample_start, sample_start + count) to every (active) pixel: per band,
+    /// one submission of `count` one-sample dispatches; returns the slowest submission's time.
     pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
         let [group_w, group_h, _] = kernels::TRACE.workgroup_size;
         let mut slowest = Duration::ZERO;
         for (band, group) in self.bands.iter().zip(&self.groups) {
-            let dispatch = Dispatch {
-                sample_start,
-                sample_count: count,
-                row_start: band.row_start,
-                row_count: band.row_count,
-            };
+            let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
+                .map(|sample_index| Dispatch {
+                    sample_index,
+                    row_start: band.row_start,
+                    row_count: band.row_count,
+                    _pad: 0,
+                })
+                .collect();
+            let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
             let grid = [
                 self.width.div_ceil(group_w),
                 band.row_count.div_ceil(group_h),
                 1,
             ];
-            let took =
-                self.pipeline
-                    .dispatch(self.context, group, bytemuck::bytes_of(&dispatch), grid)?;
+            let took = self
+                .pipeline
+                .dispatch_batch(self.context, group, &immediates, grid)?;
             slowest = slowest.max(took);
         }
         Ok(slowest)

@@ -16,15 +16,23 @@ fn render_batched(prepared: &PreparedScene, batch: u32, seed: u32) -> (Vec<[f32;
     let context = common::gpu();
     let (image, stats) =
         render::render_prepared(&context, prepared, &settings, &mut render::Quiet).unwrap();
-    (image.pixels, stats.dispatches)
+    (image.pixels, stats.batches)
 }
 
 #[test]
-fn one_dispatch_of_64_equals_eight_of_8_bit_for_bit() {
-    let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
-    let (one, dispatches_one) = render_batched(&prepared, 64, 7);
-    let (eight, dispatches_eight) = render_batched(&prepared, 8, 7);
-    assert_eq!((dispatches_one, dispatches_eight), (1, 8));
+fn one_batch_of_64_equals_eight_of_8_bit_for_bit() {
+    // The large scene: curved, smooth-shaded surfaces make paths chaotic, so any rounding
+    // difference between batchings shows (a loop over samples inside the kernel once did).
+    let prepared = PreparedScene::load(&common::scene_path("blob-field.glb")).unwrap();
+    let (one, batches_one) = render_batched(&prepared, 64, 7);
+    let (eight, batches_eight) = render_batched(&prepared, 8, 7);
+    assert_eq!((batches_one, batches_eight), (1, 8));
+    for batch in [1, 17, 63] {
+        assert!(
+            render_batched(&prepared, batch, 7).0 == one,
+            "batches of {batch} changed the image"
+        );
+    }
     let same = one
         .iter()
         .zip(&eight)

@@ -73,7 +73,7 @@ fn trace_structs_match_wgsl() {
         &TRACE,
         g::Dispatch,
         "Dispatch",
-        [sample_start, sample_count, row_start, row_count]
+        [sample_index, row_start, row_count, _pad]
     );
     assert_eq!(TRACE.immediate_size as usize, size_of::<g::Dispatch>());
 }
