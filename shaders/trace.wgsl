@@ -14,10 +14,12 @@
 #include "lib/bsdf.wgsl"
 #include "lib/offset.wgsl"
 #include "lib/lights.wgsl"
+#include "lib/sobol.wgsl"
 
 // FrameParams.flags bits.
 const FLAG_AOVS: u32 = 1u;
 const FLAG_ADAPTIVE: u32 = 2u;
+const FLAG_SOBOL: u32 = 4u;
 
 // FrameParams.sampling: how paths find light.
 const SAMPLING_MIS: u32 = 0u;
@@ -84,6 +86,52 @@ fn is_finite3(v: vec3f) -> bool {
     return all(abs(v) <= vec3f(3.0e38));
 }
 
+// The random numbers of one path sample: Owen-scrambled Sobol (FLAG_SOBOL) or the PCG stream.
+// Dimension layout (one dimension per call): 2D pixel jitter; then at every vertex that
+// scatters: 1D light choice and 2D light sample (when lights are sampled), 2D BSDF sample,
+// and from the third bounce on 1D Russian roulette.
+struct PathSampler {
+    sobol: Sampler,
+    rng: Rng,
+    use_sobol: bool,
+}
+
+fn path_sampler(pixel: u32, sample_index: u32) -> PathSampler {
+    return PathSampler(
+        sampler_for_sample(pixel, sample_index, frame.seed),
+        rng_for_sample(pixel, sample_index, frame.seed),
+        (frame.flags & FLAG_SOBOL) != 0u,
+    );
+}
+
+// The generators work on local copies: naga 31's SPIR-V writer fails on pointers to members
+// reached through a pointer parameter.
+fn next_1d(s: ptr<function, PathSampler>) -> f32 {
+    if (*s).use_sobol {
+        var sobol = (*s).sobol;
+        let value = sampler_next_1d(&sobol);
+        (*s).sobol = sobol;
+        return value;
+    }
+    var rng = (*s).rng;
+    let value = rng_next_f32(&rng);
+    (*s).rng = rng;
+    return value;
+}
+
+fn next_2d(s: ptr<function, PathSampler>) -> vec2f {
+    if (*s).use_sobol {
+        var sobol = (*s).sobol;
+        let value = sampler_next_2d(&sobol);
+        (*s).sobol = sobol;
+        return value;
+    }
+    var rng = (*s).rng;
+    let value = rng_next_2d(&rng);
+    (*s).rng = rng;
+    return value;
+}
+
 struct PathSample {
     radiance: vec3f,
     // First hit: base colour, world-space shading normal facing the camera, distance from
@@ -97,9 +145,9 @@ struct PathSample {
 fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
     var out = PathSample(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0, 0u);
     let size = vec2u(frame.width, frame.height);
-    var rng = rng_for_sample(pixel.y * frame.width + pixel.x, sample_index, frame.seed);
+    var rng = path_sampler(pixel.y * frame.width + pixel.x, sample_index);
     let camera = Camera(frame.camera_origin, frame.camera_right, frame.camera_up, frame.camera_forward);
-    var ray = camera_ray(camera, pixel, size, rng_next_2d(&rng));
+    var ray = camera_ray(camera, pixel, size, next_2d(&rng));
     let camera_position = frame.camera_origin.xyz;
     var throughput = vec3f(1.0);
     var sum = vec3f(0.0);
@@ -156,8 +204,8 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         let origin = offset_ray_origin(p, n_geo);
         if use_lights {
             // Next-event estimation: one light, chosen by power, tested with a shadow ray.
-            let choice = rng_next_f32(&rng);
-            let ls = sample_light(choose_light(choice, frame.light_count), p, rng_next_2d(&rng));
+            let choice = next_1d(&rng);
+            let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng));
             let wi_local = ls.wi * to_world;
             if ls.pdf > 0.0 && wi_local.z > 0.0 && dot(ls.wi, n_geo) > 0.0 {
                 let f = eval_lambert(material.base_color.xyz, wo, wi_local);
@@ -173,7 +221,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
                 }
             }
         }
-        let s = sample_lambert(material.base_color.xyz, wo, rng_next_2d(&rng));
+        let s = sample_lambert(material.base_color.xyz, wo, next_2d(&rng));
         var wi = to_world * s.wi;
         // Where the shading normal tilts away from the geometric one, a sampled direction can
         // point below the surface: mirror it back above the geometric plane rather than let
@@ -192,7 +240,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         bsdf_pdf = s.pdf;
         if bounce >= RR_START_BOUNCE {
             let survive = min(max3(throughput), 1.0);
-            if rng_next_f32(&rng) >= survive {
+            if next_1d(&rng) >= survive {
                 break;
             }
             throughput /= survive;

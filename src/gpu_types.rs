@@ -62,7 +62,7 @@ pub struct FrameParams {
     pub height: u32,
     pub max_bounces: u32,
     pub seed: u32,
-    /// FLAG_AOVS | FLAG_ADAPTIVE.
+    /// FLAG_AOVS | FLAG_ADAPTIVE | FLAG_SOBOL.
     pub flags: u32,
     /// Entries in the light table (0: no next-event estimation).
     pub light_count: u32,
@@ -83,6 +83,8 @@ pub const SAMPLING_LIGHT: u32 = 2;
 pub const FLAG_AOVS: u32 = 1;
 /// `FrameParams::flags`: skip pixels whose `active` entry is 0.
 pub const FLAG_ADAPTIVE: u32 = 2;
+/// `FrameParams::flags`: draw random numbers from the Owen-scrambled Sobol sampler.
+pub const FLAG_SOBOL: u32 = 4;
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
 #[repr(C)]

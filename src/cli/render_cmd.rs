@@ -63,6 +63,9 @@ pub struct RenderArgs {
     /// How paths find light: mis (light sampling and BSDF sampling combined), bsdf or light.
     #[arg(long, default_value = "mis")]
     pub sampling: render::Sampling,
+    /// Random numbers: sobol (Owen-scrambled Sobol points) or independent (a PCG stream).
+    #[arg(long, default_value = "sobol")]
+    pub sampler: render::SamplerKind,
     /// Cap each sample's largest channel at L to tame fireflies (biased; off by default).
     #[arg(long, value_name = "L", value_parser = parse_clamp)]
     pub clamp: Option<f32>,
@@ -253,6 +256,7 @@ impl Job {
             ("seed".into(), s.seed.to_string()),
             ("max_bounces".into(), s.max_bounces.to_string()),
             ("sampling".into(), s.sampling.to_string()),
+            ("sampler".into(), s.sampler.to_string()),
             (
                 "clamp".into(),
                 s.clamp.map(|c| c.to_string()).unwrap_or_default(),
@@ -476,6 +480,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         max_bounces: args.max_bounces,
         sampling: args.sampling,
         clamp: args.clamp,
+        sampler: args.sampler,
         seed: args.seed,
         background: args.background,
         camera: args.camera.clone(),
@@ -593,6 +598,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         aovs,
         max_bounces: header_value(&c, "max_bounces")?,
         sampling: ck("sampling").parse().map_err(anyhow::Error::msg)?,
+        sampler: ck("sampler").parse().map_err(anyhow::Error::msg)?,
         clamp: match ck("clamp").as_str() {
             "" => None,
             c => Some(c.parse().context("the checkpoint's clamp")?),

@@ -24,7 +24,7 @@ pub use renderer::{
 };
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
-    RenderSettings, Sampling, DEFAULT_ASPECT,
+    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 

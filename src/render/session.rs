@@ -5,13 +5,13 @@
 use std::time::Duration;
 
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
-use crate::gpu_types::{Dispatch, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS};
+use crate::gpu_types::{Dispatch, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_SOBOL};
 use crate::kernels;
 
 use super::camera::PinholeCamera;
 use super::film::{plan_bands, Band, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
-use super::settings::RenderSettings;
+use super::settings::{RenderSettings, SamplerKind};
 use super::state::{AovSums, FilmState};
 use super::RenderError;
 
@@ -66,6 +66,9 @@ impl<'a> Session<'a> {
         }
         if state.active.is_some() {
             flags |= FLAG_ADAPTIVE;
+        }
+        if settings.sampler == SamplerKind::Sobol {
+            flags |= FLAG_SOBOL;
         }
         let frame = FrameParams {
             camera_origin: origin,

@@ -26,6 +26,8 @@ pub struct RenderSettings {
     pub sampling: Sampling,
     /// Caps the largest channel of each sample at this value (firefly control; biased).
     pub clamp: Option<f32>,
+    /// Where the random numbers come from.
+    pub sampler: SamplerKind,
     pub seed: u32,
     /// Constant environment radiance, seen by camera rays and escaping paths.
     pub background: [f32; 3],
@@ -49,6 +51,7 @@ impl Default for RenderSettings {
             max_bounces: 16,
             sampling: Sampling::Mis,
             clamp: None,
+            sampler: SamplerKind::Sobol,
             seed: 0,
             background: [0.0; 3],
             camera: None,
@@ -99,6 +102,38 @@ impl std::fmt::Display for Sampling {
             Sampling::Mis => "mis",
             Sampling::Bsdf => "bsdf",
             Sampling::Light => "light",
+        })
+    }
+}
+
+/// The source of a path sample's random numbers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SamplerKind {
+    /// Owen-scrambled Sobol points (Burley 2020), decorrelated per pixel.
+    #[default]
+    Sobol,
+    /// An independent PCG stream per sample.
+    Independent,
+}
+
+impl std::str::FromStr for SamplerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<SamplerKind, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "sobol" => Ok(SamplerKind::Sobol),
+            "independent" => Ok(SamplerKind::Independent),
+            other => Err(format!(
+                "unknown sampler {other:?}; use sobol or independent"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for SamplerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SamplerKind::Sobol => "sobol",
+            SamplerKind::Independent => "independent",
         })
     }
 }
@@ -157,6 +192,7 @@ impl RenderSettings {
             ("seed".into(), self.seed.to_string()),
             ("max_bounces".into(), self.max_bounces.to_string()),
             ("sampling".into(), self.sampling.to_string()),
+            ("sampler".into(), self.sampler.to_string()),
             (
                 "clamp".into(),
                 self.clamp.map(|c| c.to_string()).unwrap_or_default(),

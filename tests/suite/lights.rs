@@ -5,7 +5,7 @@
 use std::f64::consts::PI;
 
 use bounce::output::{read_exr, Image};
-use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
+use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind, Sampling};
 use serde_json::json;
 
 use crate::common;
@@ -181,6 +181,16 @@ fn a_spot_light_follows_the_spec_cone_falloff() {
 }
 
 fn cornell(width: u32, spp: u32, seed: u32, sampling: Sampling) -> Image {
+    cornell_with(width, spp, seed, sampling, SamplerKind::Sobol)
+}
+
+fn cornell_with(
+    width: u32,
+    spp: u32,
+    seed: u32,
+    sampling: Sampling,
+    sampler: SamplerKind,
+) -> Image {
     let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
     let settings = RenderSettings {
         width: Some(width),
@@ -188,6 +198,7 @@ fn cornell(width: u32, spp: u32, seed: u32, sampling: Sampling) -> Image {
         spp,
         seed,
         sampling,
+        sampler,
         ..RenderSettings::default()
     };
     let context = common::gpu();
@@ -303,4 +314,24 @@ fn clamping_caps_each_sample_and_darkens_only_what_exceeds_it() {
         .filter(|(f, c)| f[..3].iter().all(|v| *v < 0.5) && f == c)
         .count();
     assert!(unchanged > 0, "dim pixels should be untouched");
+}
+
+#[test]
+fn sobol_points_beat_independent_samples_at_equal_spp() {
+    let (reference, _) = read_exr(&common::repo().join("tests/data/cornell-box-ref.exr")).unwrap();
+    let error = |sampler, seed| {
+        let image = cornell_with(reference.width, 64, seed, Sampling::Mis, sampler);
+        common::rel_mse(&image, &reference, &reference)
+    };
+    let sobol = (error(SamplerKind::Sobol, 41) + error(SamplerKind::Sobol, 42)) / 2.0;
+    let independent =
+        (error(SamplerKind::Independent, 41) + error(SamplerKind::Independent, 42)) / 2.0;
+    println!(
+        "relMSE at 64 spp: Sobol {sobol:.3e}, independent {independent:.3e} ({:.2}x)",
+        independent / sobol
+    );
+    assert!(
+        sobol < independent,
+        "Sobol {sobol:.3e} vs independent {independent:.3e}"
+    );
 }
