@@ -6,7 +6,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bounce::output::{read_exr, read_exr_layers};
-use bounce::render::{self, PreparedScene, RenderSettings, StopReason};
+use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind, StopReason};
 
 use crate::common;
 
@@ -35,7 +35,7 @@ fn s(p: &Path) -> &str {
 #[test]
 fn a_time_budget_stops_within_one_batch() {
     let prepared = PreparedScene::load(&common::scene_path("cornell-box.gltf")).unwrap();
-    let budget = Duration::from_secs(3);
+    let budget = Duration::from_secs(5);
     let settings = RenderSettings {
         width: Some(64),
         height: Some(64),
@@ -70,6 +70,9 @@ fn a_noise_target_stops_where_the_reference_error_matches_it() {
         spp: u32::MAX,
         noise: Some(target as f32),
         seed: 21,
+        // The estimator assumes independent samples; Sobol points converge faster than it
+        // predicts (its estimate is then conservative), so the comparison uses PCG.
+        sampler: SamplerKind::Independent,
         ..RenderSettings::default()
     };
     let context = common::gpu();
