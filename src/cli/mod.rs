@@ -3,6 +3,7 @@
 //! 3 stopped by SIGINT or SIGTERM after writing the outputs and the checkpoint.
 
 mod info;
+mod job;
 mod progress;
 mod render_cmd;
 
