@@ -86,8 +86,15 @@ impl<'a> Session<'a> {
             clamp: settings.clamp.unwrap_or(0.0),
         };
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
-        let upload =
-            |name: &str, data: &[[f32; 4]]| context.upload(name, bytemuck::cast_slice(data));
+        // A fresh render starts from zeros: clear on the device instead of copying them over.
+        let fresh = state.samples_done == 0;
+        let upload = |name: &str, data: &[[f32; 4]]| {
+            if fresh {
+                context.zeroed(name, std::mem::size_of_val(data) as u64)
+            } else {
+                context.upload(name, bytemuck::cast_slice(data))
+            }
+        };
         let film = upload("film", &state.film)?;
         let moments = upload("film moments", &state.moments)?;
         let aovs = match &state.aovs {
