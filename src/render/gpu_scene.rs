@@ -1,8 +1,6 @@
 //! The scene as the kernels read it: BVH nodes, triangles in leaf order, shading data and
 //! materials, uploaded once into device storage buffers.
 
-use std::time::{Duration, Instant};
-
 use crate::bvh::{self, Bvh};
 use crate::gpu::{Buffer, BufferBinding, Context};
 use crate::gpu_types as g;
@@ -88,12 +86,10 @@ pub struct GpuScene {
     pub light_alias: Buffer,
     pub tri_light_pmf: Buffer,
     pub light_count: u32,
-    pub upload_time: Duration,
 }
 
 impl GpuScene {
     pub fn upload(context: &Context, arrays: &SceneArrays) -> Result<GpuScene, RenderError> {
-        let start = Instant::now();
         let nodes = context.upload("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
         let verts = context.upload("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
@@ -112,7 +108,6 @@ impl GpuScene {
             light_alias,
             tri_light_pmf,
             light_count: l.lights.len() as u32,
-            upload_time: start.elapsed(),
         })
     }
 

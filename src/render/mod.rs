@@ -19,9 +19,7 @@ pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
 pub use query::trace_rays;
-pub use renderer::{
-    render, render_state, Observer, Progress, ProgressFn, Quiet, RenderStats, StopReason,
-};
+pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
     RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,

@@ -96,15 +96,6 @@ pub struct Quiet;
 
 impl Observer for Quiet {}
 
-/// An observer that only forwards progress.
-pub struct ProgressFn<F: FnMut(&Progress)>(pub F);
-
-impl<F: FnMut(&Progress)> Observer for ProgressFn<F> {
-    fn progress(&mut self, progress: &Progress) {
-        (self.0)(progress)
-    }
-}
-
 /// Continues `state` (fresh or from a checkpoint) on the device until a budget in `settings`
 /// is met; returns the final state, read back.
 pub fn render_state(
@@ -155,7 +146,7 @@ pub fn render_state(
         let mut reached_noise = false;
         if let Some(target) = settings.noise {
             if state.samples_done == milestone {
-                session.download(&mut state)?;
+                session.download_sums(&mut state)?;
                 noise = state.noise();
                 reached_noise = noise.is_some_and(|n| n <= f64::from(target));
                 if let Some(mask) = &state.active {

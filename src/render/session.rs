@@ -194,10 +194,16 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// Copies the device sums into `state` (its sample count is the caller's to set).
-    pub fn download(&self, state: &mut FilmState) -> Result<(), RenderError> {
+    /// Copies the radiance sums and second moments into `state`: all a noise estimate needs.
+    pub fn download_sums(&self, state: &mut FilmState) -> Result<(), RenderError> {
         self.read(&self.film, &mut state.film)?;
-        self.read(&self.moments, &mut state.moments)?;
+        self.read(&self.moments, &mut state.moments)
+    }
+
+    /// Copies every device sum, AOVs included, into `state` (its sample count is the
+    /// caller's to set).
+    pub fn download(&self, state: &mut FilmState) -> Result<(), RenderError> {
+        self.download_sums(state)?;
         if let (Some((albedo_depth, normal)), Some(sums)) = (&self.aovs, &mut state.aovs) {
             let AovSums {
                 albedo_depth: a,
