@@ -4,7 +4,8 @@
 //! for different iterations, and path tracing amplifies any rounding difference.) Paths are iterative (no recursion): at every vertex a
 //! light is sampled (next-event estimation) and combined with the cosine-sampled Lambertian
 //! bounce by multiple importance sampling with the power heuristic (Veach 1997, ch. 9); the
-//! background is added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
+//! environment (a map, importance sampled as one of the lights, or a constant background) is
+//! added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth).
 #include "lib/scene.wgsl"
@@ -20,6 +21,8 @@
 const FLAG_AOVS: u32 = 1u;
 const FLAG_ADAPTIVE: u32 = 2u;
 const FLAG_SOBOL: u32 = 4u;
+// Camera rays that escape see black instead of the environment (it still lights the scene).
+const FLAG_ENV_HIDDEN: u32 = 8u;
 
 // FrameParams.sampling: how paths find light.
 const SAMPLING_MIS: u32 = 0u;
@@ -31,7 +34,7 @@ struct FrameParams {
     camera_right: vec4f,
     camera_up: vec4f,
     camera_forward: vec4f,
-    // rgb: radiance of the constant environment.
+    // rgb: radiance of the constant environment (used when there is no environment map).
     background: vec4f,
     width: u32,
     height: u32,
@@ -42,6 +45,7 @@ struct FrameParams {
     sampling: u32,
     // > 0: the most any channel of one sample may contribute (biased firefly control).
     clamp: f32,
+    env: Environment,
 }
 
 // What changes between dispatches. The per-pixel film bindings start at row `row_start`.
@@ -132,6 +136,26 @@ fn next_2d(s: ptr<function, PathSampler>) -> vec2f {
     return value;
 }
 
+// What a ray leaving the scene in direction `dir` brings back, weighted against next-event
+// estimation having sampled the environment map when a BSDF sample (pdf bsdf_pdf) found it.
+fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) -> vec3f {
+    if bounce == 0u && (frame.flags & FLAG_ENV_HIDDEN) != 0u {
+        return vec3f(0.0);
+    }
+    if frame.env.width == 0u {
+        return frame.background.xyz;
+    }
+    var weight = 1.0;
+    if bounce > 0u && use_lights && frame.env.pmf > 0.0 {
+        if frame.sampling == SAMPLING_LIGHT {
+            weight = 0.0;
+        } else {
+            weight = power_heuristic(bsdf_pdf, frame.env.pmf * env_pdf(frame.env, dir));
+        }
+    }
+    return env_radiance(frame.env, dir) * weight;
+}
+
 struct PathSample {
     radiance: vec3f,
     // First hit: base colour, world-space shading normal facing the camera, distance from
@@ -158,7 +182,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         let hit = trace_closest(ray);
         out.rays += 1u;
         if hit.prim == BVH_MISS {
-            sum += throughput * frame.background.xyz;
+            sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
             break;
         }
         let verts = tri_verts[hit.prim];
@@ -205,7 +229,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         if use_lights {
             // Next-event estimation: one light, chosen by power, tested with a shadow ray.
             let choice = next_1d(&rng);
-            let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng));
+            let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
             let wi_local = ls.wi * to_world;
             if ls.pdf > 0.0 && wi_local.z > 0.0 && dot(ls.wi, n_geo) > 0.0 {
                 let f = eval_lambert(material.base_color.xyz, wo, wi_local);

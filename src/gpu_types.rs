@@ -70,6 +70,22 @@ pub struct FrameParams {
     pub sampling: u32,
     /// > 0: the most any channel of one sample may contribute.
     pub clamp: f32,
+    pub env: Environment,
+}
+
+/// shaders/lib/environment.wgsl `Environment`: the environment map's size, rotation and
+/// selection probability (width 0: none).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Environment {
+    pub width: u32,
+    pub height: u32,
+    pub rotation_cos: f32,
+    pub rotation_sin: f32,
+    pub pmf: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// `FrameParams::sampling`: next-event estimation and BSDF sampling, combined by MIS.
@@ -85,6 +101,8 @@ pub const FLAG_AOVS: u32 = 1;
 pub const FLAG_ADAPTIVE: u32 = 2;
 /// `FrameParams::flags`: draw random numbers from the Owen-scrambled Sobol sampler.
 pub const FLAG_SOBOL: u32 = 4;
+/// `FrameParams::flags`: camera rays that escape see black, not the environment.
+pub const FLAG_ENV_HIDDEN: u32 = 8;
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
 #[repr(C)]
@@ -151,3 +169,4 @@ pub const LIGHT_AREA: u32 = 0;
 pub const LIGHT_POINT: u32 = 1;
 pub const LIGHT_SPOT: u32 = 2;
 pub const LIGHT_DIRECTIONAL: u32 = 3;
+pub const LIGHT_ENVIRONMENT: u32 = 4;

@@ -1,13 +1,16 @@
 //! Light sampling for next-event estimation: every emissive triangle and punctual light is
 //! one entry of `lights`, chosen in proportion to its power through an alias table (Walker
-//! 1977, Vose 1991); area lights are then sampled uniformly by area. `tri_light_pmf` gives
-//! each triangle's selection probability so BSDF-sampled hits can be weighted by MIS.
+//! 1977, Vose 1991); area lights are then sampled uniformly by area, the environment map by
+//! its own distribution. `tri_light_pmf` gives each triangle's selection probability (and
+//! `Environment.pmf` the environment's) so BSDF-sampled hits can be weighted by MIS.
 #include "scene.wgsl"
+#include "environment.wgsl"
 
 const LIGHT_AREA: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
 const LIGHT_SPOT: u32 = 2u;
 const LIGHT_DIRECTIONAL: u32 = 3u;
+const LIGHT_ENVIRONMENT: u32 = 4u;
 
 struct Light {
     // xyz: position (point, spot); w: area (area lights).
@@ -37,7 +40,7 @@ struct AliasEntry {
 struct LightSample {
     // Unit direction from the shading point toward the light.
     wi: vec3f,
-    // Distance to the sampled point (3e38 for directional lights).
+    // Distance to the sampled point (3e38 for directional lights and the environment).
     distance: f32,
     // Radiance (area) or the incident radiance-like term I / r^2, E (punctual), before the pdf.
     value: vec3f,
@@ -72,12 +75,24 @@ fn spot_falloff(light: Light, wi: vec3f) -> f32 {
     return t * t;
 }
 
-// Samples light `index` as seen from point p; u: two uniform numbers for area sampling.
-// value = 0 when the light cannot reach p (its back face, outside its cone or range).
-fn sample_light(index: u32, p: vec3f, u: vec2f) -> LightSample {
+// Samples light `index` as seen from point p; u: two uniform numbers for area (and
+// environment) sampling. value = 0 when the light cannot reach p (its back face, outside its
+// cone or range).
+fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample {
     let light = lights[index];
     let pmf = light.emission.w;
     var s = LightSample(vec3f(0.0, 0.0, 1.0), 0.0, vec3f(0.0), 0.0, true);
+    if light.kind == LIGHT_ENVIRONMENT {
+        let e = env_sample(env, u);
+        s.wi = e.wi;
+        s.distance = 3.0e38;
+        s.is_delta = false;
+        if e.pdf > 0.0 {
+            s.value = e.radiance;
+            s.pdf = pmf * e.pdf;
+        }
+        return s;
+    }
     if light.kind == LIGHT_AREA {
         let v = tri_verts[light.triangle];
         // Uniform point on the triangle (pbrt-v4 4.10; Osada et al. 2002).

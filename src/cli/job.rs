@@ -41,6 +41,10 @@ pub fn scene_fingerprint(prepared: &PreparedScene) -> String {
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.verts)),
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.shading)),
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.materials)),
+        a.environment.as_ref().map_or(0, |(_, env)| {
+            checkpoint::fingerprint_bytes(bytemuck::cast_slice(&env.texels))
+                ^ (u64::from(env.width) << 32 | u64::from(env.height))
+        }),
     ];
     let bytes: Vec<u8> = parts.iter().flat_map(|p| p.to_le_bytes()).collect();
     format!("{:016x}", checkpoint::fingerprint_bytes(&bytes))
@@ -104,6 +108,31 @@ impl Job {
                 format!("{r},{g},{b}")
             }),
             ("camera".into(), s.camera.clone().unwrap_or_default()),
+            (
+                "env".into(),
+                s.environment
+                    .as_ref()
+                    .map(|e| e.path.display().to_string())
+                    .unwrap_or_default(),
+            ),
+            (
+                "env_rotate".into(),
+                s.environment
+                    .as_ref()
+                    .map_or(0.0, |e| e.rotation_degrees)
+                    .to_string(),
+            ),
+            (
+                "env_intensity".into(),
+                s.environment
+                    .as_ref()
+                    .map_or(1.0, |e| e.intensity)
+                    .to_string(),
+            ),
+            (
+                "env_visible".into(),
+                (!s.environment.as_ref().is_some_and(|e| !e.visible)).to_string(),
+            ),
             (
                 "aovs".into(),
                 s.aovs

@@ -42,7 +42,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Render a glTF 2.0 scene (.gltf or .glb) to PNG and/or EXR.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Continue a render from its checkpoint.
     Resume(ResumeArgs),
     /// Combine partial renders of disjoint sample ranges into one EXR.

@@ -11,8 +11,8 @@ use super::Outcome;
 use crate::output::{self, Format, PngSettings, Tonemap};
 use crate::render::checkpoint::{self, Checkpoint};
 use crate::render::{
-    self, identity_differences, parse_duration, parse_sample_range, Aov, FilmState, PreparedScene,
-    RenderSettings,
+    self, identity_differences, parse_duration, parse_sample_range, Aov, EnvironmentSettings,
+    FilmState, PreparedScene, RenderSettings,
 };
 
 #[derive(clap::Args, Debug)]
@@ -71,6 +71,21 @@ pub struct RenderArgs {
     /// Constant environment radiance, linear RGB.
     #[arg(long, value_name = "R,G,B", value_parser = parse_rgb, default_value = "0,0,0")]
     pub background: [f32; 3],
+    /// Environment map: an equirectangular HDR image (.exr or .hdr) around the scene, +Y up.
+    #[arg(long, value_name = "FILE", conflicts_with = "background")]
+    pub env: Option<PathBuf>,
+    /// Turn the environment map about +Y by this many degrees (counter-clockwise from above).
+    #[arg(long, value_name = "DEGREES", requires = "env", default_value_t = 0.0,
+          allow_negative_numbers = true, value_parser = parse_finite)]
+    pub env_rotate: f32,
+    /// Scale the environment map's radiance.
+    #[arg(long, value_name = "SCALE", requires = "env", default_value_t = 1.0,
+          allow_negative_numbers = true, value_parser = parse_intensity)]
+    pub env_intensity: f32,
+    /// Whether camera rays see the environment map (it lights the scene either way).
+    #[arg(long, value_name = "BOOL", requires = "env", default_value_t = true,
+          action = clap::ArgAction::Set)]
+    pub env_visible: bool,
     /// glTF camera by name or index (default: the first; none: frame the scene).
     #[arg(long)]
     pub camera: Option<String>,
@@ -130,6 +145,30 @@ pub fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
         ));
     }
     Ok(rgb)
+}
+
+fn parse_finite(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{s:?} is not a finite number")),
+    }
+}
+
+fn parse_intensity(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a non-negative scale")),
+    }
+}
+
+/// Loads the environment map the settings name into the prepared scene, printing what
+/// loading changed.
+fn load_environment(prepared: &mut PreparedScene, settings: &RenderSettings) -> Result<()> {
+    if let Some(env) = &settings.environment {
+        let warnings = prepared.load_environment(env)?;
+        print_warnings(&env.path, &warnings);
+    }
+    Ok(())
 }
 
 fn parse_clamp(s: &str) -> Result<f32, String> {
@@ -205,11 +244,18 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         sampler: args.sampler,
         seed: args.seed,
         background: args.background,
+        environment: args.env.as_ref().map(|path| EnvironmentSettings {
+            path: path.clone(),
+            rotation_degrees: args.env_rotate,
+            intensity: args.env_intensity,
+            visible: args.env_visible,
+        }),
         camera: args.camera.clone(),
         batch: None,
     };
-    let prepared = PreparedScene::load(&args.scene)?;
+    let mut prepared = PreparedScene::load(&args.scene)?;
     print_warnings(&args.scene, &prepared.scene.warnings);
+    load_environment(&mut prepared, &settings)?;
     let (camera, size) = prepared
         .camera(&settings)
         .with_context(|| args.scene.display().to_string())?;
@@ -327,10 +373,21 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         },
         seed: header_value(&c, "seed")?,
         background: parse_rgb(&ck("background")).map_err(anyhow::Error::msg)?,
+        environment: match ck("env").as_str() {
+            "" => None,
+            path => Some(EnvironmentSettings {
+                path: PathBuf::from(path),
+                rotation_degrees: header_value(&c, "env_rotate")?,
+                intensity: header_value(&c, "env_intensity")?,
+                visible: header_value(&c, "env_visible")?,
+            }),
+        },
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),
         batch: None,
     };
-    let prepared = PreparedScene::load(&scene_path)
+    let mut prepared = PreparedScene::load(&scene_path)
+        .with_context(|| format!("resuming {}", args.checkpoint.display()))?;
+    load_environment(&mut prepared, &settings)
         .with_context(|| format!("resuming {}", args.checkpoint.display()))?;
     let (camera, size) = prepared.camera(&settings)?;
     let outputs: Vec<PathBuf> = c

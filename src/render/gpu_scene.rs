@@ -6,6 +6,7 @@ use crate::gpu::{Buffer, BufferBinding, Context};
 use crate::gpu_types as g;
 use crate::scene::Scene;
 
+use super::environment::{EnvironmentArrays, EnvironmentSettings};
 use super::lights::LightArrays;
 use super::RenderError;
 
@@ -16,6 +17,8 @@ pub struct SceneArrays {
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
     pub lights: LightArrays,
+    /// The environment map with the settings it was loaded with, if any.
+    pub environment: Option<(EnvironmentSettings, EnvironmentArrays)>,
 }
 
 fn child(c: &bvh::Child) -> g::BvhChild {
@@ -71,7 +74,8 @@ impl SceneArrays {
             verts,
             shading,
             materials,
-            lights: LightArrays::new(scene, bvh),
+            lights: LightArrays::new(scene, bvh, None),
+            environment: None,
         }
     }
 }
@@ -86,6 +90,17 @@ pub struct GpuScene {
     pub light_alias: Buffer,
     pub tri_light_pmf: Buffer,
     pub light_count: u32,
+    pub env_texels: Buffer,
+    pub env_cdf: Buffer,
+    /// Size, selection probability and settings of the environment map, if any.
+    pub environment: Option<UploadedEnvironment>,
+}
+
+pub struct UploadedEnvironment {
+    pub settings: EnvironmentSettings,
+    pub width: u32,
+    pub height: u32,
+    pub pmf: f32,
 }
 
 impl GpuScene {
@@ -99,6 +114,24 @@ impl GpuScene {
         let light_alias = context.upload("light alias table", bytemuck::cast_slice(&l.alias))?;
         let tri_light_pmf =
             context.upload("triangle light pmf", bytemuck::cast_slice(&l.tri_light_pmf))?;
+        // Without a map the kernel never reads these; they only have to be bindable.
+        let (env_texels, env_cdf, environment) = match &arrays.environment {
+            Some((settings, env)) => (
+                context.upload("environment map", bytemuck::cast_slice(&env.texels))?,
+                context.upload("environment tables", bytemuck::cast_slice(&env.cdf))?,
+                Some(UploadedEnvironment {
+                    settings: settings.clone(),
+                    width: env.width,
+                    height: env.height,
+                    pmf: l.env_pmf,
+                }),
+            ),
+            None => (
+                context.zeroed("no environment map", 16)?,
+                context.zeroed("no environment tables", 16)?,
+                None,
+            ),
+        };
         Ok(GpuScene {
             nodes,
             verts,
@@ -108,15 +141,20 @@ impl GpuScene {
             light_alias,
             tri_light_pmf,
             light_count: l.lights.len() as u32,
+            env_texels,
+            env_cdf,
+            environment,
         })
     }
 
-    /// The bindings of shaders/lib/lights.wgsl.
-    pub fn light_bindings(&self) -> [BufferBinding<'_>; 3] {
+    /// The bindings of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl.
+    pub fn light_bindings(&self) -> [BufferBinding<'_>; 5] {
         [
             BufferBinding::whole("lights", &self.lights),
             BufferBinding::whole("light_alias", &self.light_alias),
             BufferBinding::whole("tri_light_pmf", &self.tri_light_pmf),
+            BufferBinding::whole("env_texels", &self.env_texels),
+            BufferBinding::whole("env_cdf", &self.env_cdf),
         ]
     }
 

@@ -1,4 +1,5 @@
-//! The light table for next-event estimation: every emissive triangle (and punctual light),
+//! The light table for next-event estimation: every emissive triangle, punctual light and
+//! the environment map,
 //! its selection probability in proportion to its power, the alias table that samples that
 //! distribution in O(1) on the device (Walker 1977; Vose 1991, "A Linear Algorithm for
 //! Generating Random Numbers with a Given Distribution"), and each triangle's probability for
@@ -10,6 +11,8 @@ use crate::bvh::Bvh;
 use crate::gpu_types::{self as g, AliasEntry, Light};
 use crate::scene::{LightKind, Scene};
 
+use super::environment::EnvironmentArrays;
+
 /// The light arrays, laid out as shaders/lib/lights.wgsl reads them.
 #[derive(Clone, Debug, Default)]
 pub struct LightArrays {
@@ -17,6 +20,8 @@ pub struct LightArrays {
     pub alias: Vec<AliasEntry>,
     /// Per leaf-order triangle: the probability of choosing it as a light (0 if it is none).
     pub tri_light_pmf: Vec<f32>,
+    /// The probability of choosing the environment map (0 if there is none or it is black).
+    pub env_pmf: f32,
 }
 
 fn luminance(c: Vec3) -> f32 {
@@ -28,7 +33,7 @@ fn vec4(v: Vec3, w: f32) -> [f32; 4] {
 }
 
 impl LightArrays {
-    pub fn new(scene: &Scene, bvh: &Bvh) -> LightArrays {
+    pub fn new(scene: &Scene, bvh: &Bvh, environment: Option<&EnvironmentArrays>) -> LightArrays {
         let mut lights = Vec::new();
         let mut power = Vec::new();
         for (leaf, &original) in bvh.order.iter().enumerate() {
@@ -89,13 +94,27 @@ impl LightArrays {
                 cos_outer,
             });
         }
+        if let Some(env) = environment.filter(|e| e.luminance_integral > 0.0) {
+            // Like a directional light: the radiance integrated over the sphere, falling on
+            // the scene's cross-section.
+            let area = std::f64::consts::PI * f64::from(scene_radius * scene_radius);
+            power.push((area * env.luminance_integral) as f32);
+            lights.push(Light {
+                kind: g::LIGHT_ENVIRONMENT,
+                triangle: u32::MAX,
+                ..Light::default()
+            });
+        }
         let total: f64 = power.iter().map(|p| f64::from(*p)).sum();
         let mut tri_light_pmf = vec![0.0; bvh.order.len()];
+        let mut env_pmf = 0.0;
         for (light, p) in lights.iter_mut().zip(&power) {
             let pmf = (f64::from(*p) / total) as f32;
             light.emission[3] = pmf;
-            if light.kind == g::LIGHT_AREA {
-                tri_light_pmf[light.triangle as usize] = pmf;
+            match light.kind {
+                g::LIGHT_AREA => tri_light_pmf[light.triangle as usize] = pmf,
+                g::LIGHT_ENVIRONMENT => env_pmf = pmf,
+                _ => {}
             }
         }
         let alias = alias_table(&power);
@@ -103,6 +122,7 @@ impl LightArrays {
             lights,
             alias,
             tri_light_pmf,
+            env_pmf,
         }
     }
 }

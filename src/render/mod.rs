@@ -3,6 +3,7 @@
 
 mod camera;
 pub mod checkpoint;
+pub mod environment;
 mod film;
 mod gpu_scene;
 mod lights;
@@ -15,6 +16,7 @@ pub mod sobol;
 mod state;
 
 pub use camera::PinholeCamera;
+pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
@@ -48,6 +50,8 @@ pub enum RenderError {
     Checkpoint(#[from] checkpoint::CheckpointError),
     #[error(transparent)]
     Merge(#[from] merge::MergeError),
+    #[error(transparent)]
+    Environment(#[from] EnvironmentError),
 }
 
 /// A scene ready to upload: loaded, its BVH built, its arrays laid out for the kernels.
@@ -79,6 +83,19 @@ impl PreparedScene {
             load_time,
             bvh_time,
         }
+    }
+
+    /// Loads the environment map `settings` names (scaled by its intensity) and makes it a
+    /// light. Returns what was changed on loading, for the user.
+    pub fn load_environment(
+        &mut self,
+        settings: &EnvironmentSettings,
+    ) -> Result<Vec<String>, RenderError> {
+        let map = EnvironmentMap::load(&settings.path)?.scaled(settings.intensity)?;
+        let arrays = EnvironmentArrays::new(&map);
+        self.arrays.lights = LightArrays::new(&self.scene, &self.bvh, Some(&arrays));
+        self.arrays.environment = Some((settings.clone(), arrays));
+        Ok(map.warnings)
     }
 
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,

@@ -5,7 +5,9 @@
 use std::time::Duration;
 
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
-use crate::gpu_types::{Dispatch, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_SOBOL};
+use crate::gpu_types::{
+    Dispatch, Environment, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_SOBOL,
+};
 use crate::kernels;
 
 use super::camera::PinholeCamera;
@@ -29,6 +31,39 @@ pub struct Session<'a> {
     // Bound but never used (binding must be valid) when AOVs or the mask are off.
     _placeholder: Buffer,
     _frame: Buffer,
+}
+
+/// The kernel's view of the environment map: the uploaded one, which must be the one the
+/// settings ask for, turned by the settings' rotation.
+fn environment_params(
+    scene: &GpuScene,
+    settings: &RenderSettings,
+) -> Result<Environment, RenderError> {
+    let uploaded = scene.environment.as_ref();
+    let wanted = settings.environment.as_ref();
+    let same = |a: &super::EnvironmentSettings, b: &super::EnvironmentSettings| {
+        a.path == b.path && a.intensity == b.intensity
+    };
+    match (uploaded, wanted) {
+        (None, None) => Ok(Environment::default()),
+        (Some(u), Some(w)) if same(&u.settings, w) => {
+            let radians = w.rotation_degrees.to_radians();
+            Ok(Environment {
+                width: u.width,
+                height: u.height,
+                rotation_cos: radians.cos(),
+                rotation_sin: radians.sin(),
+                pmf: u.pmf,
+                ..Environment::default()
+            })
+        }
+        _ => Err(RenderError::Settings(format!(
+            "the settings ask for environment {:?} but the scene was prepared with {:?} \
+             (use PreparedScene::load_environment)",
+            wanted.map(|w| &w.path),
+            uploaded.map(|u| &u.settings.path)
+        ))),
+    }
 }
 
 /// `buffer`'s rows of `band`, bound to `name`.
@@ -60,6 +95,7 @@ impl<'a> Session<'a> {
         let pipeline = Pipeline::new(context, kernel)?;
         let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
         let [b0, b1, b2] = settings.background;
+        let env = environment_params(scene, settings)?;
         let mut flags = 0;
         if state.aovs.is_some() {
             flags |= FLAG_AOVS;
@@ -69,6 +105,9 @@ impl<'a> Session<'a> {
         }
         if settings.sampler == SamplerKind::Sobol {
             flags |= FLAG_SOBOL;
+        }
+        if settings.environment.as_ref().is_some_and(|e| !e.visible) {
+            flags |= FLAG_ENV_HIDDEN;
         }
         let frame = FrameParams {
             camera_origin: origin,
@@ -84,6 +123,7 @@ impl<'a> Session<'a> {
             light_count: scene.light_count,
             sampling: settings.sampling.gpu_value(),
             clamp: settings.clamp.unwrap_or(0.0),
+            env,
         };
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
         // A fresh render starts from zeros: clear on the device instead of copying them over.

@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use super::environment::EnvironmentSettings;
 use super::state::Aov;
 
 /// Settings of one render. `width`/`height` of `None` follow the camera's aspect ratio
@@ -29,8 +30,12 @@ pub struct RenderSettings {
     /// Where the random numbers come from.
     pub sampler: SamplerKind,
     pub seed: u32,
-    /// Constant environment radiance, seen by camera rays and escaping paths.
+    /// Constant environment radiance, seen by camera rays and escaping paths (when there is
+    /// no environment map).
     pub background: [f32; 3],
+    /// An environment map around the scene; the prepared scene must have loaded the same
+    /// (`PreparedScene::load_environment`).
+    pub environment: Option<EnvironmentSettings>,
     /// Camera name or index; `None` picks the first camera, or frames the scene.
     pub camera: Option<String>,
     /// Samples per pixel in each dispatch; `None` adapts the batch to the device's speed.
@@ -54,6 +59,7 @@ impl Default for RenderSettings {
             sampler: SamplerKind::Sobol,
             seed: 0,
             background: [0.0; 3],
+            environment: None,
             camera: None,
             batch: None,
         }
@@ -198,6 +204,13 @@ impl RenderSettings {
                 self.clamp.map(|c| c.to_string()).unwrap_or_default(),
             ),
             ("background".into(), format!("{r},{g},{b}")),
+            (
+                "environment".into(),
+                self.environment
+                    .as_ref()
+                    .map(|e| e.identity())
+                    .unwrap_or_else(|| "none".into()),
+            ),
             (
                 "camera".into(),
                 format!(
