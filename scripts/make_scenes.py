@@ -18,6 +18,9 @@ an integer hash, so the same numpy gives byte-identical files on every run):
 * ``blob-field.glb``: a procedural ray-tracing workload (392k triangles): a noise-displaced
   terrain and 30 noise-displaced spheres placed by node transforms, lit by an
   emissive quad overhead.
+* ``outdoor.gltf`` (embedded buffer): two diffuse spheres on an 8 m x 8 m ground plane and
+  no lights of its own, to be lit by an environment map (``scenes/sky.exr``, made by
+  ``scripts/reference_sky.py``).
 
 Check the output with ``node scripts/validate_scenes.mjs`` (see that file).
 
@@ -496,6 +499,24 @@ def blob_field(out: Path) -> None:
     b.write_glb(out / "blob-field.glb")
 
 
+def outdoor(out: Path) -> None:
+    b = GltfBuilder("bounce scripts/make_scenes.py (outdoor, lit by an environment map)")
+    positions, tris = grid(1, 8.0)
+    normals = np.tile([0.0, 1.0, 0.0], (len(positions), 1))
+    b.node("ground", mesh=b.mesh("ground", positions, normals, tris, b.material("ground", (0.5, 0.5, 0.5))))
+    sphere, sphere_tris = uv_sphere(48, 24)
+    for name, rgb, radius, centre in [
+        ("white_sphere", (0.8, 0.8, 0.8), 0.5, (-0.6, 0.5, 0.0)),
+        ("clay_sphere", (0.7, 0.3, 0.2), 0.35, (0.6, 0.35, 0.3)),
+    ]:
+        placed = sphere * radius + np.asarray(centre)
+        b.node(name, mesh=b.mesh(name, placed, sphere, sphere_tris, b.material(name, rgb)))
+    eye, target = (0.0, 1.0, 3.0), (0.0, 0.4, 0.0)
+    camera = b.camera("camera", math.radians(40.0), 1.0, 0.05)
+    b.node("camera", camera=camera, translation=eye, rotation=look_at_quaternion(eye, target))
+    b.write_embedded(out / "outdoor.gltf")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument(
@@ -506,6 +527,7 @@ def main() -> None:
     cornell_box(args.out)
     furnace(args.out)
     blob_field(args.out)
+    outdoor(args.out)
 
 
 if __name__ == "__main__":

@@ -250,8 +250,10 @@ def check_emitter_orientation(mesh: dict) -> np.ndarray:
 # Mitsuba scene
 
 
-def mitsuba_scene(mi, meshes: list[dict], camera: dict, seed: int):
+def mitsuba_scene(mi, meshes: list[dict], camera: dict, seed: int, extra: dict | None = None):
+    """The Mitsuba scene of `meshes` seen by `camera`; `extra` adds objects (e.g. emitters)."""
     objects = {"type": "scene", "integrator": {"type": "path", "max_depth": MAX_DEPTH}}
+    objects.update(extra or {})
     for m in meshes:
         props = mi.Properties()
         props["bsdf"] = mi.load_dict(

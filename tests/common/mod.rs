@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod stats;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, MutexGuard, OnceLock};
@@ -91,6 +93,20 @@ pub fn rel_mse(a: &Image, b: &Image, reference: &Image) -> f64 {
         }
     }
     sum / (3 * a.pixels.len()) as f64
+}
+
+/// Mean luminance of the average of two independent renders, and its standard error.
+pub fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
+    let n = a.pixels.len() as f64;
+    let var_sum: f64 = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(pa, pb)| (luminance(*pa) - luminance(*pb)).powi(2) / 2.0)
+        .sum();
+    let mean = (mean_luminance(a) + mean_luminance(b)) / 2.0;
+    // The mean of two renders: half the variance of one.
+    (mean, (var_sum / (n * n) / 2.0).sqrt())
 }
 
 /// Reads the whole of a file, for byte comparisons.

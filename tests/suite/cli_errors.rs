@@ -253,3 +253,84 @@ fn no_vulkan_device() {
         "{err}"
     );
 }
+
+/// `bounce render` of the outdoor scene with `extra` arguments must fail mentioning `expect`.
+fn env_render_fails(test: &str, extra: &[&str], expect: &[&str]) {
+    let dir = common::temp_dir(test);
+    let out = dir.join("o.png");
+    let mut args = render_to(&common::scene_path("outdoor.gltf"), &out);
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, expect);
+    assert!(!out.exists(), "an output was written despite the error");
+}
+
+#[test]
+fn bad_environment_maps() {
+    let dir = common::temp_dir("err-env-files");
+    let missing = dir.join("missing.exr");
+    env_render_fails(
+        "err-env-missing",
+        &["--env", &missing.display().to_string()],
+        &["missing.exr"],
+    );
+    let png = dir.join("sky.png");
+    std::fs::write(&png, b"not used").unwrap();
+    env_render_fails(
+        "err-env-png",
+        &["--env", &png.display().to_string()],
+        &["sky.png", ".exr or .hdr"],
+    );
+    let hdr = dir.join("truncated.hdr");
+    std::fs::write(&hdr, b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 4 +X 8\n").unwrap();
+    env_render_fails(
+        "err-env-hdr",
+        &["--env", &hdr.display().to_string()],
+        &["truncated.hdr"],
+    );
+    // A NaN texel is refused with its position.
+    let nan = dir.join("nan.exr");
+    let mut image = bounce::output::Image::new(4, 2);
+    image.pixels[5] = [f32::NAN, 0.0, 0.0, 1.0];
+    bounce::output::write_exr(&nan, &image, &Vec::new()).unwrap();
+    env_render_fails(
+        "err-env-nan",
+        &["--env", &nan.display().to_string()],
+        &["nan.exr", "(1, 1)"],
+    );
+}
+
+#[test]
+fn bad_environment_options() {
+    // Values the argument parser refuses: a usage error (exit 2, as for any bad option)
+    // that names the value, and nothing written.
+    let sky = common::scene_path("sky.exr").display().to_string();
+    for (test, extra, expect) in [
+        ("err-env-intensity", ["--env-intensity", "-1"], "-1"),
+        ("err-env-rotate", ["--env-rotate", "inf"], "inf"),
+        ("err-env-visible", ["--env-visible", "maybe"], "maybe"),
+        ("err-env-background", ["--background", "1"], "--background"),
+    ] {
+        let dir = common::temp_dir(test);
+        let out = dir.join("o.png");
+        let mut args = render_to(&common::scene_path("outdoor.gltf"), &out);
+        args.extend(["--env".to_string(), sky.clone()]);
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = common::bounce(&args);
+        let err = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(expect),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists());
+    }
+    let o = common::bounce(&["render", "scene.gltf", "--env-rotate", "10"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        common::stderr(&o).contains("--env <FILE>"),
+        "{}",
+        common::stderr(&o)
+    );
+}

@@ -66,7 +66,23 @@ fn trace_structs_match_wgsl() {
             flags,
             light_count,
             sampling,
-            clamp
+            clamp,
+            env
+        ]
+    );
+    mirror!(
+        &TRACE,
+        g::Environment,
+        "Environment",
+        [
+            width,
+            height,
+            rotation_cos,
+            rotation_sin,
+            pmf,
+            _pad0,
+            _pad1,
+            _pad2
         ]
     );
     mirror!(

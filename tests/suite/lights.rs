@@ -207,20 +207,6 @@ fn cornell_with(
         .0
 }
 
-/// Mean luminance and its standard error from two independent renders.
-fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
-    let n = a.pixels.len() as f64;
-    let var_sum: f64 = a
-        .pixels
-        .iter()
-        .zip(&b.pixels)
-        .map(|(pa, pb)| (common::luminance(*pa) - common::luminance(*pb)).powi(2) / 2.0)
-        .sum();
-    let mean = (common::mean_luminance(a) + common::mean_luminance(b)) / 2.0;
-    // The mean of two renders: half the variance of one.
-    (mean, (var_sum / (n * n) / 2.0).sqrt())
-}
-
 #[test]
 fn mis_bsdf_only_and_light_only_converge_to_the_same_image() {
     let modes = [
@@ -234,7 +220,7 @@ fn mis_bsdf_only_and_light_only_converge_to_the_same_image() {
         // Seeds differ between modes too, so the three estimates are independent.
         .map(|(k, (mode, spp))| {
             let seed = 2 * k as u32 + 1;
-            mean_and_sigma(
+            common::mean_and_sigma(
                 &cornell(32, *spp, seed, *mode),
                 &cornell(32, *spp, seed + 1, *mode),
             )

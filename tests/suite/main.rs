@@ -10,6 +10,7 @@ mod cli_errors;
 mod closed_forms;
 mod cornell;
 mod determinism;
+mod environment;
 mod furnace;
 mod layouts;
 mod lights;

@@ -8,6 +8,7 @@ use bounce::kernels::SAMPLER_TEST;
 use bounce::render::sobol::{pcg_hash, Sampler};
 
 use crate::common;
+use crate::common::stats::{chi_square_quantile, Z_99};
 
 /// Mirror of the kernel's `SamplerTestParams`.
 #[repr(C)]
@@ -111,17 +112,6 @@ fn assert_stratified_1d(values: &[f32], what: &str) {
     }
     assert!(hits.iter().all(|h| *h == 1), "{what}: not stratified");
 }
-
-/// The (1 - alpha) quantile of chi-square with `dof` degrees of freedom by the Wilson-Hilferty
-/// cube-root normal approximation (accurate to about 0.1% for dof > 30); z is the standard
-/// normal quantile of 1 - alpha.
-fn chi_square_quantile(dof: f64, z: f64) -> f64 {
-    let h = 2.0 / (9.0 * dof);
-    dof * (1.0 - h + z * h.sqrt()).powi(3)
-}
-
-/// The standard normal quantile of 0.99.
-const Z_99: f64 = 2.326_348;
 
 fn chi_square(hits: &[u32], expected: f64) -> f64 {
     hits.iter()
