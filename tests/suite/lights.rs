@@ -1,6 +1,7 @@
 //! Light transport with next-event estimation: punctual lights against their closed forms,
 //! NEE+MIS, BSDF-only and light-only estimators agreeing, and NEE+MIS converging faster than
-//! BSDF sampling alone (and at least as fast as Mitsuba 3) against the Cornell box reference.
+//! BSDF sampling alone (and at least as fast as Mitsuba 3) against the Cornell box reference,
+//! and a million emissive triangles lighting a floor as the view-factor closed form says.
 
 use std::f64::consts::PI;
 
@@ -319,5 +320,113 @@ fn sobol_points_beat_independent_samples_at_equal_spp() {
     assert!(
         sobol < independent,
         "Sobol {sobol:.3e} vs independent {independent:.3e}"
+    );
+}
+
+/// The view factor from a point to a w x l rectangle parallel to it at distance h, with one
+/// corner straight above the point (Howell's catalogue of configuration factors, B-2).
+fn corner_view_factor(w: f64, l: f64, h: f64) -> f64 {
+    let (a, b) = (w / h, l / h);
+    let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+    (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * PI)
+}
+
+#[test]
+fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
+    // A 100 m x 100 m ceiling of 708 x 708 quads (1,002,528 emissive triangles, radiance 1,
+    // black, facing down) 1 m above a diffuse floor: the floor's radiance under its centre
+    // is albedo * L * F, with F the ceiling's view factor from there.
+    const QUADS: u32 = 708;
+    const HALF: f32 = 50.0;
+    let dir = common::temp_dir("million-lights");
+    let mut bin: Vec<u8> = Vec::new();
+    let floor: [[f32; 3]; 4] = [
+        [-60.0, 0.0, 60.0],
+        [60.0, 0.0, 60.0],
+        [60.0, 0.0, -60.0],
+        [-60.0, 0.0, -60.0],
+    ];
+    let mut positions: Vec<[f32; 3]> = floor.to_vec();
+    for j in 0..=QUADS {
+        for i in 0..=QUADS {
+            let x = -HALF + 2.0 * HALF * i as f32 / QUADS as f32;
+            let z = -HALF + 2.0 * HALF * j as f32 / QUADS as f32;
+            positions.push([x, 1.0, z]);
+        }
+    }
+    let mut indices: Vec<u32> = vec![0, 1, 2, 0, 2, 3];
+    let row = QUADS + 1;
+    for j in 0..QUADS {
+        for i in 0..QUADS {
+            let v = 4 + j * row + i;
+            // Clockwise seen from above: the front (counter-clockwise) face looks down.
+            indices.extend([v, v + 1, v + row + 1, v, v + row + 1, v + row]);
+        }
+    }
+    bin.extend(positions.iter().flatten().flat_map(|c| c.to_le_bytes()));
+    let position_bytes = bin.len();
+    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("ceiling.bin"), &bin).unwrap();
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, 0.5, 0.0], "rotation": [-half, 0.0, 0.0, half]}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": 0}, "indices": 1, "material": 0},
+            {"attributes": {"POSITION": 0}, "indices": 2, "material": 1}
+        ]}],
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorFactor": [ALBEDO, ALBEDO, ALBEDO, 1.0]}},
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]}, "emissiveFactor": [1.0, 1.0, 1.0]}
+        ],
+        "buffers": [{"uri": "ceiling.bin", "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteLength": position_bytes},
+            {"buffer": 0, "byteOffset": position_bytes, "byteLength": 24},
+            {"buffer": 0, "byteOffset": position_bytes + 24, "byteLength": bin.len() - position_bytes - 24}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
+             "min": [-60.0, 0.0, -60.0], "max": [60.0, 1.0, 60.0]},
+            {"bufferView": 1, "componentType": 5125, "count": 6, "type": "SCALAR"},
+            {"bufferView": 2, "componentType": 5125, "count": indices.len() - 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("ceiling.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let prepared = PreparedScene::load(&path).unwrap();
+    let lights = prepared.arrays.lights.lights.len();
+    assert_eq!(
+        lights,
+        2 * (QUADS * QUADS) as usize,
+        "every ceiling triangle is a light"
+    );
+
+    let render = |seed| {
+        let settings = RenderSettings {
+            width: Some(SIZE),
+            height: Some(SIZE),
+            spp: 16,
+            seed,
+            ..RenderSettings::default()
+        };
+        let context = common::gpu();
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+            .unwrap()
+            .0
+    };
+    let (mean, sigma) = common::mean_and_sigma(&render(1), &render(2));
+    let h = 1.0;
+    let expected = ALBEDO * 4.0 * corner_view_factor(f64::from(HALF), f64::from(HALF), h);
+    println!("1M emissive triangles: floor {mean} +- {sigma}, closed form {expected}");
+    assert!(
+        (mean - expected).abs() <= 4.0 * sigma + 1e-4,
+        "floor radiance {mean} +- {sigma} vs {expected}"
     );
 }
