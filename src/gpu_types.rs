@@ -151,3 +151,41 @@ pub const LIGHT_AREA: u32 = 0;
 pub const LIGHT_POINT: u32 = 1;
 pub const LIGHT_SPOT: u32 = 2;
 pub const LIGHT_DIRECTIONAL: u32 = 3;
+
+/// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
+/// point (with KHR_materials_ior and KHR_materials_specular).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct PbrParams {
+    /// Linear base colour: diffuse albedo of a dielectric, F0 of a metal.
+    pub base_color: [f32; 3],
+    pub metallic: f32,
+    /// F0 tint of the dielectric layer (specularColorFactor).
+    pub specular_color: [f32; 3],
+    /// Strength of the dielectric layer (specularFactor).
+    pub specular: f32,
+    /// Perceptual roughness; the GGX alpha is its square.
+    pub roughness: f32,
+    pub ior: f32,
+    /// 0: the specification's single-scattering model; otherwise (the default) with
+    /// multiple-scattering energy compensation.
+    pub energy_compensation: u32,
+    pub _pad: u32,
+}
+
+impl Default for PbrParams {
+    /// The glTF defaults: white, fully metallic, fully rough, ior 1.5, specular 1; energy
+    /// compensation on.
+    fn default() -> PbrParams {
+        PbrParams {
+            base_color: [1.0; 3],
+            metallic: 1.0,
+            specular_color: [1.0; 3],
+            specular: 1.0,
+            roughness: 1.0,
+            ior: 1.5,
+            energy_compensation: 1,
+            _pad: 0,
+        }
+    }
+}

@@ -2,12 +2,14 @@
 //!
 //! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
-//! [`kernels`] on a [`gpu`] device, and [`output`] writes the image. [`cli`] wires them
+//! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`]), and [`output`] writes
+//! the image. [`cli`] wires them
 //! together for the binary.
 
 pub mod bench;
 pub mod bvh;
 pub mod cli;
+pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;
 pub mod kernels;

@@ -3,9 +3,9 @@
 use std::mem::{offset_of, size_of};
 
 use bounce::gpu_types as g;
-use bounce::kernels::{Kernel, BVH_QUERY, TRACE};
+use bounce::kernels::{Kernel, BSDF_TEST, BVH_QUERY, TRACE};
 
-fn check(kernel: &Kernel, name: &str, size: usize, offsets: &[(&str, usize)]) {
+pub(crate) fn check(kernel: &Kernel, name: &str, size: usize, offsets: &[(&str, usize)]) {
     let layout = kernel
         .struct_layout(name)
         .unwrap_or_else(|| panic!("{}: no struct {name}", kernel.name));
@@ -35,6 +35,7 @@ macro_rules! mirror {
         )
     };
 }
+pub(crate) use mirror;
 
 #[test]
 fn scene_structs_match_wgsl() {
@@ -97,6 +98,25 @@ fn query_structs_match_wgsl() {
     assert_eq!(
         BVH_QUERY.immediate_size as usize,
         size_of::<g::QueryParams>()
+    );
+}
+
+#[test]
+fn material_structs_match_wgsl() {
+    mirror!(
+        &BSDF_TEST,
+        g::PbrParams,
+        "PbrParams",
+        [
+            base_color,
+            metallic,
+            specular_color,
+            specular,
+            roughness,
+            ior,
+            energy_compensation,
+            _pad
+        ]
     );
 }
 

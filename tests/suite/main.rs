@@ -5,6 +5,7 @@
 mod common;
 
 mod assets;
+mod bsdf;
 mod bvh_gpu;
 mod cli_errors;
 mod closed_forms;

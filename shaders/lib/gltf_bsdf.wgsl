@@ -1,0 +1,207 @@
+//! The glTF 2.0 metallic-roughness BSDF (specification, Appendix B) with KHR_materials_ior and
+//! KHR_materials_specular, reflection only, as pbr_eval / pbr_pdf / pbr_sample in the local
+//! shading frame of bsdf.wgsl (+z = shading normal on the side of wo; wo and wi point away
+//! from the surface):
+//!
+//!   material   = mix(dielectric, metal, metallic)
+//!   metal      = (base + (1 - base) w) GGX
+//!   dielectric = F_d GGX + (1 - max(F_d)) base / pi,   F_d = f0 + (f90 - f0) w
+//!   f0 = min(((ior - 1) / (ior + 1))^2 specular_color, 1) specular,   f90 = specular
+//!
+//! with w = (1 - |wo.h|)^5 and GGX = D V, the single-scattering lobe of microfacet.wgsl at
+//! alpha = roughness^2. That model is reciprocal (every term depends on wo and wi only through
+//! h, wo.h = wi.h and the symmetric V) but loses the energy GGX scatters more than once, up to
+//! ~70% for a white metal at roughness 1 (src/ggx_albedo/table.rs).
+//!
+//! With `energy_compensation` on (the default), the GGX lobes are scaled by
+//! 1 + F0 (1 - E(wo)) / E(wo) (Turquin 2019, "Practical multiple scattering compensation for
+//! microfacet models"), which makes a white metal's albedo 1 at every roughness (to the
+//! table's interpolation, ~0.1%), and the diffuse base is coupled to the compensated
+//! dielectric layer by albedo scaling (Kulla & Conty 2017, "Revisiting Physically Based
+//! Shading at Imageworks"), replacing the specification's (1 - max(F_d)) per microfacet:
+//!
+//!   diffuse = base / pi (1 - E_l(wo)) (1 - E_l(wi)) / (1 - E_l,avg)
+//!
+//! where E_l is the directional albedo of the compensated layer for the largest channel of f0
+//! (the specification's max_value). Its cosine-weighted integral over wi is exactly
+//! 1 - E_l(wo), so a white dielectric reflects all the energy too; the diffuse term stays
+//! reciprocal, the compensated specular term is not (its factor depends on wo alone).
+//!
+//! A kernel that includes this file must bind ggx_albedo::gpu_table() to `ggx_albedo_table`
+//! (ggx_albedo.wgsl, binding 14).
+#include "bsdf.wgsl"
+#include "microfacet.wgsl"
+#include "ggx_albedo.wgsl"
+
+// The material at a shading point; the host mirror is gpu_types::PbrParams. Values are
+// clamped to their valid ranges (colours and factors to [0, 1], ior to >= 0) where used.
+struct PbrParams {
+    // Linear base colour: diffuse albedo of a dielectric, F0 of a metal.
+    base_color: vec3f,
+    metallic: f32,
+    // KHR_materials_specular: the F0 tint of the dielectric layer (specularColorFactor).
+    specular_color: vec3f,
+    // KHR_materials_specular: the strength of the dielectric layer (specularFactor).
+    specular: f32,
+    // glTF perceptual roughness; the GGX alpha is its square (at least GGX_ALPHA_MIN).
+    roughness: f32,
+    // KHR_materials_ior (1.5 by default: f0 = 0.04). 0 gives f0 = 1, as the extension allows.
+    ior: f32,
+    // 0: exactly the specification's single-scattering model; otherwise multiple-scattering
+    // compensation as described above.
+    energy_compensation: u32,
+    _pad: u32,
+}
+
+fn pbr_max_component(v: vec3f) -> f32 {
+    return max(v.x, max(v.y, v.z));
+}
+
+fn pbr_mean_component(v: vec3f) -> f32 {
+    return (v.x + v.y + v.z) * (1.0 / 3.0);
+}
+
+// F0 of the dielectric layer (KHR_materials_specular with KHR_materials_ior).
+fn pbr_dielectric_f0(m: PbrParams) -> vec3f {
+    let tinted = f0_from_ior(max(m.ior, 0.0)) * max(m.specular_color, vec3f(0.0));
+    return min(tinted, vec3f(1.0)) * clamp(m.specular, 0.0, 1.0);
+}
+
+fn pbr_dielectric_f90(m: PbrParams) -> f32 {
+    return clamp(m.specular, 0.0, 1.0);
+}
+
+// The GGX lobe with Schlick's Fresnel from f0 to f90: a conductor with f0 = base colour and
+// f90 = 1, or the dielectric layer alone. f without the cosine; 0 below the surface.
+fn eval_ggx_schlick(f0: vec3f, f90: vec3f, alpha: f32, wo: vec3f, wi: vec3f) -> vec3f {
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return vec3f(0.0);
+    }
+    let h = normalize(wo + wi);
+    let lobe = ggx_d(alpha, h) * ggx_visibility(alpha, wo, wi);
+    return fresnel_schlick(f0, f90, dot(wo, h)) * lobe;
+}
+
+fn pdf_ggx(alpha: f32, wo: vec3f, wi: vec3f) -> f32 {
+    return ggx_pdf_reflection(alpha, wo, wi);
+}
+
+// A lost sample: below the surface, or from a direction wo below it.
+fn bsdf_sample_lost() -> BsdfSample {
+    return BsdfSample(vec3f(0.0, 0.0, 1.0), vec3f(0.0), 0.0);
+}
+
+// Visible-normal sampling makes the weight F G2 / G1(wo), computed here without D or the pdf.
+fn sample_ggx_schlick(f0: vec3f, f90: vec3f, alpha: f32, wo: vec3f, u: vec2f) -> BsdfSample {
+    if wo.z <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    let h = ggx_sample_visible_normal(alpha, wo, u);
+    let wi = reflect(-wo, h);
+    if wi.z <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    let weight = fresnel_schlick(f0, f90, dot(wo, h)) * ggx_g2_over_g1(alpha, wo, wi);
+    return BsdfSample(wi, weight, ggx_pdf_reflection(alpha, wo, wi));
+}
+
+// Directional albedo of the compensated dielectric layer with scalar f0, f90, from the table
+// values e = (E, E_s): (f0 E + (f90 - f0) E_s) (1 + f0 (1 - E) / E).
+fn pbr_layer_albedo(f0: f32, f90: f32, e: vec2f) -> f32 {
+    return (f0 * e.x + (f90 - f0) * e.y) * (1.0 + f0 * (1.0 - e.x) / e.x);
+}
+
+// Its cosine-weighted average, from the averages a = (E, E_s, E_s / E) of the expansion
+// (1 - f0) f0 E + (1 - f0) (f90 - f0) E_s + f0^2 + f0 (f90 - f0) E_s / E.
+fn pbr_layer_albedo_average(f0: f32, f90: f32, a: vec3f) -> f32 {
+    return (1.0 - f0) * (f0 * a.x + (f90 - f0) * a.y) + f0 * f0 + f0 * (f90 - f0) * a.z;
+}
+
+// f(wo, wi) without the cosine (like eval_lambert); 0 unless both are above the surface.
+fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return vec3f(0.0);
+    }
+    let alpha = ggx_alpha(m.roughness);
+    let metallic = clamp(m.metallic, 0.0, 1.0);
+    let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
+    let f0 = pbr_dielectric_f0(m);
+    let f90 = pbr_dielectric_f90(m);
+    let h = normalize(wo + wi);
+    let w = schlick_weight(dot(wo, h));
+    let lobe = ggx_d(alpha, h) * ggx_visibility(alpha, wo, wi);
+    var dielectric_fresnel = f0 + (f90 - f0) * w;
+    var metal_fresnel = base + (1.0 - base) * w;
+    var diffuse = base * INV_PI;
+    if m.energy_compensation == 0u {
+        diffuse *= 1.0 - pbr_max_component(dielectric_fresnel);
+    } else {
+        let e_o = ggx_albedo(wo.z, m.roughness);
+        let e_i = ggx_albedo(wi.z, m.roughness);
+        let lost_over_kept = (1.0 - e_o.x) / e_o.x;
+        metal_fresnel *= 1.0 + base * lost_over_kept;
+        dielectric_fresnel *= 1.0 + f0 * lost_over_kept;
+        let f0_max = pbr_max_component(f0);
+        let layer_o = pbr_layer_albedo(f0_max, f90, e_o);
+        let layer_i = pbr_layer_albedo(f0_max, f90, e_i);
+        let layer_average = pbr_layer_albedo_average(f0_max, f90, ggx_albedo_average(m.roughness));
+        // A layer that reflects everything (f0 = 1) leaves the base no light: 0 / 0 -> 0.
+        let transmitted = max(1.0 - layer_o, 0.0) * max(1.0 - layer_i, 0.0);
+        diffuse *= transmitted / max(1.0 - layer_average, 1e-6);
+    }
+    let dielectric = dielectric_fresnel * lobe + diffuse;
+    let metal = metal_fresnel * lobe;
+    return mix(dielectric, metal, metallic);
+}
+
+// Probability of sampling the GGX lobe (shared by the metal and the dielectric layer) rather
+// than the diffuse base, from estimates of the lobes' weights: the GGX lobes by Fresnel at
+// wo.z (the mirror direction's wo.h), the diffuse base by its coupling towards the normal,
+// where wo.h = cos(theta_o / 2). (Fresnel at wo.z would leave the diffuse base unsampled at
+// grazing angles, where the specification's 1 - F(wo.h) still passes most light to it.)
+fn pbr_specular_probability(m: PbrParams, wo: vec3f) -> f32 {
+    let metallic = clamp(m.metallic, 0.0, 1.0);
+    let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
+    let f0 = pbr_dielectric_f0(m);
+    let f90 = vec3f(pbr_dielectric_f90(m));
+    let dielectric_fresnel = fresnel_schlick(f0, f90, wo.z);
+    let metal_fresnel = fresnel_schlick(base, vec3f(1.0), wo.z);
+    let specular = mix(pbr_mean_component(dielectric_fresnel), pbr_mean_component(metal_fresnel), metallic);
+    let towards_normal = fresnel_schlick(f0, f90, sqrt(0.5 + 0.5 * wo.z));
+    let diffuse = (1.0 - metallic) * (1.0 - pbr_max_component(towards_normal)) * pbr_mean_component(base);
+    // Both zero only for a black material: either lobe covers the hemisphere.
+    if specular + diffuse <= 0.0 {
+        return 1.0;
+    }
+    return specular / (specular + diffuse);
+}
+
+// Solid-angle density of pbr_sample: the mixture of visible-normal GGX and cosine sampling.
+fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return 0.0;
+    }
+    let p = pbr_specular_probability(m, wo);
+    return p * ggx_pdf_reflection(ggx_alpha(m.roughness), wo, wi) + (1.0 - p) * pdf_cosine_hemisphere(wi.z);
+}
+
+// u_lobe picks the lobe, u samples it. pdf is the full mixture density (pbr_pdf) and weight
+// = pbr_eval * wi.z / pdf; a lost sample (below the surface) has pdf 0 and weight 0.
+fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
+    if wo.z <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    let p = pbr_specular_probability(m, wo);
+    let alpha = ggx_alpha(m.roughness);
+    var wi: vec3f;
+    if u_lobe < p {
+        wi = ggx_sample_reflection(alpha, wo, u);
+    } else {
+        wi = sample_cosine_hemisphere(u);
+    }
+    if wi.z <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    let pdf = p * ggx_pdf_reflection(alpha, wo, wi) + (1.0 - p) * pdf_cosine_hemisphere(wi.z);
+    return BsdfSample(wi, pbr_eval(m, wo, wi) * (wi.z / pdf), pdf);
+}

@@ -1,0 +1,474 @@
+//! The BSDFs of shaders/lib (bsdf.wgsl, microfacet.wgsl, gltf_bsdf.wgsl) through their test
+//! kernel shaders/bsdf_test.wgsl: this file drives the kernel; the submodules hold the tests.
+
+mod albedo_table;
+mod chi_square;
+mod consistency;
+mod furnace;
+mod quadrature;
+mod statistics;
+
+use bounce::ggx_albedo;
+use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline};
+use bounce::gpu_types::PbrParams;
+use bounce::kernels::BSDF_TEST;
+
+use crate::common;
+use std::mem::{offset_of, size_of};
+
+use crate::layouts::{check, mirror};
+
+/// `BsdfTestCase::lobe` values (LOBE_* in the kernel).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Lobe {
+    Lambert = 0,
+    /// GGX with Schlick Fresnel from the base colour to 1.
+    Conductor = 1,
+    /// The material's dielectric GGX layer alone.
+    Dielectric = 2,
+    /// The full glTF material: pbr_eval / pbr_pdf / pbr_sample.
+    Pbr = 3,
+}
+
+/// Mirror of the kernel's `BsdfTestCase`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Case {
+    pub material: PbrParams,
+    pub wo: [f32; 3],
+    pub lobe: u32,
+}
+
+impl Case {
+    /// `lobe` of `material`, seen from the direction at cos theta_o = `cos_o` and phi = pi, so
+    /// that mirror reflections have phi near 0, where f32 resolves the narrowest lobes.
+    pub fn new(lobe: Lobe, material: PbrParams, cos_o: f32) -> Case {
+        let sin_o = (1.0 - cos_o * cos_o).max(0.0).sqrt();
+        Case {
+            material,
+            wo: [-sin_o, 0.0, cos_o],
+            lobe: lobe as u32,
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        let m = &self.material;
+        let lobe = ["lambert", "conductor", "dielectric", "pbr"][self.lobe as usize];
+        format!(
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {} cos_o {}",
+            m.base_color,
+            m.metallic,
+            m.roughness,
+            m.ior,
+            m.specular,
+            m.specular_color,
+            m.energy_compensation,
+            self.wo[2]
+        )
+    }
+}
+
+/// A material with the given parameters and the glTF defaults otherwise (compensation on).
+pub fn material(base: f32, metallic: f32, roughness: f32, ior: f32) -> PbrParams {
+    PbrParams {
+        base_color: [base; 3],
+        metallic,
+        roughness,
+        ior,
+        ..PbrParams::default()
+    }
+}
+
+/// Mirror of the kernel's `BsdfTestItem`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Item {
+    wo: [f32; 4],
+    arg: [f32; 4],
+    case_index: u32,
+    first_sample: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+/// Mirror of the kernel's `BsdfTestParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    mode: u32,
+    item_count: u32,
+    samples: u32,
+    seed: u32,
+    grid_z: u32,
+    grid_phi: u32,
+    simpson_n: u32,
+    _pad: u32,
+}
+
+const MODE_SAMPLE: u32 = 0;
+const MODE_SAMPLE_STATS: u32 = 1;
+const MODE_EVAL: u32 = 2;
+const MODE_INTEGRATE: u32 = 3;
+const MODE_FRESNEL: u32 = 4;
+const MODE_MICROFACET: u32 = 5;
+
+/// Items per dispatch: within the device's workgroup count limit at 64 per group.
+const ITEMS_PER_DISPATCH: usize = 1 << 20;
+
+/// One sample as the kernel returns it; `pdf == 0` marks a lost sample.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample {
+    pub wi: [f32; 3],
+    pub pdf: f32,
+    pub weight: [f32; 3],
+}
+
+/// f, pdf and f cos / pdf at one (wo, wi).
+#[derive(Clone, Copy, Debug)]
+pub struct Eval {
+    pub f: [f32; 3],
+    pub pdf: f32,
+    pub weight: [f32; 3],
+}
+
+/// Samples of one case, reduced on the device.
+#[derive(Clone, Debug)]
+pub struct Stats {
+    pub samples: u64,
+    pub lost: u64,
+    /// Sums of the weights and of their squares, per channel.
+    pub sum: [f64; 3],
+    pub sum_sq: [f64; 3],
+    /// grid.z x grid.phi cells (row-major in z), then the lost samples.
+    pub histogram: Vec<u32>,
+}
+
+impl Stats {
+    /// Mean weight (the directional albedo estimate) and its standard error, per channel.
+    pub fn mean_and_error(&self) -> ([f64; 3], [f64; 3]) {
+        let n = self.samples as f64;
+        let mut mean = [0.0; 3];
+        let mut error = [0.0; 3];
+        for c in 0..3 {
+            mean[c] = self.sum[c] / n;
+            let variance = (self.sum_sq[c] / n - mean[c] * mean[c]).max(0.0) * n / (n - 1.0);
+            error[c] = (variance / n).sqrt();
+        }
+        (mean, error)
+    }
+}
+
+/// Cells of the histogram: uniform in cos theta (z) over [0, 1] and phi over [-pi, pi), so each
+/// has solid angle (1 / z) (2 pi / phi).
+#[derive(Clone, Copy, Debug)]
+pub struct Grid {
+    pub z: u32,
+    pub phi: u32,
+}
+
+impl Grid {
+    pub fn cells(&self) -> usize {
+        (self.z * self.phi) as usize
+    }
+
+    /// (z0, z1, phi0, phi1) of every cell, in histogram order.
+    pub fn bounds(&self) -> Vec<[f64; 4]> {
+        (0..self.cells()).map(|k| self.cell(k)).collect()
+    }
+
+    /// (z0, z1, phi0, phi1) of cell `k`.
+    pub fn cell(&self, k: usize) -> [f64; 4] {
+        let (iz, iphi) = (k as u32 / self.phi, k as u32 % self.phi);
+        let dz = 1.0 / f64::from(self.z);
+        let pi = std::f64::consts::PI;
+        let dphi = 2.0 * pi / f64::from(self.phi);
+        [
+            f64::from(iz) * dz,
+            f64::from(iz + 1) * dz,
+            f64::from(iphi) * dphi - pi,
+            f64::from(iphi + 1) * dphi - pi,
+        ]
+    }
+}
+
+/// The test kernel on the shared device.
+pub struct Kernel {
+    context: std::sync::MutexGuard<'static, Context>,
+    pipeline: Pipeline,
+    albedo_table: Buffer,
+}
+
+impl Kernel {
+    pub fn new() -> Kernel {
+        let context = common::gpu();
+        let pipeline = Pipeline::new(&context, &BSDF_TEST).unwrap();
+        let table = ggx_albedo::gpu_table();
+        let albedo_table = context
+            .upload("GGX albedo table", bytemuck::cast_slice(&table))
+            .unwrap();
+        Kernel {
+            context,
+            pipeline,
+            albedo_table,
+        }
+    }
+
+    /// Runs `mode` on `items` (in dispatches of at most ITEMS_PER_DISPATCH) and returns the
+    /// results and the histogram (`histogram_words` counters, zeroed first).
+    fn run(
+        &self,
+        cases: &[Case],
+        items: &[Item],
+        params: Params,
+        results_per_item: usize,
+        histogram_words: usize,
+    ) -> (Vec<[f32; 4]>, Vec<u32>) {
+        let context = &*self.context;
+        let cases_buffer = context
+            .upload("bsdf test cases", bytemuck::cast_slice(cases))
+            .unwrap();
+        let histogram = context
+            .zeroed("bsdf test histogram", 4 * histogram_words as u64)
+            .unwrap();
+        let mut results = Vec::with_capacity(items.len() * results_per_item);
+        for chunk in items.chunks(ITEMS_PER_DISPATCH) {
+            let items_buffer = context
+                .upload("bsdf test items", bytemuck::cast_slice(chunk))
+                .unwrap();
+            let out = context
+                .zeroed(
+                    "bsdf test results",
+                    16 * (chunk.len() * results_per_item) as u64,
+                )
+                .unwrap();
+            let group = self
+                .pipeline
+                .bind(&[
+                    BufferBinding::whole("cases", &cases_buffer),
+                    BufferBinding::whole("items", &items_buffer),
+                    BufferBinding::whole("results", &out),
+                    BufferBinding::whole("histogram", &histogram),
+                    BufferBinding::whole(ggx_albedo::BINDING, &self.albedo_table),
+                ])
+                .unwrap();
+            let p = Params {
+                item_count: chunk.len() as u32,
+                ..params
+            };
+            let groups = (chunk.len() as u32).div_ceil(BSDF_TEST.workgroup_size[0]);
+            self.pipeline
+                .dispatch(context, &group, bytemuck::bytes_of(&p), [groups, 1, 1])
+                .unwrap();
+            let bytes = context.download(&out).unwrap();
+            let values: &[[f32; 4]] = bytemuck::cast_slice(&bytes);
+            results.extend_from_slice(&values[..chunk.len() * results_per_item]);
+        }
+        let counts = context.download(&histogram).unwrap();
+        let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&counts);
+        (results, counts[..histogram_words].to_vec())
+    }
+
+    /// The first `count` samples of every case.
+    pub fn sample(&self, cases: &[Case], count: u32, seed: u32) -> Vec<Vec<Sample>> {
+        let items: Vec<Item> = (0..cases.len())
+            .map(|c| Item {
+                case_index: c as u32,
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_SAMPLE,
+            samples: count,
+            seed,
+            ..Params::default()
+        };
+        let (results, _) = self.run(cases, &items, params, 2 * count as usize, 1);
+        results
+            .chunks_exact(2 * count as usize)
+            .map(|case| {
+                case.chunks_exact(2)
+                    .map(|r| Sample {
+                        wi: [r[0][0], r[0][1], r[0][2]],
+                        pdf: r[0][3],
+                        weight: [r[1][0], r[1][1], r[1][2]],
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// `count` samples of every case (a multiple of 256), histogrammed over `grid` and reduced.
+    pub fn stats(&self, cases: &[Case], count: u32, grid: Grid, seed: u32) -> Vec<Stats> {
+        const PER_ITEM: u32 = 256;
+        assert_eq!(count % PER_ITEM, 0);
+        let per_case = count / PER_ITEM;
+        let items: Vec<Item> = (0..cases.len() as u32)
+            .flat_map(|c| {
+                (0..per_case).map(move |k| Item {
+                    case_index: c,
+                    first_sample: k * PER_ITEM,
+                    ..Item::default()
+                })
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_SAMPLE_STATS,
+            samples: PER_ITEM,
+            seed,
+            grid_z: grid.z,
+            grid_phi: grid.phi,
+            ..Params::default()
+        };
+        let bins = grid.cells() + 1;
+        let (results, histogram) = self.run(cases, &items, params, 2, cases.len() * bins);
+        results
+            .chunks_exact(2 * per_case as usize)
+            .zip(histogram.chunks_exact(bins))
+            .map(|(partials, counts)| {
+                let mut stats = Stats {
+                    samples: u64::from(count),
+                    lost: 0,
+                    sum: [0.0; 3],
+                    sum_sq: [0.0; 3],
+                    histogram: counts.to_vec(),
+                };
+                for p in partials.chunks_exact(2) {
+                    stats.lost += p[0][3] as u64;
+                    for (c, (sum, sum_sq)) in
+                        stats.sum.iter_mut().zip(&mut stats.sum_sq).enumerate()
+                    {
+                        *sum += f64::from(p[0][c]);
+                        *sum_sq += f64::from(p[1][c]);
+                    }
+                }
+                stats
+            })
+            .collect()
+    }
+
+    /// f, pdf and weight of case `c` at (wo, wi), for each query (c, wo, wi).
+    pub fn eval(&self, cases: &[Case], queries: &[(usize, [f32; 3], [f32; 3])]) -> Vec<Eval> {
+        let items: Vec<Item> = queries
+            .iter()
+            .map(|(c, wo, wi)| Item {
+                wo: [wo[0], wo[1], wo[2], 0.0],
+                arg: [wi[0], wi[1], wi[2], 0.0],
+                case_index: *c as u32,
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_EVAL,
+            ..Params::default()
+        };
+        let (results, _) = self.run(cases, &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| Eval {
+                f: [r[0][0], r[0][1], r[0][2]],
+                pdf: r[0][3],
+                weight: [r[1][0], r[1][1], r[1][2]],
+            })
+            .collect()
+    }
+
+    /// (int f cos rgb, int pdf) over each (case, (u0, u1, phi0, phi1)) cell, u = sqrt(1 -
+    /// cos theta), by composite Simpson with `n` x `n` intervals on the device.
+    pub fn integrate(&self, cases: &[Case], cells: &[(usize, [f64; 4])], n: u32) -> Vec<[f64; 4]> {
+        let items: Vec<Item> = cells
+            .iter()
+            .map(|(c, [u0, u1, p0, p1])| Item {
+                arg: [
+                    (0.5 * (u0 + u1)) as f32,
+                    (0.5 * (u1 - u0)) as f32,
+                    (0.5 * (p0 + p1)) as f32,
+                    (0.5 * (p1 - p0)) as f32,
+                ],
+                case_index: *c as u32,
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_INTEGRATE,
+            simpson_n: n,
+            ..Params::default()
+        };
+        let (results, _) = self.run(cases, &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| r[0].map(f64::from))
+            .collect()
+    }
+
+    /// The microfacet terms of microfacet.wgsl for case `c`'s alpha at each (c, wo, wi):
+    /// Lambda(wo), G1(wo), G2, G2 / G1(wo), V, D V, D_wo(h) / (4 wo.h), ggx_pdf_reflection.
+    pub fn microfacet(
+        &self,
+        cases: &[Case],
+        queries: &[(usize, [f32; 3], [f32; 3])],
+    ) -> Vec<[f32; 8]> {
+        let items: Vec<Item> = queries
+            .iter()
+            .map(|(c, wo, wi)| Item {
+                wo: [wo[0], wo[1], wo[2], 0.0],
+                arg: [wi[0], wi[1], wi[2], 0.0],
+                case_index: *c as u32,
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_MICROFACET,
+            ..Params::default()
+        };
+        let (results, _) = self.run(cases, &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| {
+                [
+                    r[0][0], r[0][1], r[0][2], r[0][3], r[1][0], r[1][1], r[1][2], r[1][3],
+                ]
+            })
+            .collect()
+    }
+
+    /// (fresnel_dielectric, Schlick with f0 from eta and f90 = 1) at each (cos theta, eta).
+    pub fn fresnel(&self, queries: &[(f32, f32)]) -> Vec<[f32; 2]> {
+        let items: Vec<Item> = queries
+            .iter()
+            .map(|(c, eta)| Item {
+                arg: [*c, *eta, 0.0, 0.0],
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_FRESNEL,
+            ..Params::default()
+        };
+        let case = Case::new(Lobe::Pbr, PbrParams::default(), 1.0);
+        let (results, _) = self.run(&[case], &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| [r[0][0], r[0][1]])
+            .collect()
+    }
+}
+
+#[test]
+fn kernel_structs_match_wgsl() {
+    let k = &BSDF_TEST;
+    mirror!(k, Case, "BsdfTestCase", [material, wo, lobe]);
+    mirror!(
+        k,
+        Item,
+        "BsdfTestItem",
+        [wo, arg, case_index, first_sample, _pad0, _pad1]
+    );
+    mirror!(
+        k,
+        Params,
+        "BsdfTestParams",
+        [mode, item_count, samples, seed, grid_z, grid_phi, simpson_n, _pad]
+    );
+    assert_eq!(k.immediate_size as usize, std::mem::size_of::<Params>());
+}
