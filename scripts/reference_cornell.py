@@ -302,6 +302,26 @@ def render(mi, scene, spp: int, seed: int) -> np.ndarray:
     return image
 
 
+def render_chunks(mi, scene, spp: int, chunks: int, seed: int) -> tuple[np.ndarray, float | None, float]:
+    """`spp` samples per pixel as `chunks` renders with seeds seed, seed + 1, ...: the mean
+    image, the standard error of its mean luminance (from the chunks' spread) and the time."""
+    per_chunk = spp // chunks
+    total = np.zeros((SIZE, SIZE, 3))
+    chunk_means = []
+    start = time.monotonic()
+    for k in range(chunks):
+        image = render(mi, scene, per_chunk, seed + k)
+        total += image
+        chunk_means.append(luminance(image))
+        print(
+            f"chunk {k + 1}/{chunks}: {per_chunk} spp, mean luminance {chunk_means[-1]:.5f}, "
+            f"{time.monotonic() - start:.1f} s",
+            flush=True,
+        )
+    stderr = float(np.std(chunk_means, ddof=1) / math.sqrt(chunks)) if chunks > 1 else None
+    return total / chunks, stderr, time.monotonic() - start
+
+
 def write_exr(mi, path: Path, image: np.ndarray) -> None:
     bitmap = mi.Bitmap(image.astype(np.float32), mi.Bitmap.PixelFormat.RGB)
     bitmap.write(str(path))
@@ -340,23 +360,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
 
     scene = mitsuba_scene(mi, meshes, camera, REFERENCE_SEED)
-    per_chunk = args.spp // args.chunks
-    total = np.zeros((SIZE, SIZE, 3))
-    chunk_means = []
-    start = time.monotonic()
-    for k in range(args.chunks):
-        image = render(mi, scene, per_chunk, REFERENCE_SEED + k)
-        total += image
-        chunk_means.append(luminance(image))
-        print(
-            f"chunk {k + 1}/{args.chunks}: {per_chunk} spp, mean luminance {chunk_means[-1]:.5f}, "
-            f"{time.monotonic() - start:.1f} s",
-            flush=True,
-        )
-    seconds = time.monotonic() - start
-    reference = total / args.chunks
+    reference, stderr, seconds = render_chunks(mi, scene, args.spp, args.chunks, REFERENCE_SEED)
     mean = luminance(reference)
-    stderr = float(np.std(chunk_means, ddof=1) / math.sqrt(args.chunks)) if args.chunks > 1 else None
 
     write_exr(mi, args.out / "cornell-box-ref.exr", reference)
     if args.png:

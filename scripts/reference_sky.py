@@ -38,7 +38,6 @@ import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +48,7 @@ from reference_cornell import (  # noqa: E402
     SIZE,
     luminance,
     mitsuba_scene,
-    render,
+    render_chunks,
     scene_from_gltf,
     write_exr,
     write_png,
@@ -127,20 +126,8 @@ def main() -> None:
         }
     }
     scene = mitsuba_scene(mi, meshes, camera, REFERENCE_SEED, emitter)
-    per_chunk = args.spp // args.chunks
-    total = np.zeros((SIZE, SIZE, 3))
-    chunk_means = []
-    start = time.monotonic()
-    for k in range(args.chunks):
-        image = render(mi, scene, per_chunk, REFERENCE_SEED + k)
-        total += image
-        chunk_means.append(luminance(image))
-        print(f"chunk {k + 1}/{args.chunks}: mean luminance {chunk_means[-1]:.5f}, "
-              f"{time.monotonic() - start:.1f} s", flush=True)
-    seconds = time.monotonic() - start
-    reference = total / args.chunks
+    reference, stderr, seconds = render_chunks(mi, scene, args.spp, args.chunks, REFERENCE_SEED)
     mean = luminance(reference)
-    stderr = float(np.std(chunk_means, ddof=1) / math.sqrt(args.chunks))
     args.out.mkdir(parents=True, exist_ok=True)
     write_exr(mi, args.out / "outdoor-sky-ref.exr", reference)
     if args.png:

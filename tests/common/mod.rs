@@ -109,6 +109,38 @@ pub fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
     (mean, (var_sum / (n * n) / 2.0).sqrt())
 }
 
+/// Renders the scene with each light-sampling strategy (two independent renders of `spp`
+/// samples each, seeds distinct across strategies) and panics unless every two of them
+/// agree on the mean luminance within 4 standard errors: unbiased estimators converge to the
+/// same image. `render(sampling, spp, seed)` makes one render.
+pub fn assert_strategies_agree(
+    what: &str,
+    modes: &[(bounce::render::Sampling, u32)],
+    render: impl Fn(bounce::render::Sampling, u32, u32) -> Image,
+) {
+    let stats: Vec<(f64, f64)> = modes
+        .iter()
+        .enumerate()
+        .map(|(k, &(mode, spp))| {
+            let seed = 2 * k as u32 + 1;
+            mean_and_sigma(&render(mode, spp, seed), &render(mode, spp, seed + 1))
+        })
+        .collect();
+    println!("{what}: mean luminance of {modes:?}: {stats:?}");
+    for i in 0..stats.len() {
+        for j in i + 1..stats.len() {
+            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
+            let sigma = (sa * sa + sb * sb).sqrt();
+            assert!(
+                (a - b).abs() <= 4.0 * sigma,
+                "{what}: {:?} vs {:?}: {a} vs {b} (sigma {sigma})",
+                modes[i].0,
+                modes[j].0
+            );
+        }
+    }
+}
+
 /// Reads the whole of a file, for byte comparisons.
 pub fn bytes(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()))

@@ -439,30 +439,9 @@ fn mis_bsdf_only_and_light_only_agree_under_a_sky_with_a_sun() {
         (Sampling::Light, 64),
         (Sampling::Bsdf, 1024),
     ];
-    let stats: Vec<(f64, f64)> = modes
-        .iter()
-        .enumerate()
-        .map(|(k, (mode, spp))| {
-            let seed = 2 * k as u32 + 1;
-            common::mean_and_sigma(
-                &outdoor(*spp, seed, *mode, true, 16),
-                &outdoor(*spp, seed + 1, *mode, true, 16),
-            )
-        })
-        .collect();
-    println!("outdoor mean luminance (mis, light, bsdf): {stats:?}");
-    for i in 0..stats.len() {
-        for j in i + 1..stats.len() {
-            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
-            let sigma = (sa * sa + sb * sb).sqrt();
-            assert!(
-                (a - b).abs() <= 4.0 * sigma,
-                "{:?} vs {:?}: {a} vs {b} (sigma {sigma})",
-                modes[i].0,
-                modes[j].0
-            );
-        }
-    }
+    common::assert_strategies_agree("outdoor under the sky", &modes, |mode, spp, seed| {
+        outdoor(spp, seed, mode, true, 16)
+    });
 }
 
 #[test]

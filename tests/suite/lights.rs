@@ -215,31 +215,9 @@ fn mis_bsdf_only_and_light_only_converge_to_the_same_image() {
         (Sampling::Light, 128),
         (Sampling::Bsdf, 1024),
     ];
-    let stats: Vec<(f64, f64)> = modes
-        .iter()
-        .enumerate()
-        // Seeds differ between modes too, so the three estimates are independent.
-        .map(|(k, (mode, spp))| {
-            let seed = 2 * k as u32 + 1;
-            common::mean_and_sigma(
-                &cornell(32, *spp, seed, *mode),
-                &cornell(32, *spp, seed + 1, *mode),
-            )
-        })
-        .collect();
-    println!("mean luminance (mis, light, bsdf): {stats:?}");
-    for i in 0..stats.len() {
-        for j in i + 1..stats.len() {
-            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
-            let sigma = (sa * sa + sb * sb).sqrt();
-            assert!(
-                (a - b).abs() <= 4.0 * sigma,
-                "{:?} vs {:?}: {a} vs {b} (sigma {sigma})",
-                modes[i].0,
-                modes[j].0
-            );
-        }
-    }
+    common::assert_strategies_agree("Cornell box", &modes, |mode, spp, seed| {
+        cornell(32, spp, seed, mode)
+    });
 }
 
 #[test]
