@@ -349,15 +349,7 @@ impl Kernel {
 
     /// f, pdf and weight of case `c` at (wo, wi), for each query (c, wo, wi).
     pub fn eval(&self, cases: &[Case], queries: &[(usize, [f32; 3], [f32; 3])]) -> Vec<Eval> {
-        let items: Vec<Item> = queries
-            .iter()
-            .map(|(c, wo, wi)| Item {
-                wo: [wo[0], wo[1], wo[2], 0.0],
-                arg: [wi[0], wi[1], wi[2], 0.0],
-                case_index: *c as u32,
-                ..Item::default()
-            })
-            .collect();
+        let items = query_items(queries);
         let params = Params {
             mode: MODE_EVAL,
             ..Params::default()
@@ -408,15 +400,7 @@ impl Kernel {
         cases: &[Case],
         queries: &[(usize, [f32; 3], [f32; 3])],
     ) -> Vec<[f32; 8]> {
-        let items: Vec<Item> = queries
-            .iter()
-            .map(|(c, wo, wi)| Item {
-                wo: [wo[0], wo[1], wo[2], 0.0],
-                arg: [wi[0], wi[1], wi[2], 0.0],
-                case_index: *c as u32,
-                ..Item::default()
-            })
-            .collect();
+        let items = query_items(queries);
         let params = Params {
             mode: MODE_MICROFACET,
             ..Params::default()
@@ -471,4 +455,17 @@ fn kernel_structs_match_wgsl() {
         [mode, item_count, samples, seed, grid_z, grid_phi, simpson_n, _pad]
     );
     assert_eq!(k.immediate_size as usize, std::mem::size_of::<Params>());
+}
+
+/// The kernel's items for queries (case, wo, wi).
+fn query_items(queries: &[(usize, [f32; 3], [f32; 3])]) -> Vec<Item> {
+    queries
+        .iter()
+        .map(|(c, wo, wi)| Item {
+            wo: [wo[0], wo[1], wo[2], 0.0],
+            arg: [wi[0], wi[1], wi[2], 0.0],
+            case_index: *c as u32,
+            ..Item::default()
+        })
+        .collect()
 }
