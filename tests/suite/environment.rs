@@ -313,9 +313,8 @@ fn a_uniform_map_is_sampled_uniformly_over_the_sphere() {
         // Each row's weight is sin(theta) at its centre, so within the row the density
         // varies as sin(centre) / sin(theta); times that ratio it is 1/(4 pi) up to the
         // midpoint rule's error over 16 rows (0.16%).
-        let [x, y, z, pdf] = pair[0];
+        let [_, y, _, pdf] = pair[0];
         let theta = f64::from(y).acos();
-        let _ = (x, z);
         let row = theta / PI * rows;
         if (row - row.round()).abs() < 1e-5 {
             continue; // on a row boundary, where rounding decides the row
