@@ -1,13 +1,28 @@
-//! Compiles every kernel in shaders/ (one `@compute fn main` per file) to SPIR-V with naga and
-//! writes `kernels.rs` into OUT_DIR: the SPIR-V, and the bindings, workgroup size, immediate
-//! size and struct layouts reflected from the module. A shader error fails the build with the
-//! WGSL file and line.
+//! Compiles every kernel in shaders/ (one `@compute fn main` per file), and the specialised
+//! variants listed in `VARIANTS`, to SPIR-V with naga and writes `kernels.rs` into OUT_DIR:
+//! the SPIR-V, and the bindings, workgroup size, immediate size and struct layouts reflected
+//! from the module. A shader error fails the build with the WGSL file and line.
 
 #[path = "src/shader_build.rs"]
 mod shader_build;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// A specialised kernel: another kernel file compiled with some `override` constants set.
+struct Variant {
+    base: &'static str,
+    name: &'static str,
+    overrides: &'static [(&'static str, f64)],
+}
+
+/// The trace kernel without textures compiles the texture code out: lavapipe executes both
+/// sides of every branch, so code a scene never needs still costs time unless it is absent.
+const VARIANTS: &[Variant] = &[Variant {
+    base: "trace",
+    name: "trace_untextured",
+    overrides: &[("SURFACE_TEXTURES", 0.0)],
+}];
 
 fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
@@ -26,21 +41,27 @@ fn main() {
     let mut errors = Vec::new();
     for path in &kernels {
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-        match shader_build::compile(path) {
-            Ok(compiled) => {
-                for file in &compiled.files {
-                    println!("cargo:rerun-if-changed={}", file.display());
+        let variants = VARIANTS
+            .iter()
+            .filter(|v| v.base == stem)
+            .map(|v| (v.name.to_string(), v.overrides));
+        for (name, overrides) in std::iter::once((stem.clone(), &[][..])).chain(variants) {
+            match shader_build::compile_with(path, overrides) {
+                Ok(compiled) => {
+                    for file in &compiled.files {
+                        println!("cargo:rerun-if-changed={}", file.display());
+                    }
+                    let spv_path = out_dir.join(format!("{name}.spv"));
+                    let bytes: Vec<u8> = compiled
+                        .spirv
+                        .iter()
+                        .flat_map(|w| w.to_le_bytes())
+                        .collect();
+                    std::fs::write(&spv_path, bytes).expect("write SPIR-V");
+                    write_kernel(&mut table, &name, &spv_path, &compiled.reflection);
                 }
-                let spv_path = out_dir.join(format!("{stem}.spv"));
-                let bytes: Vec<u8> = compiled
-                    .spirv
-                    .iter()
-                    .flat_map(|w| w.to_le_bytes())
-                    .collect();
-                std::fs::write(&spv_path, bytes).expect("write SPIR-V");
-                write_kernel(&mut table, &stem, &spv_path, &compiled.reflection);
+                Err(message) => errors.push(message),
             }
-            Err(message) => errors.push(message),
         }
     }
     if !errors.is_empty() {

@@ -6,8 +6,11 @@
 //! bounce by multiple importance sampling with the power heuristic (Veach 1997, ch. 9); the
 //! background is added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
-//! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth).
+//! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth). Materials
+//! are evaluated at each hit by `surface_at` (lib/surface.wgsl): the Lambertian albedo is the
+//! textured base colour, the emission the textured emission, the shading normal normal-mapped.
 #include "lib/scene.wgsl"
+#include "lib/surface.wgsl"
 #include "lib/rng.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/camera.wgsl"
@@ -162,13 +165,12 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             break;
         }
         let verts = tri_verts[hit.prim];
-        let shading = tri_shading[hit.prim];
-        let material = materials[bitcast<u32>(shading.n0.w)];
         let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
+        let surface = surface_at(hit.prim, hit.u, hit.v, ng);
         let front = dot(ray.dir, ng) < 0.0;
         // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
         // sample, it is weighted against next-event estimation having found it.
-        if front && any(material.emission.xyz > vec3f(0.0)) {
+        if front && any(surface.emission > vec3f(0.0)) {
             var weight = 1.0;
             if bounce > 0u && use_lights {
                 if frame.sampling == SAMPLING_LIGHT {
@@ -178,12 +180,12 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
                     weight = power_heuristic(bsdf_pdf, light_pdf);
                 }
             }
-            sum += throughput * material.emission.xyz * weight;
+            sum += throughput * surface.emission * weight;
         }
         // Every surface reflects on both sides: work on the side the ray came from.
         let n_geo = select(-ng, ng, front);
         let w = 1.0 - hit.u - hit.v;
-        var n_shade = normalize(w * shading.n0.xyz + hit.u * shading.n1.xyz + hit.v * shading.n2.xyz);
+        var n_shade = surface.normal;
         if !is_finite3(n_shade) {
             n_shade = n_geo;
         }
@@ -192,7 +194,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         }
         let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
         if bounce == 0u {
-            out.albedo = material.base_color.xyz;
+            out.albedo = surface.base_color;
             out.normal = n_shade;
             out.depth = distance(p, camera_position);
         }
@@ -208,7 +210,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng));
             let wi_local = ls.wi * to_world;
             if ls.pdf > 0.0 && wi_local.z > 0.0 && dot(ls.wi, n_geo) > 0.0 {
-                let f = eval_lambert(material.base_color.xyz, wo, wi_local);
+                let f = eval_lambert(surface.base_color, wo, wi_local);
                 // Stop just short of the light so its own triangle does not shadow it.
                 let shadow = Ray(origin, ls.wi, ls.distance * (1.0 - 1e-4));
                 out.rays += 1u;
@@ -221,7 +223,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
                 }
             }
         }
-        let s = sample_lambert(material.base_color.xyz, wo, next_2d(&rng));
+        let s = sample_lambert(surface.base_color, wo, next_2d(&rng));
         var wi = to_world * s.wi;
         // Where the shading normal tilts away from the geometric one, a sampled direction can
         // point below the surface: mirror it back above the geometric plane rather than let

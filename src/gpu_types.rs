@@ -39,12 +39,145 @@ pub struct TriangleShading {
     pub n2: [f32; 4],
 }
 
-/// shaders/lib/scene.wgsl `Material`.
+/// shaders/lib/scene.wgsl `Material`: a material's factors and where its texture
+/// references start in `texture_refs`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Material {
+    /// rgb: baseColorFactor; a: its alpha.
     pub base_color: [f32; 4],
+    /// rgb: emissive factor × strength; w: normalTexture.scale.
     pub emission: [f32; 4],
+    /// rgb: specularColorFactor; w: specularFactor.
+    pub specular: [f32; 4],
+    /// rgb: attenuationColor; w: attenuationDistance (`f32::MAX`: no absorption).
+    pub attenuation: [f32; 4],
+    /// rgb: sheenColorFactor; w: sheenRoughnessFactor.
+    pub sheen: [f32; 4],
+    pub metallic: f32,
+    pub roughness: f32,
+    pub ior: f32,
+    pub transmission: f32,
+    pub thickness: f32,
+    pub clearcoat: f32,
+    pub clearcoat_roughness: f32,
+    pub clearcoat_normal_scale: f32,
+    pub alpha_cutoff: f32,
+    /// MATERIAL_* bits.
+    pub flags: u32,
+    /// Bit s: texture slot s has a reference; bit [`SLOT_VERTEX_COLOR`]: apply COLOR_0.
+    pub texture_mask: u32,
+    /// Index of the material's first reference in `texture_refs`.
+    pub first_texture: u32,
+}
+
+/// `Material::texture_mask` bit set when the scene has COLOR_0 (above every texture slot).
+pub const SLOT_VERTEX_COLOR: u32 = 13;
+
+/// `Material::flags`: the back face is rendered like the front (glTF doubleSided).
+pub const MATERIAL_DOUBLE_SIDED: u32 = 1;
+/// `Material::flags`: KHR_materials_unlit.
+pub const MATERIAL_UNLIT: u32 = 2;
+/// `Material::flags`: the alpha mode (ALPHA_*) is stored from this bit.
+pub const MATERIAL_ALPHA_SHIFT: u32 = 2;
+pub const ALPHA_OPAQUE: u32 = 0;
+pub const ALPHA_MASK: u32 = 1;
+pub const ALPHA_BLEND: u32 = 2;
+
+/// shaders/lib/textures.wgsl `TextureRef`: uv' = (transform_u · (uv, 1), transform_v · (uv, 1)).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TextureRef {
+    pub transform_u: [f32; 3],
+    /// Index into `texture_headers`.
+    pub texture: u32,
+    pub transform_v: [f32; 3],
+    /// TEXREF_* bits.
+    pub flags: u32,
+}
+
+/// `TextureRef::flags`: sample with UV set 1 (TEXCOORD_1) instead of set 0.
+pub const TEXREF_TEXCOORD_1: u32 = 1;
+/// `TextureRef::flags`: decode the texels' rgb from sRGB to linear.
+pub const TEXREF_SRGB: u32 = 2;
+
+/// shaders/lib/textures.wgsl `TextureHeader`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TextureHeader {
+    pub width: u32,
+    pub height: u32,
+    /// Index of texel (0, 0) in its page.
+    pub offset: u32,
+    /// Bits 0-1: page; 2-3: wrap S; 4-5: wrap T (WRAP_*); TEXTURE_NEAREST.
+    pub flags: u32,
+}
+
+pub const WRAP_REPEAT: u32 = 0;
+pub const WRAP_MIRRORED_REPEAT: u32 = 1;
+pub const WRAP_CLAMP_TO_EDGE: u32 = 2;
+/// `TextureHeader::flags`: nearest filtering instead of bilinear.
+pub const TEXTURE_NEAREST: u32 = 64;
+/// The number of texel page bindings (`texels_0` ..).
+pub const TEXEL_PAGES: usize = 4;
+
+/// shaders/lib/surface.wgsl `TriangleTexcoords`: one UV set at a triangle's three corners.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TriangleTexcoords {
+    pub c0: [f32; 2],
+    pub c1: [f32; 2],
+    pub c2: [f32; 2],
+}
+
+/// shaders/lib/surface.wgsl `TrianglePacked`: four 16-bit normalised values per corner
+/// (unorm for colours, snorm for tangents), two per word, the first in the low half.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct TrianglePacked {
+    pub c0: [u32; 2],
+    pub c1: [u32; 2],
+    pub c2: [u32; 2],
+}
+
+/// shaders/lib/surface.wgsl `Surface`: the material evaluated at a hit point (read back by
+/// the surface test kernel).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Surface {
+    pub base_color: [f32; 3],
+    pub alpha: f32,
+    pub emission: [f32; 3],
+    pub metallic: f32,
+    pub normal: [f32; 3],
+    pub roughness: f32,
+    pub specular_color: [f32; 3],
+    pub specular: f32,
+    pub attenuation_color: [f32; 3],
+    pub attenuation_distance: f32,
+    pub sheen_color: [f32; 3],
+    pub sheen_roughness: f32,
+    pub clearcoat_normal: [f32; 3],
+    pub clearcoat: f32,
+    pub ior: f32,
+    pub transmission: f32,
+    pub thickness: f32,
+    pub clearcoat_roughness: f32,
+    pub alpha_cutoff: f32,
+    pub flags: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+}
+
+/// shaders/surface_test.wgsl `SurfaceQuery`: a hit point to evaluate.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SurfaceQuery {
+    /// Leaf-order triangle.
+    pub prim: u32,
+    pub bary_u: f32,
+    pub bary_v: f32,
+    pub _pad: u32,
 }
 
 /// shaders/trace.wgsl `FrameParams`: what stays fixed for a whole render.
@@ -128,7 +261,8 @@ pub struct QueryParams {
 pub struct Light {
     /// xyz: position (point, spot); w: area (area lights).
     pub position: [f32; 4],
-    /// xyz: direction the light travels; w: range (0 = unlimited).
+    /// xyz: direction the light travels; w: range (0 = unlimited), or for area lights 1 when
+    /// the emission is textured.
     pub direction: [f32; 4],
     /// rgb: radiance, intensity or irradiance; w: selection probability.
     pub emission: [f32; 4],

@@ -112,9 +112,17 @@ impl Assembled {
     }
 }
 
-/// Assembles, parses, validates and compiles the kernel at `path` to SPIR-V 1.3.
-/// Errors name the original WGSL file and line.
+/// Assembles, parses, validates and compiles the kernel at `path` to SPIR-V 1.3, its
+/// `override` constants at their defaults. Errors name the original WGSL file and line.
+// The build uses `compile_with`; the shader error tests call this.
+#[allow(dead_code)]
 pub fn compile(path: &Path) -> Result<Compiled, String> {
+    compile_with(path, &[])
+}
+
+/// [`compile`] with the `override` constants named in `overrides` set to the given values
+/// (booleans as 0 or 1): one kernel file can give several specialised kernels.
+pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, String> {
     let assembled = assemble(path)?;
     let module = naga::front::wgsl::parse_str(&assembled.source).map_err(|e| {
         let at = match e.location(&assembled.source) {
@@ -152,7 +160,19 @@ pub fn compile(path: &Path) -> Result<Compiled, String> {
         }
         message
     })?;
-    let reflection = reflect(&module, path)?;
+    let mut constants = naga::back::PipelineConstants::default();
+    for (name, value) in overrides {
+        constants.insert((*name).to_string(), *value);
+    }
+    let entry_point = module
+        .entry_points
+        .first()
+        .map(|e| (e.stage, e.name.as_str()));
+    let (module, info) =
+        naga::back::pipeline_constants::process_overrides(&module, &info, entry_point, &constants)
+            .map_err(|e| format!("{}: override constants: {e}", path.display()))?;
+    let (module, info) = (module.as_ref(), info.as_ref());
+    let reflection = reflect(module, path)?;
     let options = naga::back::spv::Options {
         lang_version: (1, 3),
         flags: naga::back::spv::WriterFlags::LABEL_VARYINGS,
@@ -166,7 +186,7 @@ pub fn compile(path: &Path) -> Result<Compiled, String> {
     // naga's writer has internal assertions that some valid modules trip: report them as an
     // error of this kernel rather than a bare panic of the build script.
     let written = std::panic::catch_unwind(|| {
-        naga::back::spv::write_vec(&module, &info, &options, Some(&pipeline))
+        naga::back::spv::write_vec(module, info, &options, Some(&pipeline))
     })
     .map_err(|_| {
         format!(

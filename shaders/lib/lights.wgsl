@@ -1,8 +1,11 @@
 //! Light sampling for next-event estimation: every emissive triangle and punctual light is
 //! one entry of `lights`, chosen in proportion to its power through an alias table (Walker
 //! 1977, Vose 1991); area lights are then sampled uniformly by area. `tri_light_pmf` gives
-//! each triangle's selection probability so BSDF-sampled hits can be weighted by MIS.
+//! each triangle's selection probability so BSDF-sampled hits can be weighted by MIS. An area
+//! light's power is estimated on the host (emissive textures averaged coarsely); its radiance
+//! at the sampled point is evaluated exactly, texture included.
 #include "scene.wgsl"
+#include "surface.wgsl"
 
 const LIGHT_AREA: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
@@ -12,10 +15,12 @@ const LIGHT_DIRECTIONAL: u32 = 3u;
 struct Light {
     // xyz: position (point, spot); w: area (area lights).
     position: vec4f,
-    // xyz: direction the light travels (spot, directional); w: range, 0 = unlimited.
+    // xyz: direction the light travels (spot, directional); w: range, 0 = unlimited (point,
+    // spot), or 1 where an area light's emission is textured.
     direction: vec4f,
-    // rgb: emitted radiance (area), intensity in W/sr (point, spot) or irradiance in W/m^2
-    // (directional); w: probability of choosing this light.
+    // rgb: emitted radiance (area; with a texture its mean over the triangle, and the sample
+    // evaluates the texture at its point), intensity in W/sr (point, spot) or irradiance in
+    // W/m^2 (directional); w: probability of choosing this light.
     emission: vec4f,
     kind: u32,
     // Leaf-order triangle index of an area light.
@@ -95,6 +100,12 @@ fn sample_light(index: u32, p: vec3f, u: vec2f) -> LightSample {
         // Emission is one-sided, like the hit itself.
         if cos_light > 0.0 && dist2 > 0.0 {
             s.value = light.emission.xyz;
+            // A textured emitter's radiance at the sampled point.
+            if SURFACE_TEXTURES {
+                if light.direction.w > 0.0 {
+                    s.value = emission_at(light.triangle, b1, 1.0 - b0 - b1);
+                }
+            }
             s.pdf = pmf * dist2 / (cos_light * light.position.w);
         }
         return s;

@@ -32,10 +32,35 @@ struct TriangleShading {
     n2: vec4f,
 }
 
-// Lambertian albedo (rgb) and emitted radiance (rgb, front face only). w unused.
+// A glTF material's factors (metallic-roughness and the KHR_materials_* extensions) and
+// where its texture references are; shaders/lib/surface.wgsl evaluates it at a hit point.
 struct Material {
+    // rgb: baseColorFactor (linear); a: its alpha.
     base_color: vec4f,
+    // rgb: emitted radiance, emissiveFactor × emissiveStrength (front face only);
+    // w: normalTexture.scale.
     emission: vec4f,
+    // rgb: specularColorFactor; w: specularFactor.
+    specular: vec4f,
+    // rgb: attenuationColor; w: attenuationDistance (MAX_FLOAT: no absorption).
+    attenuation: vec4f,
+    // rgb: sheenColorFactor; w: sheenRoughnessFactor.
+    sheen: vec4f,
+    metallic: f32,
+    roughness: f32,
+    ior: f32,
+    transmission: f32,
+    thickness: f32,
+    clearcoat: f32,
+    clearcoat_roughness: f32,
+    clearcoat_normal_scale: f32,
+    alpha_cutoff: f32,
+    // MATERIAL_* bits (shaders/lib/surface.wgsl): double sided, unlit, alpha mode.
+    flags: u32,
+    // Bit s set: texture slot s (SLOT_*) has a reference, texture_refs[first_texture + the
+    // number of set bits below s]; bit SLOT_VERTEX_COLOR: apply COLOR_0.
+    texture_mask: u32,
+    first_texture: u32,
 }
 
 const BVH_EMPTY: u32 = 0xffffffffu;

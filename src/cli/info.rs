@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::format_duration;
+use super::{format_duration, si};
 use crate::gpu;
 use crate::render::PreparedScene;
 
@@ -18,6 +18,20 @@ pub fn info(path: &Path) -> Result<()> {
     println!("triangles  {}", scene.positions.len());
     println!("meshes     {} (primitive instances)", scene.meshes.len());
     println!("materials  {}", scene.materials.len());
+    let texel_bytes = scene.texel_bytes();
+    let bytes = if texel_bytes < 1000 {
+        format!("{texel_bytes} B")
+    } else {
+        format!("{}B", si(texel_bytes as f64))
+    };
+    println!(
+        "textures   {} ({} images, {bytes} of RGBA8 texels)",
+        scene.textures.len(),
+        scene.images.len(),
+    );
+    println!("attributes {}", list(&scene.attributes.present()));
+    let extensions: Vec<&str> = scene.extensions_used.iter().map(String::as_str).collect();
+    println!("extensions {}", list(&extensions));
     println!(
         "emitters   {} emissive triangles",
         scene.emissive_triangle_count()
@@ -62,4 +76,13 @@ pub fn devices() -> Result<()> {
         println!("{}{mark}", d.describe());
     }
     Ok(())
+}
+
+/// Comma-separated, or "none".
+fn list(items: &[&str]) -> String {
+    if items.is_empty() {
+        "none".to_string()
+    } else {
+        items.join(", ")
+    }
 }

@@ -37,11 +37,37 @@ pub struct Job {
 
 pub fn scene_fingerprint(prepared: &PreparedScene) -> String {
     let a = &prepared.arrays;
-    let parts = [
+    let mut parts = vec![
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.verts)),
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.shading)),
         checkpoint::fingerprint_bytes(bytemuck::cast_slice(&a.materials)),
     ];
+    // Textures and vertex attributes count only where a scene has them, so the fingerprint
+    // of a scene without them is what it always was.
+    let optional: [&[u8]; 4] = [
+        bytemuck::cast_slice(&a.texture_refs),
+        bytemuck::cast_slice(&a.texcoords),
+        bytemuck::cast_slice(&a.colors),
+        bytemuck::cast_slice(&a.tangents),
+    ];
+    parts.extend(
+        optional
+            .iter()
+            .filter(|bytes| !bytes.is_empty())
+            .map(|bytes| checkpoint::fingerprint_bytes(bytes)),
+    );
+    for t in &a.textures {
+        let sampler = (t.sampler.wrap_s as u64) << 4
+            | (t.sampler.wrap_t as u64) << 2
+            | t.sampler.filter as u64;
+        parts.push(u64::from(t.image) << 8 | sampler);
+    }
+    for image in &a.images {
+        parts.push(u64::from(image.width) << 32 | u64::from(image.height));
+        parts.push(checkpoint::fingerprint_bytes(bytemuck::cast_slice(
+            &image.texels,
+        )));
+    }
     let bytes: Vec<u8> = parts.iter().flat_map(|p| p.to_le_bytes()).collect();
     format!("{:016x}", checkpoint::fingerprint_bytes(&bytes))
 }
@@ -246,6 +272,7 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
     }
     let context = Context::new(job.device.as_deref())?;
     let gpu_scene = GpuScene::upload(&context, &job.prepared.arrays)?;
+    super::render_cmd::print_warnings(&job.scene_path, &gpu_scene.warnings);
     let (state, stats) = std::thread::scope(|scope| -> Result<_> {
         let mut observer = CliObserver {
             job,

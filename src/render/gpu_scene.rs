@@ -1,12 +1,14 @@
-//! The scene as the kernels read it: BVH nodes, triangles in leaf order, shading data and
-//! materials, uploaded once into device storage buffers.
+//! The scene as the kernels read it: BVH nodes, triangles in leaf order, their shading data
+//! and vertex attributes, materials, texture references and texels, uploaded once into device
+//! storage buffers.
 
 use crate::bvh::{self, Bvh};
 use crate::gpu::{Buffer, BufferBinding, Context};
-use crate::gpu_types as g;
-use crate::scene::Scene;
+use crate::gpu_types::{self as g, TEXEL_PAGES};
+use crate::scene::{AlphaMode, Scene, Texture, TextureImage, TextureSlot, TEXTURE_SLOTS};
 
 use super::lights::LightArrays;
+use super::textures;
 use super::RenderError;
 
 /// The host-side arrays, in exactly the layout the kernels read.
@@ -15,6 +17,18 @@ pub struct SceneArrays {
     pub verts: Vec<g::TriangleVerts>,
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
+    pub texture_refs: Vec<g::TextureRef>,
+    /// UV set 0 per leaf-order triangle, then set 1 when the scene has it; empty without UVs.
+    pub texcoords: Vec<g::TriangleTexcoords>,
+    /// COLOR_0 as unorm16 per leaf-order triangle; empty without colours.
+    pub colors: Vec<g::TrianglePacked>,
+    /// Tangents as snorm16 per leaf-order triangle; empty without tangents.
+    pub tangents: Vec<g::TrianglePacked>,
+    pub textures: Vec<Texture>,
+    pub images: Vec<TextureImage>,
+    /// Per image: every reference to it decodes sRGB (it is averaged in linear light when
+    /// downscaled).
+    pub image_is_srgb: Vec<bool>,
     pub lights: LightArrays,
 }
 
@@ -31,6 +45,116 @@ fn vec4(v: glam::Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
 }
 
+/// Two values in [0, 1] as unorm16 in one word, the first in the low half (WGSL
+/// `pack2x16unorm`).
+fn pack_unorm2(a: f32, b: f32) -> u32 {
+    let q = |x: f32| (x.clamp(0.0, 1.0) * 65535.0).round() as u32;
+    q(a) | q(b) << 16
+}
+
+/// Two values in [-1, 1] as snorm16 in one word (WGSL `pack2x16snorm`).
+fn pack_snorm2(a: f32, b: f32) -> u32 {
+    let q = |x: f32| ((x.clamp(-1.0, 1.0) * 32767.0).round() as i16) as u16 as u32;
+    q(a) | q(b) << 16
+}
+
+fn packed(corners: [glam::Vec4; 3], pack: fn(f32, f32) -> u32) -> g::TrianglePacked {
+    let p = |c: glam::Vec4| [pack(c.x, c.y), pack(c.z, c.w)];
+    g::TrianglePacked {
+        c0: p(corners[0]),
+        c1: p(corners[1]),
+        c2: p(corners[2]),
+    }
+}
+
+// The device's texture mask is one word, with COLOR_0's bit above the texture slots.
+const _: () = assert!(TEXTURE_SLOTS as u32 <= g::SLOT_VERTEX_COLOR && g::SLOT_VERTEX_COLOR < 32);
+
+/// The device material of `m`; its references are appended to `refs`.
+fn gpu_material(
+    m: &crate::scene::Material,
+    vertex_colors: bool,
+    refs: &mut Vec<g::TextureRef>,
+) -> g::Material {
+    let first_texture = refs.len() as u32;
+    let mut texture_mask = if vertex_colors {
+        1 << g::SLOT_VERTEX_COLOR
+    } else {
+        0
+    };
+    for slot in TextureSlot::ALL {
+        let Some(r) = m.texture(slot) else { continue };
+        texture_mask |= 1 << slot as u32;
+        let mut flags = 0;
+        if r.texcoord == 1 {
+            flags |= g::TEXREF_TEXCOORD_1;
+        }
+        if r.srgb {
+            flags |= g::TEXREF_SRGB;
+        }
+        refs.push(g::TextureRef {
+            transform_u: r.transform[0],
+            texture: r.texture,
+            transform_v: r.transform[1],
+            flags,
+        });
+    }
+    let alpha = match m.alpha_mode {
+        AlphaMode::Opaque => g::ALPHA_OPAQUE,
+        AlphaMode::Mask => g::ALPHA_MASK,
+        AlphaMode::Blend => g::ALPHA_BLEND,
+    };
+    let mut flags = alpha << g::MATERIAL_ALPHA_SHIFT;
+    if m.double_sided {
+        flags |= g::MATERIAL_DOUBLE_SIDED;
+    }
+    if m.unlit {
+        flags |= g::MATERIAL_UNLIT;
+    }
+    g::Material {
+        base_color: vec4(m.base_color, m.alpha),
+        emission: vec4(m.emission, m.normal_scale),
+        specular: vec4(m.specular_color, m.specular),
+        // The device spells "no absorption" as the largest float: infinities are best kept
+        // out of shader arithmetic.
+        attenuation: vec4(m.attenuation_color, m.attenuation_distance.min(f32::MAX)),
+        sheen: vec4(m.sheen_color, m.sheen_roughness),
+        metallic: m.metallic,
+        roughness: m.roughness,
+        ior: m.ior,
+        transmission: m.transmission,
+        thickness: m.thickness,
+        clearcoat: m.clearcoat,
+        clearcoat_roughness: m.clearcoat_roughness,
+        clearcoat_normal_scale: m.clearcoat_normal_scale,
+        alpha_cutoff: m.alpha_cutoff,
+        flags,
+        texture_mask,
+        first_texture,
+    }
+}
+
+/// Per image, whether every reference to it decodes sRGB.
+fn srgb_images(scene: &Scene) -> Vec<bool> {
+    let mut colour = vec![false; scene.images.len()];
+    let mut data = vec![false; scene.images.len()];
+    for r in scene
+        .materials
+        .iter()
+        .flat_map(|m| m.textures.iter().flatten())
+    {
+        let Some(texture) = scene.textures.get(r.texture as usize) else {
+            continue;
+        };
+        let image = texture.image as usize;
+        let marks = if r.srgb { &mut colour } else { &mut data };
+        if let Some(mark) = marks.get_mut(image) {
+            *mark = true;
+        }
+    }
+    colour.iter().zip(&data).map(|(&c, &d)| c && !d).collect()
+}
+
 impl SceneArrays {
     pub fn new(scene: &Scene, bvh: &Bvh) -> SceneArrays {
         let nodes = bvh
@@ -41,8 +165,9 @@ impl SceneArrays {
                 b: child(&n.children[1]),
             })
             .collect();
-        let mut verts = Vec::with_capacity(bvh.order.len());
-        let mut shading = Vec::with_capacity(bvh.order.len());
+        let count = bvh.order.len();
+        let mut verts = Vec::with_capacity(count);
+        let mut shading = Vec::with_capacity(count);
         for &original in &bvh.order {
             let i = original as usize;
             let [p0, p1, p2] = scene.positions[i];
@@ -58,19 +183,56 @@ impl SceneArrays {
                 n2: vec4(n2, 0.0),
             });
         }
+        let attributes = &scene.attributes;
+        // Set 1 needs set 0 before it (the kernel finds set 1 at `count + prim`).
+        let mut texcoords = Vec::new();
+        let sets = match &attributes.texcoords {
+            [None, None] => 0,
+            [_, None] => 1,
+            [_, Some(_)] => 2,
+        };
+        for set in 0..sets {
+            texcoords.extend(bvh.order.iter().map(|&original| {
+                let corners = attributes.texcoords[set]
+                    .as_ref()
+                    .and_then(|t| t.get(original as usize))
+                    .copied()
+                    .unwrap_or_default();
+                g::TriangleTexcoords {
+                    c0: corners[0].to_array(),
+                    c1: corners[1].to_array(),
+                    c2: corners[2].to_array(),
+                }
+            }));
+        }
+        let in_leaf_order = |column: &Option<Vec<[glam::Vec4; 3]>>, pack: fn(f32, f32) -> u32| {
+            column.as_ref().map_or_else(Vec::new, |values| {
+                bvh.order
+                    .iter()
+                    .map(|&original| packed(values[original as usize], pack))
+                    .collect()
+            })
+        };
+        let colors = in_leaf_order(&attributes.colors, pack_unorm2);
+        let tangents = in_leaf_order(&attributes.tangents, pack_snorm2);
+        let mut texture_refs = Vec::new();
         let materials = scene
             .materials
             .iter()
-            .map(|m| g::Material {
-                base_color: vec4(m.base_color, 1.0),
-                emission: vec4(m.emission, 0.0),
-            })
+            .map(|m| gpu_material(m, attributes.colors.is_some(), &mut texture_refs))
             .collect();
         SceneArrays {
             nodes,
             verts,
             shading,
             materials,
+            texture_refs,
+            texcoords,
+            colors,
+            tangents,
+            textures: scene.textures.clone(),
+            images: scene.images.clone(),
+            image_is_srgb: srgb_images(scene),
             lights: LightArrays::new(scene, bvh),
         }
     }
@@ -82,18 +244,75 @@ pub struct GpuScene {
     pub verts: Buffer,
     pub shading: Buffer,
     pub materials: Buffer,
+    pub texture_refs: Buffer,
+    pub texture_headers: Buffer,
+    /// Exactly [`TEXEL_PAGES`] buffers; unused pages are minimal placeholders.
+    pub texel_pages: Vec<Buffer>,
+    pub texcoords: Buffer,
+    pub colors: Buffer,
+    pub tangents: Buffer,
     pub lights: Buffer,
     pub light_alias: Buffer,
     pub tri_light_pmf: Buffer,
     pub light_count: u32,
+    /// Things the upload changed (downscaled textures), for the user.
+    pub warnings: Vec<String>,
+    has_surface_textures: bool,
 }
+
+/// Texel pages stay below this even where the device allows more, so a page is an allocation
+/// every driver can make.
+const MAX_PAGE_BYTES: u64 = 1 << 31;
 
 impl GpuScene {
     pub fn upload(context: &Context, arrays: &SceneArrays) -> Result<GpuScene, RenderError> {
+        let page_bytes = context.info().max_storage_buffer_range.min(MAX_PAGE_BYTES);
+        GpuScene::upload_with_page_limit(context, arrays, page_bytes)
+    }
+
+    /// [`GpuScene::upload`] with texel pages of at most `page_bytes` (at most the device's
+    /// storage range): lets tests spread few textures over several pages.
+    pub fn upload_with_page_limit(
+        context: &Context,
+        arrays: &SceneArrays,
+        page_bytes: u64,
+    ) -> Result<GpuScene, RenderError> {
         let nodes = context.upload("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
         let verts = context.upload("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
+        let texture_refs = context.upload(
+            "texture references",
+            bytemuck::cast_slice(&arrays.texture_refs),
+        )?;
+        let packed = textures::pack(
+            &arrays.textures,
+            &arrays.images,
+            &arrays.image_is_srgb,
+            page_bytes,
+        )
+        .map_err(RenderError::Settings)?;
+        let texture_headers =
+            context.upload("texture headers", bytemuck::cast_slice(&packed.headers))?;
+        let names = [
+            "texel page 0",
+            "texel page 1",
+            "texel page 2",
+            "texel page 3",
+        ];
+        let texel_pages = (0..TEXEL_PAGES)
+            .map(|p| {
+                let texels = packed.pages.get(p).map_or(&[][..], Vec::as_slice);
+                context.upload(names[p], bytemuck::cast_slice(texels))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let texcoords = context.upload(
+            "triangle texcoords",
+            bytemuck::cast_slice(&arrays.texcoords),
+        )?;
+        let colors = context.upload("triangle colours", bytemuck::cast_slice(&arrays.colors))?;
+        let tangents =
+            context.upload("triangle tangents", bytemuck::cast_slice(&arrays.tangents))?;
         let l = &arrays.lights;
         let lights = context.upload("lights", bytemuck::cast_slice(&l.lights))?;
         let light_alias = context.upload("light alias table", bytemuck::cast_slice(&l.alias))?;
@@ -104,11 +323,25 @@ impl GpuScene {
             verts,
             shading,
             materials,
+            texture_refs,
+            texture_headers,
+            texel_pages,
+            texcoords,
+            colors,
+            tangents,
             lights,
             light_alias,
             tri_light_pmf,
             light_count: l.lights.len() as u32,
+            warnings: packed.warnings,
+            has_surface_textures: !arrays.texture_refs.is_empty() || !arrays.colors.is_empty(),
         })
+    }
+
+    /// Whether any material has a texture or the scene has vertex colours: the kernels'
+    /// texture code is needed.
+    pub fn has_surface_textures(&self) -> bool {
+        self.has_surface_textures
     }
 
     /// The bindings of shaders/lib/lights.wgsl.
@@ -128,5 +361,24 @@ impl GpuScene {
             BufferBinding::whole("tri_shading", &self.shading),
             BufferBinding::whole("materials", &self.materials),
         ]
+    }
+
+    /// The bindings of shaders/lib/textures.wgsl and shaders/lib/surface.wgsl.
+    pub fn surface_bindings(&self) -> Vec<BufferBinding<'_>> {
+        const PAGES: [&str; TEXEL_PAGES] = ["texels_0", "texels_1", "texels_2", "texels_3"];
+        let mut out = vec![
+            BufferBinding::whole("texture_refs", &self.texture_refs),
+            BufferBinding::whole("texture_headers", &self.texture_headers),
+            BufferBinding::whole("tri_texcoords", &self.texcoords),
+            BufferBinding::whole("tri_colors", &self.colors),
+            BufferBinding::whole("tri_tangents", &self.tangents),
+        ];
+        out.extend(
+            PAGES
+                .iter()
+                .zip(&self.texel_pages)
+                .map(|(name, page)| BufferBinding::whole(name, page)),
+        );
+        out
     }
 }

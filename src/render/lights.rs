@@ -1,14 +1,16 @@
 //! The light table for next-event estimation: every emissive triangle (and punctual light),
-//! its selection probability in proportion to its power, the alias table that samples that
+//! its selection probability in proportion to its power (an emissive texture counts with its
+//! mean over the triangle, see `emission_mean`), the alias table that samples that
 //! distribution in O(1) on the device (Walker 1977; Vose 1991, "A Linear Algorithm for
 //! Generating Random Numbers with a Given Distribution"), and each triangle's probability for
 //! MIS weights.
 
 use glam::Vec3;
 
+use super::emission_mean::emissive_texture_mean;
 use crate::bvh::Bvh;
 use crate::gpu_types::{self as g, AliasEntry, Light};
-use crate::scene::{LightKind, Scene};
+use crate::scene::{LightKind, Scene, TextureSlot};
 
 /// The light arrays, laid out as shaders/lib/lights.wgsl reads them.
 #[derive(Clone, Debug, Default)]
@@ -33,7 +35,16 @@ impl LightArrays {
         let mut power = Vec::new();
         for (leaf, &original) in bvh.order.iter().enumerate() {
             let i = original as usize;
-            let emission = scene.materials[scene.triangle_materials[i] as usize].emission;
+            let factor = scene.materials[scene.triangle_materials[i] as usize].emission;
+            if luminance(factor) <= 0.0 {
+                continue;
+            }
+            // A triangle that emits nothing where the estimate looked is left out: hits on it
+            // then count fully without MIS, so its light is still found.
+            let textured = scene.materials[scene.triangle_materials[i] as usize]
+                .texture(TextureSlot::Emissive)
+                .is_some();
+            let emission = factor * emissive_texture_mean(scene, i);
             if luminance(emission) <= 0.0 {
                 continue;
             }
@@ -47,6 +58,8 @@ impl LightArrays {
             power.push(std::f32::consts::PI * luminance(emission) * area);
             lights.push(Light {
                 position: vec4(Vec3::ZERO, area),
+                // w = 1: the kernel evaluates the emissive texture at the sampled point.
+                direction: vec4(Vec3::ZERO, if textured { 1.0 } else { 0.0 }),
                 emission: vec4(emission, 0.0),
                 kind: g::LIGHT_AREA,
                 triangle: leaf as u32,

@@ -3,6 +3,7 @@
 
 mod camera;
 pub mod checkpoint;
+mod emission_mean;
 mod film;
 mod gpu_scene;
 mod lights;
@@ -13,8 +14,11 @@ mod session;
 mod settings;
 pub mod sobol;
 mod state;
+mod surface_query;
+pub mod textures;
 
 pub use camera::PinholeCamera;
+pub use emission_mean::emissive_texture_mean;
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
@@ -25,6 +29,7 @@ pub use settings::{
     RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
+pub use surface_query::evaluate_surfaces;
 
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -18,6 +18,7 @@ use super::RenderError;
 pub struct Session<'a> {
     context: &'a Context,
     pipeline: Pipeline,
+    kernel: &'static kernels::Kernel,
     width: u32,
     bands: Vec<Band>,
     groups: Vec<BindGroup>,
@@ -56,7 +57,13 @@ impl<'a> Session<'a> {
         state: &FilmState,
     ) -> Result<Session<'a>, RenderError> {
         let (width, height) = (state.width, state.height);
-        let kernel = &kernels::TRACE;
+        // Scenes without textures or vertex colours run the kernel with that code compiled
+        // out (on a CPU device every branch costs, taken or not).
+        let kernel = if scene.has_surface_textures() {
+            &kernels::TRACE
+        } else {
+            &kernels::TRACE_UNTEXTURED
+        };
         let pipeline = Pipeline::new(context, kernel)?;
         let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
         let [b0, b1, b2] = settings.background;
@@ -117,6 +124,7 @@ impl<'a> Session<'a> {
             .map(|band| {
                 let banded = |name, buffer| banded(name, buffer, band, width);
                 let mut bindings = scene.bindings().to_vec();
+                bindings.extend(scene.surface_bindings());
                 bindings.extend(scene.light_bindings());
                 bindings.push(BufferBinding::whole("frame", &frame_buffer));
                 bindings.push(banded("film", &film));
@@ -142,6 +150,7 @@ impl<'a> Session<'a> {
         Ok(Session {
             context,
             pipeline,
+            kernel,
             width,
             bands,
             groups,
@@ -162,7 +171,7 @@ impl<'a> Session<'a> {
     /// Adds samples [sample_start, sample_start + count) to every (active) pixel: per band,
     /// one submission of `count` one-sample dispatches; returns the slowest submission's time.
     pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
-        let [group_w, group_h, _] = kernels::TRACE.workgroup_size;
+        let [group_w, group_h, _] = self.kernel.workgroup_size;
         let mut slowest = Duration::ZERO;
         for (band, group) in self.bands.iter().zip(&self.groups) {
             let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)

@@ -4,9 +4,9 @@
 //! Rules implemented from the glTF 2.0 specification: §3.6.2 (accessors, sparse accessors,
 //! data alignment), §3.6.1 (buffer views, byteStride 4..=252, multiple of 4), §3.7.2.1
 //! (allowed attribute and index types), §3.11 (normalised integer decoding), and
-//! KHR_mesh_quantization (extra integer types for POSITION and NORMAL).
+//! KHR_mesh_quantization (extra integer types for POSITION, NORMAL, TANGENT and TEXCOORD_n).
 
-use glam::Vec3;
+use glam::{Vec2, Vec3, Vec4};
 use gltf::json;
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
@@ -23,6 +23,10 @@ pub(crate) const MAX_VIEWLESS_COUNT: u64 = 1 << 24;
 pub(crate) enum Role {
     Position,
     Normal,
+    Tangent,
+    /// TEXCOORD_n; the set number only names it in errors.
+    Texcoord(u8),
+    Color,
     Indices,
 }
 
@@ -31,7 +35,47 @@ impl Role {
         match self {
             Role::Position => "POSITION",
             Role::Normal => "NORMAL",
+            Role::Tangent => "TANGENT",
+            Role::Texcoord(0) => "TEXCOORD_0",
+            Role::Texcoord(1) => "TEXCOORD_1",
+            Role::Texcoord(_) => "TEXCOORD_n",
+            Role::Color => "COLOR_0",
             Role::Indices => "indices",
+        }
+    }
+
+    /// The accessor types the role allows (glTF 2.0 §3.7.2.1).
+    fn types(self) -> &'static [Type] {
+        match self {
+            Role::Position | Role::Normal => &[Type::Vec3],
+            Role::Tangent => &[Type::Vec4],
+            Role::Texcoord(_) => &[Type::Vec2],
+            Role::Color => &[Type::Vec3, Type::Vec4],
+            Role::Indices => &[Type::Scalar],
+        }
+    }
+
+    /// Whether the core specification allows this component type.
+    fn core_allows(self, component: ComponentType, normalized: bool) -> bool {
+        use ComponentType::*;
+        match self {
+            Role::Indices => matches!(component, U8 | U16 | U32) && !normalized,
+            Role::Position | Role::Normal | Role::Tangent => component == F32 && !normalized,
+            Role::Texcoord(_) | Role::Color => {
+                component == F32 && !normalized || matches!(component, U8 | U16) && normalized
+            }
+        }
+    }
+
+    /// Whether KHR_mesh_quantization adds this component type.
+    fn quantization_allows(self, component: ComponentType, normalized: bool) -> bool {
+        use ComponentType::*;
+        match self {
+            Role::Indices | Role::Color => false,
+            Role::Position => matches!(component, I8 | U8 | I16 | U16),
+            Role::Normal | Role::Tangent => matches!(component, I8 | I16) && normalized,
+            // Signed types either way; unsigned ones unnormalised (normalised ones are core).
+            Role::Texcoord(_) => matches!(component, I8 | I16 | U8 | U16),
         }
     }
 }
@@ -153,6 +197,17 @@ fn component_name(c: ComponentType) -> &'static str {
     }
 }
 
+fn kind_components(t: Type) -> usize {
+    match t {
+        Type::Scalar => 1,
+        Type::Vec2 => 2,
+        Type::Vec3 => 3,
+        Type::Vec4 | Type::Mat2 => 4,
+        Type::Mat3 => 9,
+        Type::Mat4 => 16,
+    }
+}
+
 fn type_name(t: Type) -> &'static str {
     match t {
         Type::Scalar => "SCALAR",
@@ -190,6 +245,36 @@ impl<'a> AccessorReader<'a> {
     pub(crate) fn vec3(&self, index: usize, role: Role) -> Result<Vec<Vec3>, AccessorError> {
         let flat = self.read::<f32, 3>(index, role, decode_f32_fn)?;
         Ok(flat.into_iter().map(Vec3::from_array).collect())
+    }
+
+    /// Reads a TEXCOORD_n accessor (VEC2).
+    pub(crate) fn vec2(&self, index: usize, role: Role) -> Result<Vec<Vec2>, AccessorError> {
+        let flat = self.read::<f32, 2>(index, role, decode_f32_fn)?;
+        Ok(flat.into_iter().map(Vec2::from_array).collect())
+    }
+
+    /// Reads a TANGENT accessor (VEC4: xyz direction, w handedness).
+    pub(crate) fn vec4(&self, index: usize, role: Role) -> Result<Vec<Vec4>, AccessorError> {
+        let flat = self.read::<f32, 4>(index, role, decode_f32_fn)?;
+        Ok(flat.into_iter().map(Vec4::from_array).collect())
+    }
+
+    /// Reads a COLOR_0 accessor, VEC3 (alpha 1) or VEC4, as linear RGBA.
+    pub(crate) fn color(&self, index: usize) -> Result<Vec<Vec4>, AccessorError> {
+        let is_vec3 = self
+            .root
+            .accessors
+            .get(index)
+            .is_some_and(|a| a.type_ == Checked::Valid(Type::Vec3));
+        if is_vec3 {
+            let flat = self.read::<f32, 3>(index, Role::Color, decode_f32_fn)?;
+            Ok(flat
+                .into_iter()
+                .map(|c| Vec3::from_array(c).extend(1.0))
+                .collect())
+        } else {
+            self.vec4(index, Role::Color)
+        }
     }
 
     /// Reads an index accessor (SCALAR of UNSIGNED_BYTE/SHORT/INT).
@@ -265,28 +350,20 @@ impl<'a> AccessorReader<'a> {
             return Err(AccessorFault::InvalidEnum);
         };
         let component = component.0;
-        let expected = if role == Role::Indices {
-            Type::Scalar
-        } else {
-            Type::Vec3
-        };
-        if *kind != expected {
+        let allowed = role.types();
+        if !allowed.contains(kind) || kind_components(*kind) != components {
             return Err(AccessorFault::WrongType {
                 found: type_name(*kind),
-                expected: type_name(expected),
+                expected: match allowed {
+                    [Type::Vec3, Type::Vec4] => "VEC3 or VEC4",
+                    [one, ..] => type_name(*one),
+                    [] => "none",
+                },
             });
         }
         let normalized = accessor.normalized;
-        use ComponentType::*;
-        let core_ok = match role {
-            Role::Indices => matches!(component, U8 | U16 | U32) && !normalized,
-            Role::Position | Role::Normal => component == F32 && !normalized,
-        };
-        let quantized_ok = match role {
-            Role::Indices => false,
-            Role::Position => matches!(component, I8 | U8 | I16 | U16),
-            Role::Normal => matches!(component, I8 | I16) && normalized,
-        };
+        let core_ok = role.core_allows(component, normalized);
+        let quantized_ok = role.quantization_allows(component, normalized);
         if !(core_ok || (quantized_ok && self.quantization)) {
             let hint = if quantized_ok {
                 " without KHR_mesh_quantization"
@@ -633,6 +710,67 @@ mod tests {
         assert!(fault(r.vec3(3, Role::Normal)).contains("NORMAL cannot use"));
         let strict = AccessorReader::new(&root, &buffers, false);
         assert!(fault(strict.vec3(2, Role::Position)).contains("without KHR_mesh_quantization"));
+    }
+
+    #[test]
+    fn texcoords_colours_and_tangents_in_every_allowed_encoding() {
+        // u8 (255, 0), u16 (65535, 0), i8 (-127, 127), i16 (32767, -32767), then floats.
+        let mut bytes = vec![255u8, 0, 0, 0];
+        bytes.extend([0xffu8, 0xff, 0x00, 0x00]);
+        bytes.extend([0x81u8, 0x7f, 0x00, 0x00]);
+        bytes.extend([0xffu8, 0x7f, 0x01, 0x80]);
+        bytes.extend(
+            [0.25f32, 0.5, 0.75, 1.0]
+                .iter()
+                .flat_map(|f| f.to_le_bytes()),
+        );
+        let (root, buffers) = doc(
+            r#"[{"buffer":0,"byteOffset":0,"byteLength":4},
+                {"buffer":0,"byteOffset":4,"byteLength":4},
+                {"buffer":0,"byteOffset":8,"byteLength":4},
+                {"buffer":0,"byteOffset":12,"byteLength":4},
+                {"buffer":0,"byteOffset":16,"byteLength":16}]"#,
+            r#"[{"bufferView":0,"componentType":5121,"normalized":true,"count":1,"type":"VEC2"},
+                {"bufferView":1,"componentType":5123,"normalized":true,"count":1,"type":"VEC2"},
+                {"bufferView":2,"componentType":5120,"normalized":true,"count":1,"type":"VEC2"},
+                {"bufferView":3,"componentType":5122,"normalized":true,"count":1,"type":"VEC2"},
+                {"bufferView":2,"componentType":5120,"count":1,"type":"VEC2"},
+                {"bufferView":4,"componentType":5126,"count":1,"type":"VEC4"},
+                {"bufferView":4,"componentType":5126,"count":1,"type":"VEC3"},
+                {"bufferView":3,"componentType":5123,"normalized":true,"count":1,"type":"VEC2"},
+                {"bufferView":0,"componentType":5121,"normalized":true,"count":1,"type":"VEC4"},
+                {"bufferView":3,"componentType":5122,"normalized":true,"count":1,"type":"VEC4"},
+                {"bufferView":4,"componentType":5126,"count":1,"type":"VEC2"}]"#,
+            &bytes,
+        );
+        let r = AccessorReader::new(&root, &buffers, true);
+        let uv = |i| r.vec2(i, Role::Texcoord(0)).map(|v| v[0]);
+        // Core: normalised unsigned bytes and shorts.
+        assert_eq!(uv(0).unwrap(), Vec2::new(1.0, 0.0));
+        assert_eq!(uv(1).unwrap(), Vec2::new(1.0, 0.0));
+        // KHR_mesh_quantization: signed normalised, and unnormalised integers by value.
+        assert_eq!(uv(2).unwrap(), Vec2::new(-1.0, 1.0));
+        assert_eq!(uv(3).unwrap(), Vec2::new(1.0, -1.0));
+        assert_eq!(uv(4).unwrap(), Vec2::new(-127.0, 127.0));
+        let strict = AccessorReader::new(&root, &buffers, false);
+        assert!(fault(strict.vec2(2, Role::Texcoord(1)))
+            .contains("TEXCOORD_1) has componentType BYTE (normalized), which TEXCOORD_1 cannot use without KHR_mesh_quantization"));
+        // Colours: VEC4 floats, VEC3 floats (alpha 1), normalised u8 VEC4.
+        assert_eq!(r.color(5).unwrap(), [Vec4::new(0.25, 0.5, 0.75, 1.0)]);
+        assert_eq!(r.color(6).unwrap(), [Vec4::new(0.25, 0.5, 0.75, 1.0)]);
+        assert!(fault(r.color(7)).contains("type VEC2, expected VEC3 or VEC4"));
+        assert!(fault(r.color(2)).contains("type VEC2"));
+        // Tangents: VEC4 float, or normalised i16 with KHR_mesh_quantization (not u8).
+        assert_eq!(
+            r.vec4(5, Role::Tangent).unwrap(),
+            [Vec4::new(0.25, 0.5, 0.75, 1.0)]
+        );
+        assert!(fault(r.vec4(8, Role::Tangent)).contains("which TANGENT cannot use"));
+        assert!(
+            r.vec4(9, Role::Tangent).is_err(),
+            "4 bytes cannot hold an i16 VEC4"
+        );
+        assert!(fault(r.vec4(10, Role::Tangent)).contains("type VEC2, expected VEC4"));
     }
 
     #[test]

@@ -10,9 +10,17 @@ use super::error::SceneError;
 use super::light;
 use super::load::label;
 
-/// Extensions bounce honours when a file requires them.
+/// Extensions bounce imports, so a file may require them.
 const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_specular",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
+    "KHR_materials_clearcoat",
+    "KHR_materials_sheen",
+    "KHR_materials_unlit",
+    "KHR_texture_transform",
     "KHR_mesh_quantization",
     "KHR_lights_punctual",
 ];
@@ -165,7 +173,8 @@ fn check_light_indices(file: &Path, root: &json::Root) -> Result<(), SceneError>
 /// decided those); primitives without POSITION (§3.7.2.1: skipped, with a warning here);
 /// POSITION accessors without `min`/`max` (required, but never read here);
 /// accessors without a buffer view or sparse storage (§3.6.2.3 allows them: all zeros);
-/// textures without `source` (allowed when an extension supplies the image; not read yet).
+/// textures without `source` (allowed when an extension supplies the image; bounce drops
+/// such textures with a warning).
 fn validate(file: &Path, root: &json::Root) -> Result<(), SceneError> {
     use json::validation::Error;
     let mut problems = Vec::new();

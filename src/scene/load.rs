@@ -3,18 +3,21 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat3, Mat4, Quat, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
 use gltf::json;
 
 use super::accessor::AccessorReader;
+use super::attributes::{self, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
 use super::camera::{self, Converted};
 use super::container;
 use super::document;
 use super::error::SceneError;
 use super::light;
-use super::material;
+use super::material::{self, Material, TextureSlot};
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
-use super::{Bounds, MeshInstance, Scene};
+use super::tangents;
+use super::texture;
+use super::{Bounds, MeshInstance, Scene, TriangleAttributes};
 
 /// Node chains deeper than this are treated as malformed rather than walked.
 const MAX_DEPTH: usize = 1024;
@@ -60,7 +63,9 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
         .chain(&root.extensions_required)
         .any(|e| e == "KHR_mesh_quantization");
     let reader = AccessorReader::new(&root, &buffers, quantization);
-    let materials = material::convert_all(&file, &root, &mut warnings)?;
+    let mut materials = material::convert_all(&file, &root, &mut warnings)?;
+    let (textures, images) =
+        texture::resolve_all(&file, &root, &buffers, &mut materials, &mut warnings)?;
     let mut builder = Builder {
         file,
         root: &root,
@@ -73,7 +78,11 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
             positions: Vec::new(),
             normals: Vec::new(),
             triangle_materials: Vec::new(),
+            attributes: TriangleAttributes::default(),
             materials,
+            textures,
+            images,
+            extensions_used: root.extensions_used.clone(),
             meshes: Vec::new(),
             cameras: Vec::new(),
             lights: Vec::new(),
@@ -322,11 +331,24 @@ impl Builder<'_> {
             .map_or_else(|| format!("mesh {mesh_index}"), str::to_string);
         for (p_index, prim) in mesh.primitives.iter().enumerate() {
             let object = format!("{mesh_label} primitive {p_index}");
+            let material = match prim.material {
+                Some(m) if m.value() < root.materials.len() => m.value() as u32,
+                Some(m) => {
+                    return Err(
+                        self.object_error(object, format!("material {} does not exist", m.value()))
+                    )
+                }
+                None => self.default_material,
+            };
             if !self.cache.contains_key(&(mesh_index, p_index)) {
                 let geometry = match primitive::read(&self.reader, prim) {
-                    Ok(Outcome::Triangles(g)) => {
+                    Ok(Outcome::Triangles(mut g)) => {
                         if let Some(note) = &g.note {
                             self.scene.warnings.push(format!("{object}: {note}"));
+                        }
+                        let material = &self.scene.materials[material as usize];
+                        if let Some(why) = add_tangents(&mut g, material) {
+                            self.scene.warnings.push(format!("{object}: {why}"));
                         }
                         Some(g)
                     }
@@ -350,15 +372,6 @@ impl Builder<'_> {
             }
             let Some(Some(geometry)) = self.cache.get(&(mesh_index, p_index)) else {
                 continue;
-            };
-            let material = match prim.material {
-                Some(m) if m.value() < root.materials.len() => m.value() as u32,
-                Some(m) => {
-                    return Err(
-                        self.object_error(object, format!("material {} does not exist", m.value()))
-                    )
-                }
-                None => self.default_material,
             };
             if self.scene.positions.len() + geometry.triangles.len() > MAX_TRIANGLES {
                 return Err(self.object_error(
@@ -412,6 +425,35 @@ impl Builder<'_> {
     }
 }
 
+/// Generates MikkTSpace tangents where `material` has a normal map (or a clearcoat normal
+/// map) and the primitive has no TANGENT (glTF 2.0 §3.7.2.1). The UV set is the normal
+/// texture's. Returns a warning when the primitive lacks that UV set.
+fn add_tangents(geometry: &mut LocalGeometry, material: &Material) -> Option<String> {
+    if geometry.tangents.is_some() {
+        return None;
+    }
+    let normal_map = material
+        .texture(TextureSlot::Normal)
+        .or(material.texture(TextureSlot::ClearcoatNormal))?;
+    let set = normal_map.texcoord as usize;
+    let Some(Some(texcoords)) = geometry.texcoords.get(set) else {
+        return Some(format!(
+            "material '{}' has a normal map on TEXCOORD_{set}, which the primitive lacks; not normal-mapped",
+            material.name
+        ));
+    };
+    let generated = tangents::generate(geometry, texcoords);
+    geometry.generated_tangents = Some(generated);
+    None
+}
+
+/// One triangle's corner values of a per-vertex attribute.
+fn corner_values<T: Copy>(values: Option<&[T]>, corner: [u32; 3]) -> Option<[T; 3]> {
+    let values = values?;
+    let at = |i: u32| values.get(i as usize).copied();
+    Some([at(corner[0])?, at(corner[1])?, at(corner[2])?])
+}
+
 /// Appends one instance's triangles in world space. Shading normals that vanish or turn
 /// non-finite fall back to the face normal; `flip` swaps two vertices to keep the front face.
 fn emit(
@@ -435,11 +477,50 @@ fn emit(
             .map(|&n| (normal_matrix * n).normalize_or_zero())
             .collect()
     });
+    // Tangents are directions in the surface: they transform with the linear part. Under a
+    // mirroring transform the transformed normal and tangent span the mirrored frame, so the
+    // bitangent's sign flips with the determinant.
+    let linear = Mat3::from_mat4(world);
+    let handedness = if flip { -1.0 } else { 1.0 };
+    let to_world_tangent = |t: Vec4| {
+        let xyz = (linear * t.truncate()).normalize_or_zero();
+        if xyz == Vec3::ZERO {
+            DEFAULT_TANGENT
+        } else {
+            xyz.extend(t.w * handedness)
+        }
+    };
+    let world_tangents = g
+        .tangents
+        .as_ref()
+        .map(|ts| ts.iter().map(|&t| to_world_tangent(t)).collect::<Vec<_>>());
+    let attributes = &mut scene.attributes;
     scene.positions.reserve(g.triangles.len());
     scene.normals.reserve(g.triangles.len());
     scene.triangle_materials.reserve(g.triangles.len());
-    for &[a, b, c] in &g.triangles {
-        let corners = if flip { [a, c, b] } else { [a, b, c] };
+    for (t, &[a, b, c]) in g.triangles.iter().enumerate() {
+        let order = if flip { [0, 2, 1] } else { [0, 1, 2] };
+        let corners_of = [a, b, c];
+        let corners = order.map(|k| corners_of[k]);
+        let count = scene.positions.len();
+        for (set, column) in attributes.texcoords.iter_mut().enumerate() {
+            let values = corner_values(g.texcoords[set].as_deref(), corners);
+            attributes::push(column, count, values, DEFAULT_TEXCOORD);
+        }
+        attributes::push(
+            &mut attributes.colors,
+            count,
+            corner_values(g.colors.as_deref(), corners),
+            DEFAULT_COLOR,
+        );
+        let tangents = match (&world_tangents, &g.generated_tangents) {
+            (Some(per_vertex), _) => corner_values(Some(per_vertex), corners),
+            (None, Some(generated)) => generated
+                .get(t)
+                .map(|per_corner| order.map(|k| to_world_tangent(per_corner[k]))),
+            (None, None) => None,
+        };
+        attributes::push(&mut attributes.tangents, count, tangents, DEFAULT_TANGENT);
         let fetch = |i: u32| {
             positions
                 .get(i as usize)

@@ -1,10 +1,11 @@
-//! glTF 2.0 import into a flat, world-space scene: triangles, materials, mesh instances, cameras,
-//! punctual lights.
+//! glTF 2.0 import into a flat, world-space scene: triangles and their vertex attributes,
+//! materials, textures, mesh instances, cameras, punctual lights.
 //!
 //! The scene is plain `Vec`s of plain values with `u32` indices, ready to upload as storage
 //! buffers. Pure CPU: this module knows glTF, not Vulkan.
 
 mod accessor;
+mod attributes;
 mod camera;
 mod container;
 mod document;
@@ -13,6 +14,8 @@ mod light;
 mod load;
 mod material;
 mod primitive;
+mod tangents;
+pub mod texture;
 mod uri;
 
 #[cfg(test)]
@@ -21,8 +24,11 @@ mod tests;
 use glam::{Mat4, Vec3};
 
 pub use accessor::{AccessorError, AccessorFault};
+pub use attributes::{TriangleAttributes, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
 pub use error::SceneError;
 pub use load::load;
+pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
+pub use texture::{Filter, Sampler, Texture, TextureImage, Wrap};
 
 /// Everything the renderer needs from a glTF file, flattened into world space.
 #[derive(Clone, Debug)]
@@ -33,8 +39,16 @@ pub struct Scene {
     pub normals: Vec<[Vec3; 3]>,
     /// Per triangle, an index into `materials`.
     pub triangle_materials: Vec<u32>,
+    /// Per triangle: UV sets, vertex colours and tangents, where the scene has them.
+    pub attributes: TriangleAttributes,
     /// The glTF materials in order, then one default material for primitives without one.
     pub materials: Vec<Material>,
+    /// The textures materials use (their references index this).
+    pub textures: Vec<Texture>,
+    /// The decoded images of `textures`.
+    pub images: Vec<TextureImage>,
+    /// The document's extensionsUsed, as declared.
+    pub extensions_used: Vec<String>,
     /// One per (node, primitive) instance, in traversal order.
     pub meshes: Vec<MeshInstance>,
     /// Perspective cameras in node traversal order.
@@ -53,16 +67,6 @@ pub struct Scene {
 pub struct Bounds {
     pub min: Vec3,
     pub max: Vec3,
-}
-
-/// A material reduced to what the renderer uses today.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Material {
-    pub name: String,
-    /// baseColorFactor rgb, clamped to [0, 1]: the Lambertian albedo.
-    pub base_color: Vec3,
-    /// emissiveFactor × KHR_materials_emissive_strength (default 1), never negative.
-    pub emission: Vec3,
 }
 
 /// A contiguous run of triangles from one primitive placed by one node.
@@ -120,6 +124,11 @@ pub struct PunctualLight {
 }
 
 impl Scene {
+    /// The total size of all decoded texels, in bytes.
+    pub fn texel_bytes(&self) -> u64 {
+        self.images.iter().map(TextureImage::byte_size).sum()
+    }
+
     /// The number of triangles whose material emits light.
     pub fn emissive_triangle_count(&self) -> usize {
         self.triangle_materials

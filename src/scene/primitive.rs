@@ -1,6 +1,6 @@
 //! One glTF mesh primitive to local-space triangles: attributes, indices and topology.
 
-use glam::Vec3;
+use glam::{Vec2, Vec3, Vec4};
 use gltf::json;
 use gltf::json::mesh::{Mode, Semantic};
 use gltf::json::validation::Checked;
@@ -13,6 +13,15 @@ pub(crate) struct LocalGeometry {
     pub positions: Vec<Vec3>,
     /// Present when the primitive has a NORMAL attribute; same length as `positions`.
     pub normals: Option<Vec<Vec3>>,
+    /// TEXCOORD_0 and TEXCOORD_1 where present (the sets bounce reads); same length as `positions`.
+    pub texcoords: [Option<Vec<Vec2>>; 2],
+    /// COLOR_0 as linear RGBA in [0, 1] (alpha 1 for VEC3 data), where present.
+    pub colors: Option<Vec<Vec4>>,
+    /// TANGENT where present: unit xyz, w = ±1 (the bitangent's sign).
+    pub tangents: Option<Vec<Vec4>>,
+    /// MikkTSpace tangents per triangle corner, generated when a normal-mapped primitive has
+    /// no TANGENT (see `super::tangents`).
+    pub generated_tangents: Option<Vec<[Vec4; 3]>>,
     /// Counter-clockwise front faces in local space (glTF 2.0 §3.7.2.1).
     pub triangles: Vec<[u32; 3]>,
     /// Something tolerated while reading, for a warning.
@@ -52,7 +61,8 @@ fn mode_name(mode: Mode) -> &'static str {
     }
 }
 
-/// Reads a primitive's POSITION, optional NORMAL and optional indices and assembles triangles.
+/// Reads a primitive's POSITION, its optional NORMAL, TEXCOORD_0/1, COLOR_0 and TANGENT, and
+/// its optional indices, and assembles triangles.
 pub(crate) fn read(
     reader: &AccessorReader<'_>,
     primitive: &json::mesh::Primitive,
@@ -88,22 +98,56 @@ pub(crate) fn read(
             "POSITION (accessor {position_index}) element {i} is {p}, not finite"
         )));
     }
+    let count = positions.len();
     let normals = match attribute(Semantic::Normals) {
+        Some(index) => Some(matching(
+            "NORMAL",
+            index,
+            count,
+            reader.vec3(index, Role::Normal)?,
+        )?),
+        None => None,
+    };
+    let mut texcoords = [None, None];
+    for (set, slot) in texcoords.iter_mut().enumerate() {
+        if let Some(index) = attribute(Semantic::TexCoords(set as u32)) {
+            let name = if set == 0 { "TEXCOORD_0" } else { "TEXCOORD_1" };
+            let uvs = reader.vec2(index, Role::Texcoord(set as u8))?;
+            finite(name, index, uvs.iter().map(|v| v.is_finite()))?;
+            *slot = Some(matching(name, index, count, uvs)?);
+        }
+    }
+    let colors = match attribute(Semantic::Colors(0)) {
         Some(index) => {
-            let normals = reader.vec3(index, Role::Normal)?;
-            if normals.len() != positions.len() {
-                return Err(PrimitiveError::Data(format!(
-                    "NORMAL (accessor {index}) has {} elements but POSITION has {}",
-                    normals.len(),
-                    positions.len()
-                )));
-            }
-            Some(normals)
+            let colors = reader.color(index)?;
+            finite("COLOR_0", index, colors.iter().map(|c| c.is_finite()))?;
+            // Float colours are specified in [0, 1]; the device stores them as unorm16.
+            let colors = colors
+                .into_iter()
+                .map(|c| c.clamp(Vec4::ZERO, Vec4::ONE))
+                .collect();
+            Some(matching("COLOR_0", index, count, colors)?)
+        }
+        None => None,
+    };
+    let tangents = match attribute(Semantic::Tangents) {
+        Some(index) => {
+            let tangents = reader.vec4(index, Role::Tangent)?;
+            finite("TANGENT", index, tangents.iter().map(|t| t.is_finite()))?;
+            // w is specified as ±1; the sign is all that matters.
+            let tangents = tangents
+                .into_iter()
+                .map(|t| {
+                    let w = if t.w < 0.0 { -1.0 } else { 1.0 };
+                    t.truncate().normalize_or_zero().extend(w)
+                })
+                .collect();
+            Some(matching("TANGENT", index, count, tangents)?)
         }
         None => None,
     };
 
-    let vertex_count = positions.len();
+    let vertex_count = count;
     if u32::try_from(vertex_count).is_err() {
         return Err(PrimitiveError::Data(format!(
             "has {vertex_count} vertices, more than 32-bit indices address"
@@ -144,9 +188,43 @@ pub(crate) fn read(
     Ok(Outcome::Triangles(LocalGeometry {
         positions,
         normals,
+        texcoords,
+        colors,
+        tangents,
+        generated_tangents: None,
         triangles,
         note,
     }))
+}
+
+/// `values` when it has one element per vertex, else an error naming the attribute.
+fn matching<T>(
+    name: &str,
+    index: usize,
+    vertex_count: usize,
+    values: Vec<T>,
+) -> Result<Vec<T>, PrimitiveError> {
+    if values.len() != vertex_count {
+        return Err(PrimitiveError::Data(format!(
+            "{name} (accessor {index}) has {} elements but POSITION has {vertex_count}",
+            values.len()
+        )));
+    }
+    Ok(values)
+}
+
+/// An error naming the first element of attribute `name` that is not finite.
+fn finite(
+    name: &str,
+    index: usize,
+    mut is_finite: impl Iterator<Item = bool>,
+) -> Result<(), PrimitiveError> {
+    match is_finite.position(|ok| !ok) {
+        Some(i) => Err(PrimitiveError::Data(format!(
+            "{name} (accessor {index}) element {i} is not finite"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Vertex triples for each topology, as glTF 2.0 §3.7.2.1 defines them for triangle `i`:

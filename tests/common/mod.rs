@@ -115,11 +115,16 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         triangle_materials: vec![0; positions.len()],
         normals,
         positions,
+        attributes: Default::default(),
         materials: vec![Material {
             name: "white".into(),
             base_color: glam::Vec3::ONE,
             emission: glam::Vec3::ZERO,
+            ..Material::default()
         }],
+        textures: Vec::new(),
+        images: Vec::new(),
+        extensions_used: Vec::new(),
         meshes: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),

@@ -1,10 +1,13 @@
-//! Every real-world sample model under the shared assets directory loads and renders (tiny, one
-//! sample) on the device without an error or a validation message. Materials beyond a base
-//! colour and emission are not rendered yet, so this checks robustness, not appearance.
+//! Every real-world sample model under the shared assets directory loads, with its textures
+//! and vertex attributes, and renders (tiny, one sample) on the device without an error or a
+//! validation message. Only the base colour and emission are shaded yet, so this checks
+//! robustness, not appearance. A model that requires an extension bounce lacks is skipped,
+//! and the test says which and why.
 
 use std::path::PathBuf;
 
-use bounce::render::{self, PreparedScene, RenderSettings};
+use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
+use bounce::scene::SceneError;
 
 use crate::common;
 
@@ -43,21 +46,48 @@ fn every_sample_model_renders() {
         background: [1.0; 3],
         ..RenderSettings::default()
     };
+    let mut skipped = Vec::new();
     for model in &models {
-        let prepared =
-            PreparedScene::load(model).unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        let prepared = match PreparedScene::load(model) {
+            Ok(p) => p,
+            Err(render::RenderError::Scene(e @ SceneError::UnsupportedExtension { .. })) => {
+                skipped.push(e.to_string());
+                continue;
+            }
+            Err(e) => panic!("{}: {e}", model.display()),
+        };
         for w in &prepared.scene.warnings {
             println!("{}: warning: {w}", model.display());
         }
         let context = common::gpu();
-        let (image, _) =
-            render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
-                .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        let gpu_scene = GpuScene::upload(&context, &prepared.arrays)
+            .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
+        for w in &gpu_scene.warnings {
+            println!("{}: warning: {w}", model.display());
+        }
+        let (camera, size) = prepared.camera(&settings).unwrap();
+        let (image, _) = render::render(
+            &context,
+            &gpu_scene,
+            &camera,
+            &settings,
+            size,
+            &mut render::Quiet,
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
         assert!(
             image.pixels.iter().all(|p| p.iter().all(|c| c.is_finite())),
             "{}: non-finite pixels",
             model.display()
         );
-        println!("rendered {}", model.display());
+        let scene = &prepared.scene;
+        println!(
+            "rendered {}: {} textures ({} texel bytes), attributes [{}]",
+            model.display(),
+            scene.textures.len(),
+            scene.texel_bytes(),
+            scene.attributes.present().join(", ")
+        );
     }
+    println!("skipped {} model(s): {skipped:#?}", skipped.len());
 }

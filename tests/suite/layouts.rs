@@ -3,7 +3,7 @@
 use std::mem::{offset_of, size_of};
 
 use bounce::gpu_types as g;
-use bounce::kernels::{Kernel, BVH_QUERY, TRACE};
+use bounce::kernels::{Kernel, BVH_QUERY, SURFACE_TEST, TRACE, TRACE_UNTEXTURED};
 
 fn check(kernel: &Kernel, name: &str, size: usize, offsets: &[(&str, usize)]) {
     let layout = kernel
@@ -38,13 +38,128 @@ macro_rules! mirror {
 
 #[test]
 fn scene_structs_match_wgsl() {
-    for kernel in [&TRACE, &BVH_QUERY] {
+    // The build drops what a kernel does not use: the surface test kernel has no BVH.
+    for kernel in [&TRACE, &TRACE_UNTEXTURED, &BVH_QUERY] {
         mirror!(kernel, g::BvhChild, "BvhChild", [lo, index, hi, count]);
         mirror!(kernel, g::BvhNode, "BvhNode", [a, b]);
+    }
+    for kernel in [&TRACE, &TRACE_UNTEXTURED, &BVH_QUERY, &SURFACE_TEST] {
         mirror!(kernel, g::TriangleVerts, "TriangleVerts", [p0, p1, p2]);
         mirror!(kernel, g::TriangleShading, "TriangleShading", [n0, n1, n2]);
-        mirror!(kernel, g::Material, "Material", [base_color, emission]);
+        mirror!(
+            kernel,
+            g::Material,
+            "Material",
+            [
+                base_color,
+                emission,
+                specular,
+                attenuation,
+                sheen,
+                metallic,
+                roughness,
+                ior,
+                transmission,
+                thickness,
+                clearcoat,
+                clearcoat_roughness,
+                clearcoat_normal_scale,
+                alpha_cutoff,
+                flags,
+                texture_mask,
+                first_texture
+            ]
+        );
     }
+}
+
+#[test]
+fn surface_structs_match_wgsl() {
+    for kernel in [&TRACE, &TRACE_UNTEXTURED, &SURFACE_TEST] {
+        mirror!(
+            kernel,
+            g::TextureRef,
+            "TextureRef",
+            [transform_u, texture, transform_v, flags]
+        );
+        mirror!(
+            kernel,
+            g::TextureHeader,
+            "TextureHeader",
+            [width, height, offset, flags]
+        );
+        mirror!(
+            kernel,
+            g::TriangleTexcoords,
+            "TriangleTexcoords",
+            [c0, c1, c2]
+        );
+        mirror!(kernel, g::TrianglePacked, "TrianglePacked", [c0, c1, c2]);
+        mirror!(
+            kernel,
+            g::Surface,
+            "Surface",
+            [
+                base_color,
+                alpha,
+                emission,
+                metallic,
+                normal,
+                roughness,
+                specular_color,
+                specular,
+                attenuation_color,
+                attenuation_distance,
+                sheen_color,
+                sheen_roughness,
+                clearcoat_normal,
+                clearcoat,
+                ior,
+                transmission,
+                thickness,
+                clearcoat_roughness,
+                alpha_cutoff,
+                flags,
+                _pad0,
+                _pad1
+            ]
+        );
+    }
+    mirror!(
+        &SURFACE_TEST,
+        g::SurfaceQuery,
+        "SurfaceQuery",
+        [prim, bary_u, bary_v, _pad]
+    );
+}
+
+#[test]
+fn surface_bindings_start_at_16() {
+    // Bindings 14 and 15 are the environment map's; texture and attribute data follow.
+    let names = [
+        "texture_refs",
+        "texture_headers",
+        "texels_0",
+        "texels_1",
+        "texels_2",
+        "texels_3",
+        "tri_texcoords",
+        "tri_colors",
+        "tri_tangents",
+    ];
+    for (i, name) in names.iter().enumerate() {
+        let b = TRACE.binding(name).unwrap_or_else(|| panic!("no {name}"));
+        assert_eq!((b.group, b.binding), (0, 16 + i as u32), "{name}");
+        assert!(!b.writable, "{name}");
+    }
+    assert!(
+        TRACE.bindings.len() <= 32,
+        "lavapipe allows 32 storage buffers per stage"
+    );
+    // The specialisation without textures keeps the interface, so one binding code serves both.
+    assert_eq!(TRACE_UNTEXTURED.bindings, TRACE.bindings);
+    assert_eq!(TRACE_UNTEXTURED.immediate_size, TRACE.immediate_size);
+    assert_ne!(TRACE_UNTEXTURED.spirv, TRACE.spirv);
 }
 
 #[test]

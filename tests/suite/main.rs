@@ -16,3 +16,4 @@ mod lights;
 mod progressive;
 mod sampler;
 mod shader_errors;
+mod textures;

@@ -1,5 +1,6 @@
 //! Tests of `scene::load` on small generated files and on the shared glTF corpora.
 
+mod attributes;
 mod corpus;
 mod errors;
 mod fixture;

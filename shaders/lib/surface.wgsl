@@ -1,0 +1,303 @@
+//! The material evaluated at a hit point: every factor of the glTF metallic-roughness model
+//! and the KHR_materials_* extensions, times its texture (and COLOR_0), with the normal map
+//! applied in the tangent frame. The per-triangle vertex attributes live here; each array is
+//! empty when the scene lacks the attribute. Mirrored in src/gpu_types.rs.
+#include "scene.wgsl"
+#include "textures.wgsl"
+
+// False in kernels specialised for scenes without textures and vertex colours (the build's
+// `trace_untextured`): their texture code is compiled out.
+override SURFACE_TEXTURES: bool = true;
+
+// Material.flags bits.
+const MATERIAL_DOUBLE_SIDED: u32 = 1u;
+const MATERIAL_UNLIT: u32 = 2u;
+// Bits 2-3: ALPHA_OPAQUE, ALPHA_MASK or ALPHA_BLEND.
+const MATERIAL_ALPHA_SHIFT: u32 = 2u;
+const ALPHA_OPAQUE: u32 = 0u;
+const ALPHA_MASK: u32 = 1u;
+const ALPHA_BLEND: u32 = 2u;
+
+// Texture slots: bit s of Material.texture_mask.
+const SLOT_BASE_COLOR: u32 = 0u;
+const SLOT_METALLIC_ROUGHNESS: u32 = 1u;
+const SLOT_NORMAL: u32 = 2u;
+const SLOT_EMISSIVE: u32 = 3u;
+const SLOT_TRANSMISSION: u32 = 4u;
+const SLOT_THICKNESS: u32 = 5u;
+const SLOT_SPECULAR: u32 = 6u;
+const SLOT_SPECULAR_COLOR: u32 = 7u;
+const SLOT_CLEARCOAT: u32 = 8u;
+const SLOT_CLEARCOAT_ROUGHNESS: u32 = 9u;
+const SLOT_CLEARCOAT_NORMAL: u32 = 10u;
+const SLOT_SHEEN_COLOR: u32 = 11u;
+const SLOT_SHEEN_ROUGHNESS: u32 = 12u;
+// Not a texture: set in every mask when the scene has COLOR_0, which multiplies the base
+// colour and alpha. Above the texture slots, so it never shifts a reference's position.
+const SLOT_VERTEX_COLOR: u32 = 13u;
+
+// The UVs of one triangle's corners in one set.
+struct TriangleTexcoords {
+    c0: vec2f,
+    c1: vec2f,
+    c2: vec2f,
+}
+
+// Four unorm16 (colours) or snorm16 (tangents) values per corner: x = c0 | c1 << 16,
+// y = c2 | c3 << 16.
+struct TrianglePacked {
+    c0: vec2u,
+    c1: vec2u,
+    c2: vec2u,
+}
+
+// Per leaf-order triangle: UV set 0, then (when the array is twice as long) UV set 1.
+@group(0) @binding(22) var<storage, read> tri_texcoords: array<TriangleTexcoords>;
+// COLOR_0 as RGBA unorm16.
+@group(0) @binding(23) var<storage, read> tri_colors: array<TrianglePacked>;
+// World-space tangent xyz and handedness w as snorm16 (w = ±1; zero: no tangent frame).
+@group(0) @binding(24) var<storage, read> tri_tangents: array<TrianglePacked>;
+
+struct Surface {
+    // Linear rgb: baseColorFactor × baseColorTexture × COLOR_0.
+    base_color: vec3f,
+    alpha: f32,
+    // Emitted radiance (front face only): emissive factor × strength × emissive texture.
+    emission: vec3f,
+    metallic: f32,
+    // Unit shading normal with the normal map applied, on the front-face side.
+    normal: vec3f,
+    // Perceptual roughness.
+    roughness: f32,
+    specular_color: vec3f,
+    specular: f32,
+    attenuation_color: vec3f,
+    // MAX_FLOAT: no absorption.
+    attenuation_distance: f32,
+    sheen_color: vec3f,
+    sheen_roughness: f32,
+    // Unit normal of the clear coat (the vertex normal unless it has its own normal map).
+    clearcoat_normal: vec3f,
+    clearcoat: f32,
+    ior: f32,
+    transmission: f32,
+    thickness: f32,
+    clearcoat_roughness: f32,
+    alpha_cutoff: f32,
+    // The material's MATERIAL_* flags.
+    flags: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// The reference of `slot` (which must be set in `mask`): references are stored per material
+// in slot order, without gaps, from `first`.
+fn texture_ref_of(mask: u32, first: u32, slot: u32) -> TextureRef {
+    let below = mask & ((1u << slot) - 1u);
+    return texture_refs[first + countOneBits(below)];
+}
+
+fn interpolate_uv(t: TriangleTexcoords, bary: vec3f) -> vec2f {
+    return bary.x * t.c0 + bary.y * t.c1 + bary.z * t.c2;
+}
+
+fn unpack_unorm4(p: vec2u) -> vec4f {
+    return vec4f(unpack2x16unorm(p.x), unpack2x16unorm(p.y));
+}
+
+fn unpack_snorm4(p: vec2u) -> vec4f {
+    return vec4f(unpack2x16snorm(p.x), unpack2x16snorm(p.y));
+}
+
+// The UVs of both sets at the hit, xy: set 0, zw: set 1 (zeros where the scene has none).
+fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
+    var out = vec4f(0.0);
+    let count = arrayLength(&tri_texcoords);
+    if prim < count {
+        out = vec4f(interpolate_uv(tri_texcoords[prim], bary), 0.0, 0.0);
+        let triangles = arrayLength(&tri_verts);
+        if count >= 2u * triangles {
+            out = vec4f(out.xy, interpolate_uv(tri_texcoords[triangles + prim], bary));
+        }
+    }
+    return out;
+}
+
+// Samples the texture of `slot` of the material whose references are (mask, first) at the
+// hit with UVs `uvs` (see `hit_uvs`).
+fn sample_slot(mask: u32, first: u32, slot: u32, uvs: vec4f) -> vec4f {
+    let reference = texture_ref_of(mask, first, slot);
+    let uv = select(uvs.xy, uvs.zw, (reference.flags & TEXREF_TEXCOORD_1) != 0u);
+    return texture_sample(reference, uv);
+}
+
+// Perturbs the unit normal n by a tangent-space normal map texel (rgb in [0, 1]) with the
+// given scale, in the frame (t, cross(n, t) * w, n); n is kept where there is no frame.
+fn apply_normal_map(n: vec3f, tangent: vec4f, texel: vec3f, scale: f32) -> vec3f {
+    // Gram-Schmidt: the interpolated tangent need not be orthogonal to the interpolated normal.
+    let t_raw = tangent.xyz - n * dot(n, tangent.xyz);
+    let t_len = length(t_raw);
+    if t_len < 1.0e-6 {
+        return n;
+    }
+    let t = t_raw / t_len;
+    let b = cross(n, t) * select(1.0, -1.0, tangent.w < 0.0);
+    let m = (texel * 2.0 - vec3f(1.0)) * vec3f(scale, scale, 1.0);
+    let mapped = m.x * t + m.y * b + m.z * n;
+    let len = length(mapped);
+    // A texel of (0.5, 0.5, 0.5) has no direction. (One pointing into the surface is returned
+    // as the formula gives it; the integrator keeps shading normals on the ray's side.)
+    if !(len > 1.0e-6) {
+        return n;
+    }
+    return mapped / len;
+}
+
+// The emitted radiance of triangle prim at barycentrics (bary_u, bary_v) (the weights of its
+// second and third vertices); its front face emits, its back face does not.
+fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
+    let material = materials[bitcast<u32>(tri_shading[prim].n0.w)];
+    var emission = material.emission.xyz;
+    if SURFACE_TEXTURES {
+        if ((material.texture_mask >> SLOT_EMISSIVE) & 1u) != 0u {
+            let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
+            let uvs = hit_uvs(prim, bary);
+            emission *= sample_slot(material.texture_mask, material.first_texture, SLOT_EMISSIVE, uvs).rgb;
+        }
+    }
+    return emission;
+}
+
+// The interpolated tangent (xyz, handedness w) at the hit; zero where the scene has none.
+fn hit_tangent(prim: u32, bary: vec3f) -> vec4f {
+    if prim >= arrayLength(&tri_tangents) {
+        return vec4f(0.0);
+    }
+    let t = tri_tangents[prim];
+    return bary.x * unpack_snorm4(t.c0) + bary.y * unpack_snorm4(t.c1) + bary.z * unpack_snorm4(t.c2);
+}
+
+// Every material parameter of leaf-order triangle prim at barycentrics (bary_u, bary_v) (the
+// weights of its second and third vertices). geometric_normal: the triangle's unit face
+// normal (front side), which stands in where the vertex normals cancel out.
+fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
+    let shading = tri_shading[prim];
+    // Each field is loaded where it is used (through a pointer, not a copy of the struct), so
+    // that the compiler drops the loads of fields the caller ignores.
+    let material = &materials[bitcast<u32>(shading.n0.w)];
+    let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
+
+    let n_sum = bary.x * shading.n0.xyz + bary.y * shading.n1.xyz + bary.z * shading.n2.xyz;
+    let n_len = length(n_sum);
+    // A select, not a branch: the fallback costs nothing where it is not needed.
+    let n = select(geometric_normal, n_sum / n_len, n_len > 1.0e-12 && n_len < 3.0e38);
+
+    // Plain variables, not a `var` of struct type, so that what the caller leaves unused is
+    // never loaded: lavapipe keeps struct-typed locals in memory.
+    var base_color = (*material).base_color.xyz;
+    var alpha = (*material).base_color.w;
+    var emission = (*material).emission.xyz;
+    var metallic = (*material).metallic;
+    var roughness = (*material).roughness;
+    var normal = n;
+    var specular_color = (*material).specular.xyz;
+    var specular = (*material).specular.w;
+    var sheen_color = (*material).sheen.xyz;
+    var sheen_roughness = (*material).sheen.w;
+    var clearcoat_normal = n;
+    var clearcoat = (*material).clearcoat;
+    var clearcoat_roughness = (*material).clearcoat_roughness;
+    var transmission = (*material).transmission;
+    var thickness = (*material).thickness;
+
+    // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
+    // material has. Inside a constant `if` (not only a zero count) so that the build without
+    // textures drops the loop itself: lavapipe runs a loop body at least once, masked.
+    if SURFACE_TEXTURES {
+        let mask = (*material).texture_mask;
+        let first = (*material).first_texture;
+        var pending = mask;
+        while pending != 0u {
+            let slot = firstTrailingBit(pending);
+            pending &= pending - 1u;
+            if slot == SLOT_VERTEX_COLOR {
+                let c = tri_colors[prim];
+                let color = bary.x * unpack_unorm4(c.c0) + bary.y * unpack_unorm4(c.c1)
+                    + bary.z * unpack_unorm4(c.c2);
+                base_color *= color.rgb;
+                alpha *= color.a;
+                continue;
+            }
+            let texel = sample_slot(mask, first, slot, hit_uvs(prim, bary));
+            switch slot {
+                case SLOT_BASE_COLOR: {
+                    base_color *= texel.rgb;
+                    alpha *= texel.a;
+                }
+                case SLOT_METALLIC_ROUGHNESS: {
+                    roughness *= texel.g;
+                    metallic *= texel.b;
+                }
+                case SLOT_NORMAL: {
+                    normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb, (*material).emission.w);
+                }
+                case SLOT_EMISSIVE: {
+                    emission *= texel.rgb;
+                }
+                case SLOT_TRANSMISSION: {
+                    transmission *= texel.r;
+                }
+                case SLOT_THICKNESS: {
+                    thickness *= texel.g;
+                }
+                case SLOT_SPECULAR: {
+                    specular *= texel.a;
+                }
+                case SLOT_SPECULAR_COLOR: {
+                    specular_color *= texel.rgb;
+                }
+                case SLOT_CLEARCOAT: {
+                    clearcoat *= texel.r;
+                }
+                case SLOT_CLEARCOAT_ROUGHNESS: {
+                    clearcoat_roughness *= texel.g;
+                }
+                case SLOT_CLEARCOAT_NORMAL: {
+                    clearcoat_normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb,
+                        (*material).clearcoat_normal_scale);
+                }
+                case SLOT_SHEEN_COLOR: {
+                    sheen_color *= texel.rgb;
+                }
+                default: {
+                    // SLOT_SHEEN_ROUGHNESS.
+                    sheen_roughness *= texel.a;
+                }
+            }
+        }
+    }
+    return Surface(
+        base_color,
+        alpha,
+        emission,
+        metallic,
+        normal,
+        roughness,
+        specular_color,
+        specular,
+        (*material).attenuation.xyz,
+        (*material).attenuation.w,
+        sheen_color,
+        sheen_roughness,
+        clearcoat_normal,
+        clearcoat,
+        (*material).ior,
+        transmission,
+        thickness,
+        clearcoat_roughness,
+        (*material).alpha_cutoff,
+        (*material).flags,
+        0u,
+        0u,
+    );
+}

@@ -1,0 +1,172 @@
+//! From the materials' references to glTF textures to `Scene::textures` and `Scene::images`:
+//! only what some material uses is decoded, each image once however many textures share it.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use gltf::json;
+use gltf::json::validation::Checked;
+
+use super::decode::{decode, DecodeError};
+use super::{Filter, Sampler, Texture, TextureImage, Wrap};
+use crate::scene::error::SceneError;
+use crate::scene::load::label;
+use crate::scene::Material;
+
+/// Texture extensions whose images bounce cannot decode (a texture using one needs a
+/// PNG/JPEG `source` as fallback).
+const IMAGE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "EXT_texture_webp", "MSFT_texture_dds"];
+
+struct Resolver<'a> {
+    file: &'a Path,
+    root: &'a json::Root,
+    buffers: &'a [Result<Vec<u8>, String>],
+    warnings: &'a mut Vec<String>,
+    /// glTF texture index to `textures` index (`None`: unusable, references dropped).
+    texture_map: HashMap<usize, Option<u32>>,
+    image_map: HashMap<usize, Option<u32>>,
+    textures: Vec<Texture>,
+    images: Vec<TextureImage>,
+}
+
+/// Replaces the glTF texture indices in `materials` by indices into the returned textures,
+/// decoding their images. A texture bounce cannot use (no PNG/JPEG image) is dropped from
+/// every reference with a warning; image data that is corrupt or missing is an error.
+pub(crate) fn resolve_all(
+    file: &Path,
+    root: &json::Root,
+    buffers: &[Result<Vec<u8>, String>],
+    materials: &mut [Material],
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<Texture>, Vec<TextureImage>), SceneError> {
+    let mut resolver = Resolver {
+        file,
+        root,
+        buffers,
+        warnings,
+        texture_map: HashMap::new(),
+        image_map: HashMap::new(),
+        textures: Vec::new(),
+        images: Vec::new(),
+    };
+    for material in materials.iter_mut() {
+        for reference in material.textures.iter_mut() {
+            let Some(r) = reference else { continue };
+            match resolver.texture(r.texture as usize)? {
+                Some(index) => r.texture = index,
+                None => *reference = None,
+            }
+        }
+    }
+    Ok((resolver.textures, resolver.images))
+}
+
+fn wrap(mode: &Checked<json::texture::WrappingMode>) -> Wrap {
+    use json::texture::WrappingMode as W;
+    match mode {
+        Checked::Valid(W::ClampToEdge) => Wrap::ClampToEdge,
+        Checked::Valid(W::MirroredRepeat) => Wrap::MirroredRepeat,
+        // Schema validation has refused invalid values before this runs.
+        Checked::Valid(W::Repeat) | Checked::Invalid => Wrap::Repeat,
+    }
+}
+
+impl Resolver<'_> {
+    fn texture(&mut self, index: usize) -> Result<Option<u32>, SceneError> {
+        if let Some(known) = self.texture_map.get(&index) {
+            return Ok(*known);
+        }
+        let resolved = self.resolve_texture(index)?;
+        self.texture_map.insert(index, resolved);
+        Ok(resolved)
+    }
+
+    fn resolve_texture(&mut self, index: usize) -> Result<Option<u32>, SceneError> {
+        let root = self.root;
+        let Some(texture) = root.textures.get(index) else {
+            return Err(self.error(format!("texture {index}"), "does not exist".into()));
+        };
+        let name = label("texture", index, texture.name.as_deref());
+        let source = texture.source.value();
+        if source == u32::MAX as usize {
+            let extension = texture
+                .extensions
+                .as_ref()
+                .and_then(|e| {
+                    e.others
+                        .keys()
+                        .find(|k| IMAGE_EXTENSIONS.contains(&k.as_str()))
+                })
+                .map_or(String::new(), |k| format!(" (its image comes from {k})"));
+            self.warnings.push(format!(
+                "{name} has no PNG or JPEG source{extension}; materials use their factors instead"
+            ));
+            return Ok(None);
+        }
+        let sampler = match texture.sampler {
+            None => Sampler::default(),
+            Some(s) => {
+                let Some(sampler) = root.samplers.get(s.value()) else {
+                    return Err(self.error(name, format!("sampler {} does not exist", s.value())));
+                };
+                let nearest = matches!(
+                    sampler.mag_filter,
+                    Some(Checked::Valid(json::texture::MagFilter::Nearest))
+                );
+                Sampler {
+                    wrap_s: wrap(&sampler.wrap_s),
+                    wrap_t: wrap(&sampler.wrap_t),
+                    filter: if nearest {
+                        Filter::Nearest
+                    } else {
+                        Filter::Linear
+                    },
+                }
+            }
+        };
+        let Some(image) = self.image(source, &name)? else {
+            return Ok(None);
+        };
+        self.textures.push(Texture {
+            name,
+            image,
+            sampler,
+        });
+        Ok(Some(self.textures.len() as u32 - 1))
+    }
+
+    fn image(&mut self, index: usize, texture: &str) -> Result<Option<u32>, SceneError> {
+        if let Some(known) = self.image_map.get(&index) {
+            return Ok(*known);
+        }
+        let name = label(
+            "image",
+            index,
+            self.root.images.get(index).and_then(|i| i.name.as_deref()),
+        );
+        let base = self.file.parent().unwrap_or(Path::new(""));
+        let resolved = match decode(base, self.root, self.buffers, index, name.clone()) {
+            Ok(image) => {
+                self.images.push(image);
+                Some(self.images.len() as u32 - 1)
+            }
+            Err(DecodeError::Unsupported(why)) => {
+                self.warnings.push(format!(
+                    "{name} (used by {texture}) {why}; materials use their factors instead"
+                ));
+                None
+            }
+            Err(DecodeError::Invalid(cause)) => return Err(self.error(name, cause)),
+        };
+        self.image_map.insert(index, resolved);
+        Ok(resolved)
+    }
+
+    fn error(&self, object: String, cause: String) -> SceneError {
+        SceneError::Object {
+            file: self.file.to_path_buf(),
+            object,
+            cause,
+        }
+    }
+}

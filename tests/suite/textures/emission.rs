@@ -1,0 +1,179 @@
+//! Emissive textures: what the camera sees of a textured emitter is emissiveFactor × strength ×
+//! the sRGB-decoded texture, and the light it casts is the same whether paths find it by
+//! BSDF sampling (the hit evaluates the texture) or by next-event estimation (the light
+//! sample evaluates it at the sampled point, chosen by a coarse texture-weighted power).
+
+use bounce::output::Image;
+use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
+use serde_json::json;
+
+use super::plane::{merge, Encoding, Plane, Texels};
+use super::reference::{check_albedo, range_near, sample, NEAREST};
+use crate::common;
+
+const SIZE: u32 = 32;
+
+#[test]
+fn an_emissive_texture_shows_in_the_radiance() {
+    let mut plane = Plane::new(Texels::distinct(4, 4));
+    plane.sampler = json!({"magFilter": NEAREST});
+    plane.material = json!({"emissiveTexture": {"index": 0}, "emissiveFactor": [1.0, 0.5, 0.25],
+        "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}}});
+    plane.extensions_used = vec!["KHR_materials_emissive_strength"];
+    let dir = common::temp_dir("tex-emissive");
+    let prepared = PreparedScene::load(&plane.write(&dir, "plane")).unwrap();
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp: 4,
+        max_bounces: 0,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let (image, _) =
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet).unwrap();
+    drop(context);
+    let radiance: Vec<[f32; 3]> = image.pixels.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let model = |x: f64, y: f64| {
+        let f = |uv: [f64; 2]| {
+            let t = sample(&plane.image, &plane.sampler, uv, true);
+            std::array::from_fn(|c| [1.0, 0.5, 0.25][c] * 2.0 * t[c])
+        };
+        range_near(&f, plane.uv_at(0, x, y), 1e-4 / 4.0)
+    };
+    check_albedo("emissive texture", &radiance, &prepared, SIZE, 4, &model);
+}
+
+/// A diffuse floor (z = 0, 4 x 4) under a downward-facing emitter (z = 1, 1 x 1) whose
+/// emissive texture is bright in one quarter only, seen from above.
+fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut texels = vec![[0, 0, 0, 255]; 16];
+    for (x, y) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        texels[y * 4 + x] = [255, 230, 200, 255];
+    }
+    let png = Texels {
+        width: 4,
+        height: 4,
+        texels,
+    }
+    .encode(Encoding::Png);
+    let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
+    // Floor: counter-clockwise from +z. Emitter: counter-clockwise from -z (it faces down).
+    let mut bin = floats(&[
+        -2.0, -2.0, 0.0, 2.0, -2.0, 0.0, 2.0, 2.0, 0.0, -2.0, 2.0, 0.0, //
+        -0.5, -0.5, 1.0, -0.5, 0.5, 1.0, 0.5, 0.5, 1.0, 0.5, -0.5, 1.0,
+    ]);
+    bin.extend(floats(&[0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0]));
+    bin.extend(
+        [0u16, 1, 2, 0, 2, 3, 0, 1, 2, 0, 2, 3]
+            .iter()
+            .flat_map(|i| i.to_le_bytes()),
+    );
+    let image_offset = bin.len();
+    bin.extend(&png);
+    std::fs::write(dir.join("lit.bin"), &bin).unwrap();
+    let mut emitter = json!({"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]},
+        "emissiveFactor": [1.0, 1.0, 1.0], "emissiveTexture": {"index": 0}});
+    merge(
+        &mut emitter,
+        &json!({"extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 20.0}}}),
+    );
+    let gltf = json!({
+        "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 4.0]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.9, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": 0}, "indices": 2, "material": 0},
+            {"attributes": {"POSITION": 1, "TEXCOORD_0": 3}, "indices": 4, "material": 1}
+        ]}],
+        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0]}}, emitter],
+        "textures": [{"source": 0}],
+        "images": [{"bufferView": 3, "mimeType": "image/png"}],
+        "buffers": [{"uri": "lit.bin", "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 96},
+            {"buffer": 0, "byteOffset": 96, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 128, "byteLength": 24},
+            {"buffer": 0, "byteOffset": image_offset, "byteLength": png.len()}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 0.0]},
+            {"bufferView": 0, "byteOffset": 48, "componentType": 5126, "count": 4, "type": "VEC3",
+             "min": [-0.5, -0.5, 1.0], "max": [0.5, 0.5, 1.0]},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "byteOffset": 12, "componentType": 5123, "count": 6, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("lit.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    path
+}
+
+fn render_with(prepared: &PreparedScene, sampling: Sampling, spp: u32, seed: u32) -> Image {
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp,
+        seed,
+        sampling,
+        max_bounces: 1,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
+#[test]
+fn light_sampling_and_bsdf_sampling_see_the_same_textured_emitter() {
+    let dir = common::temp_dir("tex-lit");
+    let prepared = PreparedScene::load(&lit_floor(&dir)).unwrap();
+    // The light table weights the emitter's two triangles by their mean texture; the bright
+    // quarter lies in one of them.
+    let lights = &prepared.arrays.lights.lights;
+    assert_eq!(lights.len(), 2);
+    let pmf: Vec<f32> = lights.iter().map(|l| l.emission[3]).collect();
+    assert!(pmf.iter().any(|&p| p > 0.6), "{pmf:?}");
+    let modes = [
+        (Sampling::Mis, 64),
+        (Sampling::Light, 64),
+        (Sampling::Bsdf, 512),
+    ];
+    let stats: Vec<(f64, f64)> = modes
+        .iter()
+        .enumerate()
+        .map(|(k, &(mode, spp))| {
+            let seed = 2 * k as u32 + 1;
+            let a = render_with(&prepared, mode, spp, seed);
+            let b = render_with(&prepared, mode, spp, seed + 1);
+            let n = a.pixels.len() as f64;
+            let var: f64 = a
+                .pixels
+                .iter()
+                .zip(&b.pixels)
+                .map(|(pa, pb)| (common::luminance(*pa) - common::luminance(*pb)).powi(2) / 2.0)
+                .sum();
+            let mean = (common::mean_luminance(&a) + common::mean_luminance(&b)) / 2.0;
+            (mean, (var / (n * n) / 2.0).sqrt())
+        })
+        .collect();
+    println!("mean luminance (mis, light, bsdf) with sigma: {stats:?}");
+    for i in 0..stats.len() {
+        for j in i + 1..stats.len() {
+            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
+            let sigma = (sa * sa + sb * sb).sqrt();
+            assert!(
+                (a - b).abs() <= 4.0 * sigma,
+                "{:?} vs {:?}: {a} vs {b} (sigma {sigma})",
+                modes[i].0,
+                modes[j].0
+            );
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! Textures, vertex attributes and materials end to end: generated glTF scenes rendered on
+//! the device, compared with independent models of what glTF says they must show.
+
+mod albedo;
+mod cli;
+mod emission;
+mod many;
+mod plane;
+mod reference;
+mod surface;
