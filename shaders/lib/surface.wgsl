@@ -182,9 +182,7 @@ fn hit_tangent(prim: u32, bary: vec3f) -> vec4f {
 // normal (front side), which stands in where the vertex normals cancel out.
 fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
     let shading = tri_shading[prim];
-    // Each field is loaded where it is used (through a pointer, not a copy of the struct), so
-    // that the compiler drops the loads of fields the caller ignores.
-    let material = &materials[bitcast<u32>(shading.n0.w)];
+    let material = materials[bitcast<u32>(shading.n0.w)];
     let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
 
     let n_sum = bary.x * shading.n0.xyz + bary.y * shading.n1.xyz + bary.z * shading.n2.xyz;
@@ -194,28 +192,28 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
 
     // Plain variables, not a `var` of struct type, so that what the caller leaves unused is
     // never loaded: lavapipe keeps struct-typed locals in memory.
-    var base_color = (*material).base_color.xyz;
-    var alpha = (*material).base_color.w;
-    var emission = (*material).emission.xyz;
-    var metallic = (*material).metallic;
-    var roughness = (*material).roughness;
+    var base_color = material.base_color.xyz;
+    var alpha = material.base_color.w;
+    var emission = material.emission.xyz;
+    var metallic = material.metallic;
+    var roughness = material.roughness;
     var normal = n;
-    var specular_color = (*material).specular.xyz;
-    var specular = (*material).specular.w;
-    var sheen_color = (*material).sheen.xyz;
-    var sheen_roughness = (*material).sheen.w;
+    var specular_color = material.specular.xyz;
+    var specular = material.specular.w;
+    var sheen_color = material.sheen.xyz;
+    var sheen_roughness = material.sheen.w;
     var clearcoat_normal = n;
-    var clearcoat = (*material).clearcoat;
-    var clearcoat_roughness = (*material).clearcoat_roughness;
-    var transmission = (*material).transmission;
-    var thickness = (*material).thickness;
+    var clearcoat = material.clearcoat;
+    var clearcoat_roughness = material.clearcoat_roughness;
+    var transmission = material.transmission;
+    var thickness = material.thickness;
 
     // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
     // material has. Inside a constant `if` (not only a zero count) so that the build without
     // textures drops the loop itself: lavapipe runs a loop body at least once, masked.
     if SURFACE_TEXTURES {
-        let mask = (*material).texture_mask;
-        let first = (*material).first_texture;
+        let mask = material.texture_mask;
+        let first = material.first_texture;
         var pending = mask;
         while pending != 0u {
             let slot = firstTrailingBit(pending);
@@ -239,7 +237,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
                     metallic *= texel.b;
                 }
                 case SLOT_NORMAL: {
-                    normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb, (*material).emission.w);
+                    normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb, material.emission.w);
                 }
                 case SLOT_EMISSIVE: {
                     emission *= texel.rgb;
@@ -264,7 +262,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
                 }
                 case SLOT_CLEARCOAT_NORMAL: {
                     clearcoat_normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb,
-                        (*material).clearcoat_normal_scale);
+                        material.clearcoat_normal_scale);
                 }
                 case SLOT_SHEEN_COLOR: {
                     sheen_color *= texel.rgb;
@@ -285,18 +283,18 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
         roughness,
         specular_color,
         specular,
-        (*material).attenuation.xyz,
-        (*material).attenuation.w,
+        material.attenuation.xyz,
+        material.attenuation.w,
         sheen_color,
         sheen_roughness,
         clearcoat_normal,
         clearcoat,
-        (*material).ior,
+        material.ior,
         transmission,
         thickness,
         clearcoat_roughness,
-        (*material).alpha_cutoff,
-        (*material).flags,
+        material.alpha_cutoff,
+        material.flags,
         0u,
         0u,
     );
