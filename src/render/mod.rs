@@ -3,6 +3,7 @@
 
 mod camera;
 pub mod checkpoint;
+mod emission_mean;
 pub mod environment;
 mod film;
 mod gpu_scene;
@@ -14,8 +15,11 @@ mod session;
 mod settings;
 pub mod sobol;
 mod state;
+mod surface_query;
+pub mod textures;
 
 pub use camera::PinholeCamera;
+pub use emission_mean::emissive_texture_mean;
 pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{GpuScene, SceneArrays};
@@ -27,6 +31,7 @@ pub use settings::{
     RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
+pub use surface_query::evaluate_surfaces;
 
 use std::path::Path;
 use std::time::{Duration, Instant};

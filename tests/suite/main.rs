@@ -18,3 +18,4 @@ mod lights;
 mod progressive;
 mod sampler;
 mod shader_errors;
+mod textures;
