@@ -306,7 +306,7 @@ pub const LIGHT_DIRECTIONAL: u32 = 3;
 pub const LIGHT_ENVIRONMENT: u32 = 4;
 
 /// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
-/// point (with KHR_materials_ior and KHR_materials_specular).
+/// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen and _clearcoat).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct PbrParams {
@@ -323,12 +323,25 @@ pub struct PbrParams {
     /// 0: the specification's single-scattering model; otherwise (the default) with
     /// multiple-scattering energy compensation.
     pub energy_compensation: u32,
+    /// KHR_materials_transmission factor.
+    pub transmission: f32,
+    /// KHR_materials_sheen colour (0: no sheen) and roughness.
+    pub sheen_color: [f32; 3],
+    pub sheen_roughness: f32,
+    /// Unit clearcoat normal in the local shading frame, and KHR_materials_clearcoat factor.
+    pub clearcoat_normal: [f32; 3],
+    pub clearcoat: f32,
+    pub clearcoat_roughness: f32,
+    /// Relative index of refraction seen from wo (ior entering a volume, 1 / ior leaving).
+    pub eta: f32,
+    /// Nonzero: thin-walled transmission (no volume, no bending).
+    pub thin_walled: u32,
     pub _pad: u32,
 }
 
 impl Default for PbrParams {
-    /// The glTF defaults: white, fully metallic, fully rough, ior 1.5, specular 1; energy
-    /// compensation on.
+    /// The glTF defaults: white, fully metallic, fully rough, ior 1.5, specular 1, no
+    /// transmission, sheen or clearcoat, thin-walled; energy compensation on.
     fn default() -> PbrParams {
         PbrParams {
             base_color: [1.0; 3],
@@ -338,6 +351,14 @@ impl Default for PbrParams {
             roughness: 1.0,
             ior: 1.5,
             energy_compensation: 1,
+            transmission: 0.0,
+            sheen_color: [0.0; 3],
+            sheen_roughness: 0.0,
+            clearcoat_normal: [0.0, 0.0, 1.0],
+            clearcoat: 0.0,
+            clearcoat_roughness: 0.0,
+            eta: 1.5,
+            thin_walled: 1,
             _pad: 0,
         }
     }

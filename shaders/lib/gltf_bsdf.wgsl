@@ -50,6 +50,22 @@ struct PbrParams {
     // 0: exactly the specification's single-scattering model; otherwise multiple-scattering
     // compensation as described above.
     energy_compensation: u32,
+    // KHR_materials_transmission: the share of the dielectric base that is transmitted.
+    transmission: f32,
+    // KHR_materials_sheen: Charlie sheen on top of the base (sheen_color 0: none).
+    sheen_color: vec3f,
+    sheen_roughness: f32,
+    // KHR_materials_clearcoat: unit clearcoat normal in the local shading frame (the shading
+    // normal itself, (0, 0, 1), without a clearcoat normal map) and the layer's strength.
+    clearcoat_normal: vec3f,
+    clearcoat: f32,
+    clearcoat_roughness: f32,
+    // Relative index of refraction across the surface seen from wo (the side the light leaves
+    // towards): ior entering a KHR_materials_volume, 1 / ior leaving it. Used for transmission
+    // when thin_walled is 0.
+    eta: f32,
+    // Nonzero: the surface bounds no volume (thickness 0), so transmission does not bend rays.
+    thin_walled: u32,
     _pad: u32,
 }
 

@@ -246,6 +246,14 @@ fn material_structs_match_wgsl() {
             roughness,
             ior,
             energy_compensation,
+            transmission,
+            sheen_color,
+            sheen_roughness,
+            clearcoat_normal,
+            clearcoat,
+            clearcoat_roughness,
+            eta,
+            thin_walled,
             _pad
         ]
     );
