@@ -20,7 +20,8 @@ an integer hash, so the same numpy gives byte-identical files on every run):
   emissive quad overhead.
 * ``outdoor.gltf`` (embedded buffer): two diffuse spheres on an 8 m x 8 m ground plane and
   no lights of its own, to be lit by an environment map (``scenes/sky.exr``, made by
-  ``scripts/reference_sky.py``).
+  ``scripts/reference_sky.py``); ``outdoor-metal.gltf`` makes the large sphere white metal
+  of roughness 0.3.
 
 Check the output with ``node scripts/validate_scenes.mjs`` (see that file).
 
@@ -49,6 +50,7 @@ ARRAY_BUFFER = 34962
 ELEMENT_ARRAY_BUFFER = 34963
 
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
+SPECULAR = "KHR_materials_specular"
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -113,22 +115,35 @@ class GltfBuilder:
         )
         return len(self.doc["accessors"]) - 1
 
-    def material(self, name: str, rgb, emissive_rgb=None, emissive_strength: float = 1.0) -> int:
+    def material(
+        self, name: str, rgb, emissive_rgb=None, emissive_strength: float = 1.0, metal_roughness=None
+    ) -> int:
+        """A Lambertian material, or with metal_roughness = r a metal (metallicFactor 1) of
+        roughness r. Lambertian is expressed as the glTF dielectric without its specular
+        layer: KHR_materials_specular with specularFactor 0 (F0 = F90 = 0), so the
+        references (Mitsuba ``diffuse``) describe exactly the same surface."""
+        metal = metal_roughness is not None
         material = {
             "name": name,
             "pbrMetallicRoughness": {
                 "baseColorFactor": [float(c) for c in rgb] + [1.0],
-                "metallicFactor": 0.0,
-                "roughnessFactor": 1.0,
+                "metallicFactor": 1.0 if metal else 0.0,
+                "roughnessFactor": float(metal_roughness) if metal else 1.0,
             },
         }
+        extensions = {}
+        if not metal:
+            extensions[SPECULAR] = {"specularFactor": 0.0}
+            self.extensions.add(SPECULAR)
         if emissive_rgb is not None:
             # emissiveFactor is limited to [0, 1]; KHR_materials_emissive_strength scales it
             # to the actual radiance (extension specification, "Extending Materials").
             material["emissiveFactor"] = [float(c) for c in emissive_rgb]
             if emissive_strength != 1.0:
-                material["extensions"] = {EMISSIVE_STRENGTH: {"emissiveStrength": float(emissive_strength)}}
+                extensions[EMISSIVE_STRENGTH] = {"emissiveStrength": float(emissive_strength)}
                 self.extensions.add(EMISSIVE_STRENGTH)
+        if extensions:
+            material["extensions"] = extensions
         self.doc["materials"].append(material)
         return len(self.doc["materials"]) - 1
 
@@ -499,22 +514,25 @@ def blob_field(out: Path) -> None:
     b.write_glb(out / "blob-field.glb")
 
 
-def outdoor(out: Path) -> None:
+def outdoor(out: Path, metal: bool = False) -> None:
     b = GltfBuilder("bounce scripts/make_scenes.py (outdoor, lit by an environment map)")
+    # The metal variant's large sphere is white GGX metal (F0 = 1) of roughness 0.3.
+    big = {"metal_roughness": 0.3} if metal else {}
     positions, tris = grid(1, 8.0)
     normals = np.tile([0.0, 1.0, 0.0], (len(positions), 1))
     b.node("ground", mesh=b.mesh("ground", positions, normals, tris, b.material("ground", (0.5, 0.5, 0.5))))
     sphere, sphere_tris = uv_sphere(48, 24)
-    for name, rgb, radius, centre in [
-        ("white_sphere", (0.8, 0.8, 0.8), 0.5, (-0.6, 0.5, 0.0)),
-        ("clay_sphere", (0.7, 0.3, 0.2), 0.35, (0.6, 0.35, 0.3)),
+    for name, rgb, radius, centre, extra in [
+        ("metal_sphere" if metal else "white_sphere", (1.0, 1.0, 1.0) if metal else (0.8, 0.8, 0.8),
+         0.5, (-0.6, 0.5, 0.0), big),
+        ("clay_sphere", (0.7, 0.3, 0.2), 0.35, (0.6, 0.35, 0.3), {}),
     ]:
         placed = sphere * radius + np.asarray(centre)
-        b.node(name, mesh=b.mesh(name, placed, sphere, sphere_tris, b.material(name, rgb)))
+        b.node(name, mesh=b.mesh(name, placed, sphere, sphere_tris, b.material(name, rgb, **extra)))
     eye, target = (0.0, 1.0, 3.0), (0.0, 0.4, 0.0)
     camera = b.camera("camera", math.radians(40.0), 1.0, 0.05)
     b.node("camera", camera=camera, translation=eye, rotation=look_at_quaternion(eye, target))
-    b.write_embedded(out / "outdoor.gltf")
+    b.write_embedded(out / ("outdoor-metal.gltf" if metal else "outdoor.gltf"))
 
 
 def main() -> None:
@@ -528,6 +546,7 @@ def main() -> None:
     furnace(args.out)
     blob_field(args.out)
     outdoor(args.out)
+    outdoor(args.out, metal=True)
 
 
 if __name__ == "__main__":

@@ -213,7 +213,8 @@ def scene_from_gltf(path: Path) -> tuple[list[dict], dict]:
             normals /= np.linalg.norm(normals, axis=1, keepdims=True)
             material = doc["materials"][prim["material"]]
             pbr = material.get("pbrMetallicRoughness", {})
-            strength = material.get("extensions", {}).get("KHR_materials_emissive_strength", {})
+            extensions = material.get("extensions", {})
+            strength = extensions.get("KHR_materials_emissive_strength", {})
             emission = np.array(material.get("emissiveFactor", [0.0, 0.0, 0.0])) * strength.get(
                 "emissiveStrength", 1.0
             )
@@ -225,6 +226,10 @@ def scene_from_gltf(path: Path) -> tuple[list[dict], dict]:
                     "faces": faces,
                     "material": material.get("name", str(prim["material"])),
                     "reflectance": np.array(pbr.get("baseColorFactor", [1.0, 1.0, 1.0, 1.0])[:3]),
+                    # glTF defaults: metallic 1, roughness 1, specular 1.
+                    "metallic": pbr.get("metallicFactor", 1.0),
+                    "roughness": pbr.get("roughnessFactor", 1.0),
+                    "specular": extensions.get("KHR_materials_specular", {}).get("specularFactor", 1.0),
                     "emission": emission,
                 }
             )
@@ -250,15 +255,38 @@ def check_emitter_orientation(mesh: dict) -> np.ndarray:
 # Mitsuba scene
 
 
+def mitsuba_bsdf(mesh: dict) -> dict:
+    """The Mitsuba BSDF of a glTF material, for the two cases that have an exact equivalent:
+
+    * a dielectric without its specular layer (metallicFactor 0, KHR_materials_specular
+      specularFactor 0): Lambertian, ``diffuse``;
+    * a white metal (metallicFactor 1, baseColorFactor 1): the glTF conductor's Schlick
+      Fresnel is then exactly 1, ``roughconductor`` with ``material = 'none'`` (F = 1), GGX
+      with alpha = roughness^2 and visible-normal sampling. Mitsuba's masking-shadowing is the
+      separable Smith form, the glTF spec's the height-correlated one; they differ by
+      Lambda_o * Lambda_i, negligible at the low roughness the references use (0.3).
+    """
+    rgb = mesh["reflectance"]
+    if mesh["metallic"] == 0.0 and mesh["specular"] == 0.0:
+        return {"type": "diffuse", "reflectance": {"type": "rgb", "value": rgb.tolist()}}
+    if mesh["metallic"] == 1.0 and np.all(rgb == 1.0):
+        return {
+            "type": "roughconductor",
+            "material": "none",
+            "distribution": "ggx",
+            "alpha": float(mesh["roughness"]) ** 2,
+            "sample_visible": True,
+        }
+    raise GltfError(f"material {mesh['material']}: no exact Mitsuba equivalent for this reference")
+
+
 def mitsuba_scene(mi, meshes: list[dict], camera: dict, seed: int, extra: dict | None = None):
     """The Mitsuba scene of `meshes` seen by `camera`; `extra` adds objects (e.g. emitters)."""
     objects = {"type": "scene", "integrator": {"type": "path", "max_depth": MAX_DEPTH}}
     objects.update(extra or {})
     for m in meshes:
         props = mi.Properties()
-        props["bsdf"] = mi.load_dict(
-            {"type": "diffuse", "reflectance": {"type": "rgb", "value": m["reflectance"].tolist()}}
-        )
+        props["bsdf"] = mi.load_dict(mitsuba_bsdf(m))
         if np.any(m["emission"] > 0):
             direction = check_emitter_orientation(m)
             radiance, towards = m["emission"].tolist(), direction.round(6).tolist()

@@ -26,8 +26,9 @@ The reference turns the map by ROTATE_DEGREES about +Y (bounce: ``--env-rotate``
 Mitsuba: ``to_world = rotate([0, 1, 0], angle)``; both look a world direction d up at
 R_y(-angle) d), so a sign error in either rotation would move the sun and fail the test.
 
-Outputs: ``scenes/sky.exr`` (float32 RGB, 256 x 128), ``tests/data/outdoor-sky-ref.exr`` and
-``tests/data/outdoor-sky-ref.json`` (settings, mean luminance and its standard error from
+Outputs: ``scenes/sky.exr`` (float32 RGB, 256 x 128), ``tests/data/STEM-sky-ref.exr`` and
+``tests/data/STEM-sky-ref.json`` for the scene ``--scene`` (``outdoor.gltf`` by default;
+``outdoor-metal.gltf`` has a white rough-metal sphere) (settings, mean luminance and its standard error from
 the spread of the chunks). Geometry and camera come from the glTF file through
 scripts/reference_cornell.py's reader.
 """
@@ -55,7 +56,6 @@ from reference_cornell import (  # noqa: E402
 )
 
 REPO = Path(__file__).resolve().parent.parent
-SCENE = REPO / "scenes" / "outdoor.gltf"
 SKY = REPO / "scenes" / "sky.exr"
 DATA = REPO / "tests" / "data"
 WIDTH, HEIGHT = 256, 128
@@ -105,6 +105,10 @@ def main() -> None:
     parser.add_argument("--chunks", type=int, default=16, help="renders (distinct seeds) the spp are split into")
     parser.add_argument("--png", type=Path, help="also write a tone-mapped sRGB PNG of the reference here")
     parser.add_argument("--out", type=Path, default=DATA, help="output directory (default: <repo>/tests/data)")
+    parser.add_argument(
+        "--scene", type=Path, default=REPO / "scenes" / "outdoor.gltf",
+        help="the scene to light (default scenes/outdoor.gltf; also scenes/outdoor-metal.gltf)",
+    )
     args = parser.parse_args()
     if args.spp % args.chunks:
         sys.exit("--spp must be a multiple of --chunks")
@@ -116,7 +120,8 @@ def main() -> None:
     write_exr(mi, SKY, bounce_sky())
     print(f"wrote {SKY} ({WIDTH}x{HEIGHT})")
 
-    meshes, camera = scene_from_gltf(SCENE)
+    meshes, camera = scene_from_gltf(args.scene)
+    stem = args.scene.stem
     bitmap = mi.Bitmap(mitsuba_sky().astype(np.float32), mi.Bitmap.PixelFormat.RGB)
     emitter = {
         "sky": {
@@ -129,11 +134,11 @@ def main() -> None:
     reference, stderr, seconds = render_chunks(mi, scene, args.spp, args.chunks, REFERENCE_SEED)
     mean = luminance(reference)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_exr(mi, args.out / "outdoor-sky-ref.exr", reference)
+    write_exr(mi, args.out / f"{stem}-sky-ref.exr", reference)
     if args.png:
         write_png(mi, args.png, reference)
     metadata = {
-        "scene": "scenes/outdoor.gltf",
+        "scene": f"scenes/{args.scene.name}",
         "environment": "scenes/sky.exr",
         "env_rotate_degrees": ROTATE_DEGREES,
         "script": "scripts/reference_sky.py",
@@ -152,7 +157,7 @@ def main() -> None:
         "mean_luminance_stderr": stderr,
         "render_seconds": round(seconds, 1),
     }
-    (args.out / "outdoor-sky-ref.json").write_text(json.dumps(metadata, indent=2) + "\n")
+    (args.out / f"{stem}-sky-ref.json").write_text(json.dumps(metadata, indent=2) + "\n")
     print(f"reference: {args.spp} spp in {seconds:.1f} s, mean luminance {mean:.6f} +- {stderr:.2e}")
 
 
