@@ -1,21 +1,22 @@
 //! The path tracing kernel: one invocation per pixel adds one sample to the pixel's running
 //! sums in the film; a batch of k samples is k dispatches. (A loop over samples inside the
 //! invocation made results depend on the batch size: the compiler may generate different code
-//! for different iterations, and path tracing amplifies any rounding difference.) Paths are iterative (no recursion): at every vertex a
-//! light is sampled (next-event estimation) and combined with the cosine-sampled Lambertian
-//! bounce by multiple importance sampling with the power heuristic (Veach 1997, ch. 9); the
+//! for different iterations, and path tracing amplifies any rounding difference.) Paths are
+//! iterative (no recursion): at every vertex a light is sampled (next-event estimation) and
+//! combined with a sample of the glTF BSDF (lib/gltf_bsdf.wgsl) by multiple importance
+//! sampling with the power heuristic (Veach 1997, ch. 9); the
 //! environment (a map, importance sampled as one of the lights, or a constant background) is
 //! added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth). Materials
-//! are evaluated at each hit by `surface_at` (lib/surface.wgsl): the Lambertian albedo is the
-//! textured base colour, the emission the textured emission, the shading normal normal-mapped.
+//! are evaluated at each hit by `surface_at` (lib/surface.wgsl) and handed to the BSDF in the
+//! shading frame of the side the ray arrived from.
 #include "lib/scene.wgsl"
 #include "lib/surface.wgsl"
 #include "lib/rng.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/camera.wgsl"
-#include "lib/bsdf.wgsl"
+#include "lib/gltf_bsdf.wgsl"
 #include "lib/offset.wgsl"
 #include "lib/lights.wgsl"
 #include "lib/sobol.wgsl"
@@ -26,6 +27,8 @@ const FLAG_ADAPTIVE: u32 = 2u;
 const FLAG_SOBOL: u32 = 4u;
 // Camera rays that escape see black instead of the environment (it still lights the scene).
 const FLAG_ENV_HIDDEN: u32 = 8u;
+// The specification's single-scattering BSDF (PbrParams.energy_compensation 0).
+const FLAG_NO_ENERGY_COMPENSATION: u32 = 16u;
 
 // FrameParams.sampling: how paths find light.
 const SAMPLING_MIS: u32 = 0u;
@@ -95,8 +98,8 @@ fn is_finite3(v: vec3f) -> bool {
 
 // The random numbers of one path sample: Owen-scrambled Sobol (FLAG_SOBOL) or the PCG stream.
 // Dimension layout (one dimension per call): 2D pixel jitter; then at every vertex that
-// scatters: 1D light choice and 2D light sample (when lights are sampled), 2D BSDF sample,
-// and from the third bounce on 1D Russian roulette.
+// scatters: 1D light choice and 2D light sample (when lights are sampled), 1D BSDF lobe
+// choice and 2D BSDF sample, and from the third bounce on 1D Russian roulette.
 struct PathSampler {
     sobol: Sampler,
     rng: Rng,
@@ -159,6 +162,69 @@ fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) ->
     return env_radiance(frame.env, dir) * weight;
 }
 
+// The smallest cosine between wo and the shading normal: where the shading normal faces away
+// from the viewer, it is tilted towards wo until this holds, so the BSDF sees wo above its
+// horizon (the path would otherwise go black there).
+const MIN_COS_WO: f32 = 1e-3;
+
+// The shading normal n (on the side of the geometric normal) tilted just enough that the
+// direction wo (towards the viewer) is above its horizon.
+fn facing_shading_normal(n: vec3f, wo: vec3f) -> vec3f {
+    let c = dot(n, wo);
+    if c >= MIN_COS_WO {
+        return n;
+    }
+    return normalize(n + (MIN_COS_WO - c) * wo);
+}
+
+// The glTF BSDF's parameters at a hit. `side` is +1 on the front face and -1 on the back;
+// local coordinates are world * to_world (to_world's columns are the local axes).
+fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> PbrParams {
+    var clearcoat_normal = (surface.clearcoat_normal * side) * to_world;
+    if !(clearcoat_normal.z > 0.0) {
+        clearcoat_normal = vec3f(0.0, 0.0, 1.0);
+    }
+    // A volume's boundary bends light by the ratio of the indices seen from the side the ray
+    // arrived from; a surface without thickness bounds no volume.
+    let ior = surface.ior;
+    let eta = select(1.0, select(1.0 / ior, ior, front), ior > 0.0);
+    return PbrParams(
+        surface.base_color,
+        surface.metallic,
+        surface.specular_color,
+        surface.specular,
+        surface.roughness,
+        ior,
+        select(1u, 0u, (frame.flags & FLAG_NO_ENERGY_COMPENSATION) != 0u),
+        surface.transmission,
+        surface.sheen_color,
+        surface.sheen_roughness,
+        normalize(clearcoat_normal),
+        surface.clearcoat,
+        surface.clearcoat_roughness,
+        eta,
+        select(0u, 1u, surface.thickness <= 0.0),
+        0u,
+    );
+}
+
+// A world direction that leaves the surface on the side of local z sign `local_z` (> 0:
+// reflected, < 0: transmitted), put on that side of the geometric plane where the shading
+// normal disagrees: mirrored through the plane (a measure-preserving map, so the sample keeps
+// its weight), or tilted off it when it lies in the plane.
+fn onto_side(wi: vec3f, local_z: f32, n_geo: vec3f) -> vec3f {
+    let n = select(-n_geo, n_geo, local_z > 0.0);
+    var d = wi;
+    let c = dot(d, n);
+    if c <= 0.0 {
+        d = normalize(d - 2.0 * c * n);
+    }
+    if dot(d, n) <= 0.0 {
+        d = normalize(d + 1e-4 * n);
+    }
+    return d;
+}
+
 struct PathSample {
     radiance: vec3f,
     // First hit: base colour, world-space shading normal facing the camera, distance from
@@ -206,16 +272,28 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             }
             sum += throughput * surface.emission * weight;
         }
-        // Every surface reflects on both sides: work on the side the ray came from.
-        let n_geo = select(-ng, ng, front);
+        // Unlit (KHR_materials_unlit): the surface shows its base colour and scatters nothing.
+        if (surface.flags & MATERIAL_UNLIT) != 0u {
+            sum += throughput * surface.base_color;
+            if bounce == 0u {
+                out.albedo = surface.base_color;
+                out.normal = select(-ng, ng, front);
+                out.depth = hit.t * length(ray.dir);
+            }
+            break;
+        }
+        // Every surface scatters on both sides: work on the side the ray came from.
+        let side = select(-1.0, 1.0, front);
+        let n_geo = ng * side;
         let w = 1.0 - hit.u - hit.v;
-        var n_shade = surface.normal;
+        var n_shade = surface.normal * side;
         if !is_finite3(n_shade) {
             n_shade = n_geo;
         }
         if dot(n_shade, n_geo) < 0.0 {
             n_shade = -n_shade;
         }
+        n_shade = facing_shading_normal(n_shade, -ray.dir);
         let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
         if bounce == 0u {
             out.albedo = surface.base_color;
@@ -227,41 +305,36 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         }
         let to_world = frame_from_normal(n_shade);
         let wo = -ray.dir * to_world;
-        let origin = offset_ray_origin(p, n_geo);
+        let material = pbr_params(surface, to_world, side, front);
         if use_lights {
             // Next-event estimation: one light, chosen by power, tested with a shadow ray.
             let choice = next_1d(&rng);
             let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
             let wi_local = ls.wi * to_world;
-            if ls.pdf > 0.0 && wi_local.z > 0.0 && dot(ls.wi, n_geo) > 0.0 {
-                let f = eval_lambert(surface.base_color, wo, wi_local);
+            let cos_geo = dot(ls.wi, n_geo);
+            // The shading and the geometric normal must agree on the side wi is on.
+            if ls.pdf > 0.0 && wi_local.z * cos_geo > 0.0 {
+                let f = pbr_eval(material, wo, wi_local);
                 // Stop just short of the light so its own triangle does not shadow it.
-                let shadow = Ray(origin, ls.wi, ls.distance * (1.0 - 1e-4));
+                let shadow_origin = offset_ray_origin(p, select(-n_geo, n_geo, cos_geo > 0.0));
+                let shadow = Ray(shadow_origin, ls.wi, ls.distance * (1.0 - 1e-4));
                 out.rays += 1u;
                 if any(f > vec3f(0.0)) && !trace_any(shadow) {
                     var weight = 1.0;
                     if !ls.is_delta && frame.sampling == SAMPLING_MIS {
-                        weight = power_heuristic(ls.pdf, pdf_lambert(wo, wi_local));
+                        weight = power_heuristic(ls.pdf, pbr_pdf(material, wo, wi_local));
                     }
-                    sum += throughput * f * wi_local.z * ls.value * (weight / ls.pdf);
+                    sum += throughput * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
                 }
             }
         }
-        let s = sample_lambert(surface.base_color, wo, next_2d(&rng));
-        var wi = to_world * s.wi;
-        // Where the shading normal tilts away from the geometric one, a sampled direction can
-        // point below the surface: mirror it back above the geometric plane rather than let
-        // it leak through (or end the path and lose its energy). The mirror map preserves
-        // measure, so the sample keeps its weight.
-        let below = dot(wi, n_geo);
-        if below <= 0.0 {
-            wi = normalize(wi - 2.0 * below * n_geo);
+        let u_lobe = next_1d(&rng);
+        let s = pbr_sample(material, wo, u_lobe, next_2d(&rng));
+        if s.pdf <= 0.0 {
+            break;
         }
-        // A direction exactly in the plane (a measure-zero sample) would hit nothing useful;
-        // tilt it off the surface rather than end the path and lose its energy.
-        if dot(wi, n_geo) <= 0.0 {
-            wi = normalize(wi + 1e-4 * n_geo);
-        }
+        let wi = onto_side(to_world * s.wi, s.wi.z, n_geo);
+        let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
         throughput *= s.weight;
         bsdf_pdf = s.pdf;
         if bounce >= RR_START_BOUNCE {

@@ -236,6 +236,8 @@ pub const FLAG_ADAPTIVE: u32 = 2;
 pub const FLAG_SOBOL: u32 = 4;
 /// `FrameParams::flags`: camera rays that escape see black, not the environment.
 pub const FLAG_ENV_HIDDEN: u32 = 8;
+/// The glTF specification's single-scattering BSDF, without energy compensation.
+pub const FLAG_NO_ENERGY_COMPENSATION: u32 = 16;
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
 #[repr(C)]

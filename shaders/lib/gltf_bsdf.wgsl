@@ -192,6 +192,13 @@ fn pbr_specular_probability(m: PbrParams, wo: vec3f) -> f32 {
     return specular / (specular + diffuse);
 }
 
+// True when only the diffuse base is left (metallic 0, specular 0, no transmission): the
+// material is exactly Lambertian, and pbr_sample gives the base colour as the weight without
+// the rounding of pi / pi (so a white furnace stays exactly 1).
+fn pbr_is_lambertian(m: PbrParams) -> bool {
+    return m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0;
+}
+
 // Solid-angle density of pbr_sample: the mixture of visible-normal GGX and cosine sampling.
 fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z <= 0.0 {
@@ -206,6 +213,9 @@ fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
 fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     if wo.z <= 0.0 {
         return bsdf_sample_lost();
+    }
+    if pbr_is_lambertian(m) {
+        return sample_lambert(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, u);
     }
     let p = pbr_specular_probability(m, wo);
     let alpha = ggx_alpha(m.roughness);

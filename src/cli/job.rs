@@ -126,6 +126,10 @@ impl Job {
             ("sampling".into(), s.sampling.to_string()),
             ("sampler".into(), s.sampler.to_string()),
             (
+                "energy_compensation".into(),
+                s.energy_compensation.to_string(),
+            ),
+            (
                 "clamp".into(),
                 s.clamp.map(|c| c.to_string()).unwrap_or_default(),
             ),

@@ -59,6 +59,10 @@ pub struct RenderArgs {
     /// How paths find light: mis (light sampling and BSDF sampling combined), bsdf or light.
     #[arg(long, default_value = "mis")]
     pub sampling: render::Sampling,
+    /// Render the glTF specification's single-scattering BSDF, without compensating the
+    /// energy rough GGX loses (what comparisons with other renderers' plain GGX use).
+    #[arg(long)]
+    pub no_energy_compensation: bool,
     /// Random numbers: sobol (Owen-scrambled Sobol points) or independent (a PCG stream).
     #[arg(long, default_value = "sobol")]
     pub sampler: render::SamplerKind,
@@ -242,6 +246,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         sampling: args.sampling,
         clamp: args.clamp,
         sampler: args.sampler,
+        energy_compensation: !args.no_energy_compensation,
         seed: args.seed,
         background: args.background,
         environment: args.env.as_ref().map(|path| EnvironmentSettings {
@@ -367,6 +372,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         max_bounces: header_value(&c, "max_bounces")?,
         sampling: ck("sampling").parse().map_err(anyhow::Error::msg)?,
         sampler: ck("sampler").parse().map_err(anyhow::Error::msg)?,
+        energy_compensation: header_value(&c, "energy_compensation")?,
         clamp: match ck("clamp").as_str() {
             "" => None,
             c => Some(c.parse().context("the checkpoint's clamp")?),

@@ -255,6 +255,8 @@ pub struct GpuScene {
     pub texcoords: Buffer,
     pub colors: Buffer,
     pub tangents: Buffer,
+    /// The BSDF's directional-albedo tables (crate::ggx_albedo), for energy compensation.
+    pub ggx_albedo: Buffer,
     pub lights: Buffer,
     pub light_alias: Buffer,
     pub tri_light_pmf: Buffer,
@@ -328,6 +330,10 @@ impl GpuScene {
         let colors = context.upload("triangle colours", bytemuck::cast_slice(&arrays.colors))?;
         let tangents =
             context.upload("triangle tangents", bytemuck::cast_slice(&arrays.tangents))?;
+        let ggx_albedo = context.upload(
+            "GGX albedo table",
+            bytemuck::cast_slice(&crate::ggx_albedo::gpu_table()),
+        )?;
         let l = &arrays.lights;
         let lights = context.upload("lights", bytemuck::cast_slice(&l.lights))?;
         let light_alias = context.upload("light alias table", bytemuck::cast_slice(&l.alias))?;
@@ -362,6 +368,7 @@ impl GpuScene {
             texcoords,
             colors,
             tangents,
+            ggx_albedo,
             lights,
             light_alias,
             tri_light_pmf,
@@ -410,6 +417,7 @@ impl GpuScene {
             BufferBinding::whole("tri_texcoords", &self.texcoords),
             BufferBinding::whole("tri_colors", &self.colors),
             BufferBinding::whole("tri_tangents", &self.tangents),
+            BufferBinding::whole("ggx_albedo_table", &self.ggx_albedo),
         ];
         out.extend(
             PAGES

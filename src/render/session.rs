@@ -6,7 +6,8 @@ use std::time::Duration;
 
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
 use crate::gpu_types::{
-    Dispatch, Environment, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_SOBOL,
+    Dispatch, Environment, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN,
+    FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
 };
 use crate::kernels;
 
@@ -115,6 +116,9 @@ impl<'a> Session<'a> {
         }
         if settings.environment.as_ref().is_some_and(|e| !e.visible) {
             flags |= FLAG_ENV_HIDDEN;
+        }
+        if !settings.energy_compensation {
+            flags |= FLAG_NO_ENERGY_COMPENSATION;
         }
         let frame = FrameParams {
             camera_origin: origin,

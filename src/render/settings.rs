@@ -36,6 +36,9 @@ pub struct RenderSettings {
     /// An environment map around the scene; the prepared scene must have loaded the same
     /// (`PreparedScene::load_environment`).
     pub environment: Option<EnvironmentSettings>,
+    /// Compensate the energy single-scattering GGX loses (the default); off renders the plain
+    /// glTF specification model, which reference comparisons with other renderers use.
+    pub energy_compensation: bool,
     /// Camera name or index; `None` picks the first camera, or frames the scene.
     pub camera: Option<String>,
     /// Samples per pixel in each dispatch; `None` adapts the batch to the device's speed.
@@ -60,6 +63,7 @@ impl Default for RenderSettings {
             seed: 0,
             background: [0.0; 3],
             environment: None,
+            energy_compensation: true,
             camera: None,
             batch: None,
         }
@@ -204,6 +208,10 @@ impl RenderSettings {
                 self.clamp.map(|c| c.to_string()).unwrap_or_default(),
             ),
             ("background".into(), format!("{r},{g},{b}")),
+            (
+                "energy_compensation".into(),
+                self.energy_compensation.to_string(),
+            ),
             (
                 "environment".into(),
                 self.environment

@@ -164,12 +164,7 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         normals,
         positions,
         attributes: Default::default(),
-        materials: vec![Material {
-            name: "white".into(),
-            base_color: glam::Vec3::ONE,
-            emission: glam::Vec3::ZERO,
-            ..Material::default()
-        }],
+        materials: vec![Material::lambertian("white", glam::Vec3::ONE)],
         textures: Vec::new(),
         images: Vec::new(),
         extensions_used: Vec::new(),
@@ -179,4 +174,14 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         bounds: Bounds { min, max },
         warnings: Vec::new(),
     }
+}
+
+/// A glTF material that is exactly Lambertian with albedo `rgb`: the dielectric without its
+/// specular layer (metallic 0, KHR_materials_specular factor 0). A scene using it lists
+/// KHR_materials_specular in extensionsUsed.
+pub fn lambertian_json(rgb: [f32; 3]) -> serde_json::Value {
+    serde_json::json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [rgb[0], rgb[1], rgb[2], 1.0], "metallicFactor": 0.0},
+        "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}
+    })
 }

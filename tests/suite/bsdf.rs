@@ -1,7 +1,7 @@
 //! The BSDFs of shaders/lib (bsdf.wgsl, microfacet.wgsl, gltf_bsdf.wgsl) through their test
 //! kernel shaders/bsdf_test.wgsl: this file drives the kernel; the submodules hold the tests.
 
-mod albedo_table;
+pub(crate) mod albedo_table;
 mod chi_square;
 mod consistency;
 mod furnace;

@@ -386,19 +386,34 @@ fn a_white_sphere_under_a_uniform_map_is_white() {
 }
 
 fn outdoor(spp: u32, seed: u32, sampling: Sampling, visible: bool, size: u32) -> Image {
+    let settings = RenderSettings {
+        sampling,
+        ..RenderSettings::default()
+    };
+    outdoor_scene("outdoor.gltf", spp, seed, visible, size, settings)
+}
+
+/// A bundled scene under the bundled sky rotated 30 degrees, as the Mitsuba references are.
+fn outdoor_scene(
+    scene: &str,
+    spp: u32,
+    seed: u32,
+    visible: bool,
+    size: u32,
+    settings: RenderSettings,
+) -> Image {
     let mut env = EnvironmentSettings::new(common::scene_path("sky.exr"));
     env.rotation_degrees = 30.0;
     env.visible = visible;
-    let mut prepared = PreparedScene::load(&common::scene_path("outdoor.gltf")).unwrap();
+    let mut prepared = PreparedScene::load(&common::scene_path(scene)).unwrap();
     prepared.load_environment(&env).unwrap();
     let settings = RenderSettings {
         width: Some(size),
         height: Some(size),
         spp,
         seed,
-        sampling,
         environment: Some(env),
-        ..RenderSettings::default()
+        ..settings
     };
     render_with(&prepared, settings)
 }
@@ -445,11 +460,31 @@ fn mis_bsdf_only_and_light_only_agree_under_a_sky_with_a_sun() {
 
 #[test]
 fn the_outdoor_scene_matches_the_mitsuba_reference() {
-    let (reference, _) = read_exr(&common::repo().join("tests/data/outdoor-sky-ref.exr"))
-        .expect("tests/data/outdoor-sky-ref.exr (made by scripts/reference_sky.py)");
+    assert_matches_mitsuba("outdoor", 256, RenderSettings::default());
+}
+
+/// The rough metal (roughness 0.3, GGX alpha 0.09) against Mitsuba's `roughconductor`. At
+/// this roughness the separable Smith term Mitsuba uses and the height-correlated one of the
+/// glTF model differ by far less than the noise; the comparison renders the specification's
+/// model, without energy compensation, as Mitsuba has none.
+#[test]
+fn the_rough_metal_sphere_matches_the_mitsuba_reference() {
+    let settings = RenderSettings {
+        energy_compensation: false,
+        ..RenderSettings::default()
+    };
+    assert_matches_mitsuba("outdoor-metal", 256, settings);
+}
+
+/// Renders scenes/NAME.gltf twice at `spp` and compares it with tests/data/NAME-sky-ref.exr.
+fn assert_matches_mitsuba(name: &str, spp: u32, settings: RenderSettings) {
+    let file = format!("tests/data/{name}-sky-ref.exr");
+    let (reference, _) = read_exr(&common::repo().join(&file))
+        .unwrap_or_else(|e| panic!("{file} (made by scripts/reference_sky.py): {e}"));
     let size = reference.width;
-    let a = outdoor(256, 11, Sampling::Mis, true, size);
-    let b = outdoor(256, 12, Sampling::Mis, true, size);
+    let scene = format!("{name}.gltf");
+    let a = outdoor_scene(&scene, spp, 11, true, size, settings.clone());
+    let b = outdoor_scene(&scene, spp, 12, true, size, settings);
     // As for the Cornell box: E[relMSE(a, ref)] = noise(a) + bias^2 (+ the reference's own
     // noise, 1/512 of ours), and E[relMSE(a, b)] = 2 noise(a).
     let noise = common::rel_mse(&a, &b, &reference) / 2.0;
@@ -459,11 +494,14 @@ fn the_outdoor_scene_matches_the_mitsuba_reference() {
     let (mean, sigma) = common::mean_and_sigma(&a, &b);
     let reference_mean = common::mean_luminance(&reference);
     println!(
-        "outdoor vs Mitsuba: relMSE {error:.3e} (noise {noise:.3e}), mean {mean:.5} +- {sigma:.1e} vs {reference_mean:.5}"
+        "{name} vs Mitsuba: relMSE {error:.3e} (noise {noise:.3e}), mean {mean:.5} +- {sigma:.1e} vs {reference_mean:.5}"
     );
-    assert!(error <= 1.2 * noise, "relMSE {error} against noise {noise}");
+    assert!(
+        error <= 1.2 * noise,
+        "{name}: relMSE {error} against noise {noise}"
+    );
     assert!(
         (mean - reference_mean).abs() <= 4.0 * sigma + 2e-4 * reference_mean,
-        "mean luminance {mean} +- {sigma} vs {reference_mean}"
+        "{name}: mean luminance {mean} +- {sigma} vs {reference_mean}"
     );
 }

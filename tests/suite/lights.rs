@@ -45,7 +45,7 @@ fn floor_with_light(
     let half = std::f64::consts::FRAC_1_SQRT_2;
     let gltf = json!({
         "asset": {"version": "2.0"},
-        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
         "extensions": {"KHR_lights_punctual": {"lights": [light]}},
         "scene": 0,
         "scenes": [{"nodes": [0, 1, 2]}],
@@ -56,7 +56,7 @@ fn floor_with_light(
         ],
         "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [ALBEDO, ALBEDO, ALBEDO, 1.0]}}],
+        "materials": [common::lambertian_json([ALBEDO as f32; 3])],
         "buffers": [{"uri": "floor.bin", "byteLength": bin.len()}],
         "bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
         "accessors": [
@@ -348,6 +348,7 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
     let half = std::f64::consts::FRAC_1_SQRT_2;
     let gltf = json!({
         "asset": {"version": "2.0"},
+        "extensionsUsed": ["KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [
@@ -360,7 +361,7 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
             {"attributes": {"POSITION": 0}, "indices": 2, "material": 1}
         ]}],
         "materials": [
-            {"pbrMetallicRoughness": {"baseColorFactor": [ALBEDO, ALBEDO, ALBEDO, 1.0]}},
+            common::lambertian_json([ALBEDO as f32; 3]),
             {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]}, "emissiveFactor": [1.0, 1.0, 1.0]}
         ],
         "buffers": [{"uri": "ceiling.bin", "byteLength": bin.len()}],

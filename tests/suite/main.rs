@@ -15,6 +15,7 @@ mod environment;
 mod furnace;
 mod layouts;
 mod lights;
+mod materials;
 mod progressive;
 mod sampler;
 mod shader_errors;

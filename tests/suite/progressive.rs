@@ -290,6 +290,30 @@ fn merged_sample_ranges_equal_one_run() {
         "{}",
         common::stderr(&o)
     );
+    // So is a part rendered with another BSDF model.
+    let plain = dir.join("plain.exr");
+    let o = common::bounce(&[
+        "render",
+        s(&scene),
+        "-o",
+        s(&plain),
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--sample-range",
+        "32..64",
+        "--no-energy-compensation",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let o = common::bounce(&["merge", s(&a), s(&plain), "-o", s(&dir.join("bad1.exr"))]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        common::stderr(&o).contains("energy_compensation"),
+        "{}",
+        common::stderr(&o)
+    );
     let furnace = common::scene_path("furnace.gltf");
     let other = dir.join("other.exr");
     let o = common::bounce(&[

@@ -81,6 +81,20 @@ pub struct Material {
     pub textures: [Option<TextureRef>; TEXTURE_SLOTS],
 }
 
+impl Material {
+    /// A Lambertian surface: the glTF dielectric without its specular layer (metallic 0,
+    /// KHR_materials_specular factor 0), which leaves exactly base_color / pi.
+    pub fn lambertian(name: &str, base_color: Vec3) -> Material {
+        Material {
+            name: name.to_string(),
+            base_color,
+            metallic: 0.0,
+            specular: 0.0,
+            ..Material::default()
+        }
+    }
+}
+
 impl Default for Material {
     /// The material of primitives without one: the glTF defaults of every property (§3.9 and
     /// each extension's schema), named "default".

@@ -80,7 +80,7 @@ fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
     );
     let gltf = json!({
         "asset": {"version": "2.0"},
-        "extensionsUsed": ["KHR_materials_emissive_strength"],
+        "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 4.0]}],
@@ -89,7 +89,7 @@ fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
             {"attributes": {"POSITION": 0}, "indices": 2, "material": 0},
             {"attributes": {"POSITION": 1, "TEXCOORD_0": 3}, "indices": 4, "material": 1}
         ]}],
-        "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0]}}, emitter],
+        "materials": [common::lambertian_json([0.8; 3]), emitter],
         "textures": [{"source": 0}],
         "images": [{"bufferView": 3, "mimeType": "image/png"}],
         "buffers": [{"uri": "lit.bin", "byteLength": bin.len()}],

@@ -1,0 +1,184 @@
+//! The glTF BSDF in the renderer: a rough white metal sphere (base colour 1, metallic 1) in a
+//! white furnace (uniform background 1). The sphere is convex, so every path that meets it
+//! reflects once and escapes: a pixel's expected value is the BSDF's directional albedo at
+//! the angle the camera sees it under. With energy compensation that albedo is 1 within 2% at
+//! every roughness; without it (`energy_compensation: false`, the specification's model) it
+//! is the single-scattering albedo E(mu), which an independent f64 quadrature
+//! (bsdf::albedo_table::albedo) predicts pixel by pixel.
+
+use bounce::bvh::Ray;
+use bounce::output::Image;
+use bounce::render::{self, PreparedScene, RenderSettings};
+use glam::Vec3;
+
+use crate::bsdf::albedo_table;
+use crate::common;
+
+const SIZE: u32 = 40;
+const SPP: u32 = 16;
+const ROUGHNESS: [f32; 4] = [0.05, 0.3, 0.6, 1.0];
+
+/// The bundled furnace (a unit sphere at the origin) with a white metal of the given roughness.
+fn metal_furnace(roughness: f32) -> PreparedScene {
+    let text = std::fs::read_to_string(common::scene_path("furnace.gltf")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["materials"][0] = serde_json::json!({
+        "name": "white metal",
+        "pbrMetallicRoughness": {
+            "baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+            "metallicFactor": 1.0,
+            "roughnessFactor": roughness,
+        }
+    });
+    let dir = common::temp_dir(&format!("metal-furnace-{roughness}"));
+    let path = dir.join("furnace.gltf");
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    PreparedScene::load(&path).unwrap()
+}
+
+fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Image {
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp: SPP,
+        seed,
+        background: [1.0; 3],
+        energy_compensation,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
+/// Cosines between the view direction and the sphere's normal at a 3x3 grid of points in
+/// pixel (x, y), or None unless the sphere covers all of them (traced on the CPU).
+fn view_cosines(prepared: &PreparedScene, x: u32, y: u32) -> Option<Vec<f64>> {
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        ..RenderSettings::default()
+    };
+    let (camera, _) = prepared.camera(&settings).unwrap();
+    let tan_half = (camera.yfov * 0.5).tan();
+    let mut cosines = Vec::new();
+    for dy in [1.0 / 6.0, 0.5, 5.0 / 6.0] {
+        for dx in [1.0 / 6.0, 0.5, 5.0 / 6.0] {
+            let ndc_x = (x as f32 + dx) / SIZE as f32 * 2.0 - 1.0;
+            let ndc_y = (y as f32 + dy) / SIZE as f32 * 2.0 - 1.0;
+            let dir: Vec3 = (camera.forward + camera.right * ndc_x * tan_half
+                - camera.up * ndc_y * tan_half)
+                .normalize();
+            let ray = Ray {
+                origin: camera.position,
+                dir,
+                tmax: f32::MAX,
+            };
+            let hit = prepared.bvh.intersect(&prepared.scene.positions, &ray)?;
+            let normal = (camera.position + dir * hit.t).normalize();
+            cosines.push(f64::from(-normal.dot(dir)));
+        }
+    }
+    Some(cosines)
+}
+
+/// E(mu) of a white GGX metal, linear between 65 nodes of an f64 quadrature.
+fn single_scattering_albedo(roughness: f32) -> impl Fn(f64) -> f64 {
+    let alpha = albedo_table::alpha(f64::from(roughness));
+    let nodes: Vec<f64> = (0..=64)
+        .map(|i| albedo_table::albedo(i as f64 / 64.0, alpha, 1e-6)[0])
+        .collect();
+    move |mu: f64| {
+        let x = mu.clamp(0.0, 1.0) * 64.0;
+        let i = (x.floor() as usize).min(63);
+        let t = x - i as f64;
+        nodes[i] * (1.0 - t) + nodes[i + 1] * t
+    }
+}
+
+/// The sphere's pixels seen at cos theta >= 0.2 (where E is smooth enough for a pixel's
+/// average to be the average of its 3x3 point values), in bins of 0.1 in cos theta at the
+/// pixel centre: per bin (rendered mean, its standard error, expected mean from `expect`).
+/// Bins rather than pixels, because one pixel's error from two renders is a poor estimate of
+/// its noise. The sphere's faceting and the 9-point average add ~1e-3.
+fn sphere_bins(
+    prepared: &PreparedScene,
+    energy_compensation: bool,
+    expect: impl Fn(f64) -> f64,
+) -> Vec<(f64, f64, f64)> {
+    let a = render(prepared, 1, energy_compensation);
+    let b = render(prepared, 2, energy_compensation);
+    // Per bin: sum of values, sum of squared half-differences, sum of expected values, count.
+    let mut bins = [[0.0f64; 4]; 8];
+    for y in 0..SIZE {
+        for x in 0..SIZE {
+            let Some(cosines) = view_cosines(prepared, x, y) else {
+                continue;
+            };
+            if cosines.iter().any(|&c| c < 0.2) {
+                continue;
+            }
+            let bin = (((cosines[4] - 0.2) / 0.1) as usize).min(7);
+            let expected = cosines.iter().map(|&c| expect(c)).sum::<f64>() / cosines.len() as f64;
+            let (pa, pb) = (a.get(x, y), b.get(x, y));
+            // Green stands for all three: the material and the background are grey.
+            let value = 0.5 * f64::from(pa[1] + pb[1]);
+            let half_difference = 0.5 * f64::from(pa[1] - pb[1]);
+            let sums = &mut bins[bin];
+            sums[0] += value;
+            sums[1] += half_difference * half_difference;
+            sums[2] += expected;
+            sums[3] += 1.0;
+        }
+    }
+    let pixels: f64 = bins.iter().map(|b| b[3]).sum();
+    assert!(pixels > 300.0, "only {pixels} sphere pixels");
+    bins.iter()
+        .filter(|b| b[3] >= 8.0)
+        .map(|[value, squares, expected, n]| (value / n, squares.sqrt() / n, expected / n))
+        .collect()
+}
+
+#[test]
+fn a_rough_white_metal_sphere_vanishes_in_the_furnace_with_energy_compensation() {
+    for roughness in ROUGHNESS {
+        let bins = sphere_bins(&metal_furnace(roughness), true, |_| 1.0);
+        let worst = bins
+            .iter()
+            .map(|(v, s, _)| ((v - 1.0).abs() - 4.0 * s).max(0.0))
+            .fold(0.0, f64::max);
+        let values: Vec<String> = bins.iter().map(|b| format!("{:.4}", b.0)).collect();
+        println!("roughness {roughness}: bins {values:?}, worst excess over 4 sigma {worst:.4}");
+        assert!(
+            worst <= 0.02,
+            "roughness {roughness}: {values:?} is {worst} beyond 2% of 1 (+4 sigma)"
+        );
+    }
+}
+
+#[test]
+fn without_energy_compensation_the_metal_loses_what_single_scattering_loses() {
+    let mut centre = Vec::new();
+    for roughness in ROUGHNESS {
+        let e = single_scattering_albedo(roughness);
+        let bins = sphere_bins(&metal_furnace(roughness), false, e);
+        let worst = bins
+            .iter()
+            .map(|(v, s, e)| ((v - e).abs() - 4.0 * s).max(0.0))
+            .fold(0.0, f64::max);
+        let pairs: Vec<String> = bins
+            .iter()
+            .map(|b| format!("{:.4}/{:.4}", b.0, b.2))
+            .collect();
+        println!("roughness {roughness}: bins (rendered/E) {pairs:?}, worst excess {worst:.4}");
+        assert!(
+            worst <= 3e-3,
+            "roughness {roughness}: {pairs:?} is {worst} from E beyond 4 sigma"
+        );
+        centre.push(bins.last().unwrap().0);
+    }
+    // The loss grows with roughness: about two thirds at roughness 1, normal incidence.
+    assert!(centre.windows(2).all(|w| w[1] < w[0]), "{centre:?}");
+    assert!(centre[3] < 0.85, "{centre:?}");
+}
