@@ -208,6 +208,16 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> Pb
     );
 }
 
+// The absorption coefficient of the volume behind a surface (KHR_materials_volume): light
+// keeps the fraction attenuation_color after attenuation_distance (MAX_FLOAT: no absorption).
+fn volume_absorption(surface: Surface) -> vec3f {
+    if surface.attenuation_distance >= 3.0e38 || surface.attenuation_distance <= 0.0 {
+        return vec3f(0.0);
+    }
+    let color = clamp(surface.attenuation_color, vec3f(1e-6), vec3f(1.0));
+    return -log(color) / surface.attenuation_distance;
+}
+
 // A world direction that leaves the surface on the side of local z sign `local_z` (> 0:
 // reflected, < 0: transmitted), put on that side of the geometric plane where the shading
 // normal disagrees: mirrored through the plane (a measure-preserving map, so the sample keeps
@@ -246,13 +256,24 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
     var sum = vec3f(0.0);
     // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
     var bsdf_pdf = 0.0;
+    // Absorption coefficient of the volume the ray travels through (KHR_materials_volume;
+    // zero outside every volume). Volumes do not nest: leaving one returns to the outside.
+    var absorption = vec3f(0.0);
+    // Product of eta^2 over the refractions so far: transmitted radiance is scaled by 1/eta^2,
+    // which Russian roulette must not mistake for lost energy (pbrt-v4's etaScale).
+    var eta_scale = 1.0;
     let use_lights = frame.light_count > 0u && frame.sampling != SAMPLING_BSDF;
     for (var bounce = 0u; ; bounce++) {
         let hit = trace_closest(ray);
         out.rays += 1u;
         if hit.prim == BVH_MISS {
+            // A ray that escapes from inside a volume left a mesh that was not closed: it is
+            // not attenuated (its length is unbounded).
             sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
             break;
+        }
+        if any(absorption > vec3f(0.0)) {
+            throughput *= exp(-absorption * (hit.t * length(ray.dir)));
         }
         let verts = tri_verts[hit.prim];
         let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
@@ -324,7 +345,9 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
                     if !ls.is_delta && frame.sampling == SAMPLING_MIS {
                         weight = power_heuristic(ls.pdf, pbr_pdf(material, wo, wi_local));
                     }
-                    sum += throughput * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
+                    // Beer-Lambert along the shadow ray when it stays inside a volume.
+                    let transmittance = exp(-absorption * ls.distance);
+                    sum += throughput * transmittance * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
                 }
             }
         }
@@ -336,9 +359,15 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         let wi = onto_side(to_world * s.wi, s.wi.z, n_geo);
         let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
         throughput *= s.weight;
+        // Crossing the boundary of a volume: entering through its front face, leaving through
+        // its back face (a thin-walled surface bounds none).
+        if s.wi.z < 0.0 && material.thin_walled == 0u {
+            absorption = select(vec3f(0.0), volume_absorption(surface), front);
+            eta_scale *= material.eta * material.eta;
+        }
         bsdf_pdf = s.pdf;
         if bounce >= RR_START_BOUNCE {
-            let survive = min(max3(throughput), 1.0);
+            let survive = min(max3(throughput) * eta_scale, 1.0);
             if next_1d(&rng) >= survive {
                 break;
             }

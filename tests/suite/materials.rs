@@ -18,11 +18,25 @@ const SIZE: u32 = 40;
 const SPP: u32 = 16;
 const ROUGHNESS: [f32; 4] = [0.05, 0.3, 0.6, 1.0];
 
-/// The bundled furnace (a unit sphere at the origin) with a white metal of the given roughness.
-fn metal_furnace(roughness: f32) -> PreparedScene {
+/// The bundled furnace (a unit sphere at the origin) with the sphere's material replaced.
+fn furnace_with(name: &str, material: serde_json::Value) -> PreparedScene {
     let text = std::fs::read_to_string(common::scene_path("furnace.gltf")).unwrap();
     let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    json["materials"][0] = serde_json::json!({
+    json["materials"][0] = material;
+    json["extensionsUsed"] = serde_json::json!([
+        "KHR_materials_transmission",
+        "KHR_materials_volume",
+        "KHR_materials_ior"
+    ]);
+    let dir = common::temp_dir(name);
+    let path = dir.join("furnace.gltf");
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    PreparedScene::load(&path).unwrap()
+}
+
+/// A white metal of the given roughness.
+fn metal_furnace(roughness: f32) -> PreparedScene {
+    let material = serde_json::json!({
         "name": "white metal",
         "pbrMetallicRoughness": {
             "baseColorFactor": [1.0, 1.0, 1.0, 1.0],
@@ -30,10 +44,7 @@ fn metal_furnace(roughness: f32) -> PreparedScene {
             "roughnessFactor": roughness,
         }
     });
-    let dir = common::temp_dir(&format!("metal-furnace-{roughness}"));
-    let path = dir.join("furnace.gltf");
-    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
-    PreparedScene::load(&path).unwrap()
+    furnace_with(&format!("metal-furnace-{roughness}"), material)
 }
 
 fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Image {
