@@ -21,7 +21,8 @@ an integer hash, so the same numpy gives byte-identical files on every run):
 * ``outdoor.gltf`` (embedded buffer): two diffuse spheres on an 8 m x 8 m ground plane and
   no lights of its own, to be lit by an environment map (``scenes/sky.exr``, made by
   ``scripts/reference_sky.py``); ``outdoor-metal.gltf`` makes the large sphere white metal
-  of roughness 0.3.
+  of roughness 0.3, ``outdoor-glass.gltf`` clear smooth glass (KHR_materials_transmission,
+  KHR_materials_ior 1.5, KHR_materials_volume).
 
 Check the output with ``node scripts/validate_scenes.mjs`` (see that file).
 
@@ -51,6 +52,9 @@ ELEMENT_ARRAY_BUFFER = 34963
 
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 SPECULAR = "KHR_materials_specular"
+TRANSMISSION = "KHR_materials_transmission"
+IOR = "KHR_materials_ior"
+VOLUME = "KHR_materials_volume"
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -116,12 +120,25 @@ class GltfBuilder:
         return len(self.doc["accessors"]) - 1
 
     def material(
-        self, name: str, rgb, emissive_rgb=None, emissive_strength: float = 1.0, metal_roughness=None
+        self,
+        name: str,
+        rgb,
+        emissive_rgb=None,
+        emissive_strength: float = 1.0,
+        metal_roughness=None,
+        glass_thickness=None,
     ) -> int:
         """A Lambertian material, or with metal_roughness = r a metal (metallicFactor 1) of
         roughness r. Lambertian is expressed as the glTF dielectric without its specular
         layer: KHR_materials_specular with specularFactor 0 (F0 = F90 = 0), so the
-        references (Mitsuba ``diffuse``) describe exactly the same surface."""
+        references (Mitsuba ``diffuse``) describe exactly the same surface.
+
+        With glass_thickness = t, clear smooth glass instead: roughness 0, metallic 0,
+        KHR_materials_transmission 1, KHR_materials_ior 1.5 and KHR_materials_volume with
+        thickness t and no attenuation, so the mesh bounds a refracting volume (Mitsuba
+        ``dielectric``, int_ior 1.5)."""
+        if glass_thickness is not None:
+            return self._glass(name, rgb, glass_thickness)
         metal = metal_roughness is not None
         material = {
             "name": name,
@@ -145,6 +162,25 @@ class GltfBuilder:
         if extensions:
             material["extensions"] = extensions
         self.doc["materials"].append(material)
+        return len(self.doc["materials"]) - 1
+
+    def _glass(self, name: str, rgb, thickness: float) -> int:
+        self.extensions.update((TRANSMISSION, IOR, VOLUME))
+        self.doc["materials"].append(
+            {
+                "name": name,
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [float(c) for c in rgb] + [1.0],
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 0.0,
+                },
+                "extensions": {
+                    TRANSMISSION: {"transmissionFactor": 1.0},
+                    IOR: {"ior": 1.5},
+                    VOLUME: {"thicknessFactor": float(thickness)},
+                },
+            }
+        )
         return len(self.doc["materials"]) - 1
 
     def mesh(self, name: str, positions, normals, indices, material: int) -> int:
@@ -514,16 +550,20 @@ def blob_field(out: Path) -> None:
     b.write_glb(out / "blob-field.glb")
 
 
-def outdoor(out: Path, metal: bool = False) -> None:
+def outdoor(out: Path, metal: bool = False, glass: bool = False) -> None:
     b = GltfBuilder("bounce scripts/make_scenes.py (outdoor, lit by an environment map)")
-    # The metal variant's large sphere is white GGX metal (F0 = 1) of roughness 0.3.
+    # The metal variant's large sphere is white GGX metal (F0 = 1) of roughness 0.3; the glass
+    # variant's is clear smooth glass, a volume as thick as the sphere's diameter.
     big = {"metal_roughness": 0.3} if metal else {}
+    if glass:
+        big = {"glass_thickness": 1.0}
     positions, tris = grid(1, 8.0)
     normals = np.tile([0.0, 1.0, 0.0], (len(positions), 1))
     b.node("ground", mesh=b.mesh("ground", positions, normals, tris, b.material("ground", (0.5, 0.5, 0.5))))
     sphere, sphere_tris = uv_sphere(48, 24)
     for name, rgb, radius, centre, extra in [
-        ("metal_sphere" if metal else "white_sphere", (1.0, 1.0, 1.0) if metal else (0.8, 0.8, 0.8),
+        ("glass_sphere" if glass else "metal_sphere" if metal else "white_sphere",
+         (1.0, 1.0, 1.0) if metal or glass else (0.8, 0.8, 0.8),
          0.5, (-0.6, 0.5, 0.0), big),
         ("clay_sphere", (0.7, 0.3, 0.2), 0.35, (0.6, 0.35, 0.3), {}),
     ]:
@@ -532,7 +572,7 @@ def outdoor(out: Path, metal: bool = False) -> None:
     eye, target = (0.0, 1.0, 3.0), (0.0, 0.4, 0.0)
     camera = b.camera("camera", math.radians(40.0), 1.0, 0.05)
     b.node("camera", camera=camera, translation=eye, rotation=look_at_quaternion(eye, target))
-    b.write_embedded(out / ("outdoor-metal.gltf" if metal else "outdoor.gltf"))
+    b.write_embedded(out / ("outdoor-glass.gltf" if glass else "outdoor-metal.gltf" if metal else "outdoor.gltf"))
 
 
 def main() -> None:
@@ -547,6 +587,7 @@ def main() -> None:
     blob_field(args.out)
     outdoor(args.out)
     outdoor(args.out, metal=True)
+    outdoor(args.out, glass=True)
 
 
 if __name__ == "__main__":

@@ -230,6 +230,14 @@ def scene_from_gltf(path: Path) -> tuple[list[dict], dict]:
                     "metallic": pbr.get("metallicFactor", 1.0),
                     "roughness": pbr.get("roughnessFactor", 1.0),
                     "specular": extensions.get("KHR_materials_specular", {}).get("specularFactor", 1.0),
+                    "transmission": extensions.get("KHR_materials_transmission", {}).get(
+                        "transmissionFactor", 0.0
+                    ),
+                    "ior": extensions.get("KHR_materials_ior", {}).get("ior", 1.5),
+                    # KHR_materials_volume: thickness 0 (or no volume) is thin-walled.
+                    "thickness": extensions.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0),
+                    "attenuated": "attenuationDistance" in extensions.get("KHR_materials_volume", {})
+                    or "attenuationColor" in extensions.get("KHR_materials_volume", {}),
                     "emission": emission,
                 }
             )
@@ -256,10 +264,14 @@ def check_emitter_orientation(mesh: dict) -> np.ndarray:
 
 
 def mitsuba_bsdf(mesh: dict) -> dict:
-    """The Mitsuba BSDF of a glTF material, for the two cases that have an exact equivalent:
+    """The Mitsuba BSDF of a glTF material, for the cases that have an exact equivalent:
 
     * a dielectric without its specular layer (metallicFactor 0, KHR_materials_specular
       specularFactor 0): Lambertian, ``diffuse``;
+    * clear smooth glass bounding a volume (metallicFactor 0, roughnessFactor 0, baseColorFactor 1,
+      KHR_materials_transmission 1, KHR_materials_volume thickness > 0 without attenuation):
+      a single smooth interface with the exact Fresnel equations, ``dielectric`` with
+      int_ior = KHR_materials_ior and ext_ior 1;
     * a white metal (metallicFactor 1, baseColorFactor 1): the glTF conductor's Schlick
       Fresnel is then exactly 1, ``roughconductor`` with ``material = 'none'`` (F = 1), GGX
       with alpha = roughness^2 and visible-normal sampling. Mitsuba's masking-shadowing is the
@@ -269,6 +281,15 @@ def mitsuba_bsdf(mesh: dict) -> dict:
     rgb = mesh["reflectance"]
     if mesh["metallic"] == 0.0 and mesh["specular"] == 0.0:
         return {"type": "diffuse", "reflectance": {"type": "rgb", "value": rgb.tolist()}}
+    if (
+        mesh["metallic"] == 0.0
+        and mesh["roughness"] == 0.0
+        and np.all(rgb == 1.0)
+        and mesh["transmission"] == 1.0
+        and mesh["thickness"] > 0.0
+        and not mesh["attenuated"]
+    ):
+        return {"type": "dielectric", "int_ior": float(mesh["ior"]), "ext_ior": 1.0}
     if mesh["metallic"] == 1.0 and np.all(rgb == 1.0):
         return {
             "type": "roughconductor",

@@ -28,7 +28,8 @@ R_y(-angle) d), so a sign error in either rotation would move the sun and fail t
 
 Outputs: ``scenes/sky.exr`` (float32 RGB, 256 x 128), ``tests/data/STEM-sky-ref.exr`` and
 ``tests/data/STEM-sky-ref.json`` for the scene ``--scene`` (``outdoor.gltf`` by default;
-``outdoor-metal.gltf`` has a white rough-metal sphere) (settings, mean luminance and its standard error from
+``outdoor-metal.gltf`` has a white rough-metal sphere, ``outdoor-glass.gltf`` a clear
+smooth glass one) (settings, mean luminance and its standard error from
 the spread of the chunks). Geometry and camera come from the glTF file through
 scripts/reference_cornell.py's reader.
 """
@@ -107,7 +108,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=DATA, help="output directory (default: <repo>/tests/data)")
     parser.add_argument(
         "--scene", type=Path, default=REPO / "scenes" / "outdoor.gltf",
-        help="the scene to light (default scenes/outdoor.gltf; also scenes/outdoor-metal.gltf)",
+        help="the scene to light (default scenes/outdoor.gltf; also scenes/outdoor-metal.gltf, "
+        "scenes/outdoor-glass.gltf)",
     )
     args = parser.parse_args()
     if args.spp % args.chunks:

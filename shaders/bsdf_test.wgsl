@@ -13,18 +13,23 @@ const LOBE_CONDUCTOR: u32 = 1u;
 const LOBE_DIELECTRIC: u32 = 2u;
 // pbr_eval / pbr_pdf / pbr_sample.
 const LOBE_PBR: u32 = 3u;
+// The rough dielectric interface alone (dielectric_bsdf.wgsl) at the material's roughness and
+// pbr_glass_eta, thin-walled as the material says; untinted.
+const LOBE_DIELECTRIC_BSDF: u32 = 10u;
 
 // BsdfTestParams.mode.
 // Per item, `samples` samples: each writes (wi, pdf), (weight, 0) at item * samples + k.
 const MODE_SAMPLE: u32 = 0u;
 // Per item, `samples` samples: writes (sum of weights, lost count), (sum of squared weights,
 // 0) and adds every sample to the case's histogram: grid_z x grid_phi cells uniform in
-// cos theta over [0, 1] and phi over [-pi, pi), then one cell for lost samples.
+// cos theta over [0, 1] (over [-1, 1] with `sphere`) and phi over [-pi, pi), then one cell
+// for lost samples.
 const MODE_SAMPLE_STATS: u32 = 1u;
 // Per item: writes (f(wo, wi), pdf(wo, wi)), (f * wi.z / pdf, 0).
 const MODE_EVAL: u32 = 2u;
 // Per item: composite Simpson with n x n intervals over a cell of (sqrt(1 - cos theta), phi):
-// writes (int f cos, int pdf) over its solid angle, (0).
+// writes (int f |cos|, int pdf) over its solid angle, (0). A cell of negative u is below the
+// surface, in (-sqrt(1 + cos theta), phi).
 const MODE_INTEGRATE: u32 = 3u;
 // Per item: writes (fresnel_dielectric(cos, eta), fresnel_schlick with f0 from eta, 0, 0), (0).
 const MODE_FRESNEL: u32 = 4u;
@@ -62,7 +67,8 @@ struct BsdfTestParams {
     grid_phi: u32,
     // Simpson intervals per side (even).
     simpson_n: u32,
-    _pad: u32,
+    // MODE_SAMPLE_STATS: nonzero = histogram cells over the whole sphere of directions.
+    sphere: u32,
 }
 
 @group(0) @binding(0) var<storage, read> cases: array<BsdfTestCase>;
@@ -84,6 +90,10 @@ fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
             return eval_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, wo, wi);
         }
+        case LOBE_DIELECTRIC_BSDF: {
+            let m = c.material;
+            return vec3f(dielectric_eval(alpha, pbr_glass_eta(m), m.thin_walled != 0u, wo, wi));
+        }
         default: {
             return pbr_eval(c.material, wo, wi);
         }
@@ -97,6 +107,10 @@ fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
         }
         case LOBE_CONDUCTOR, LOBE_DIELECTRIC: {
             return pdf_ggx(ggx_alpha(c.material.roughness), wo, wi);
+        }
+        case LOBE_DIELECTRIC_BSDF: {
+            let m = c.material;
+            return dielectric_pdf(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
         }
         default: {
             return pbr_pdf(c.material, wo, wi);
@@ -117,6 +131,10 @@ fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
             return sample_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, c.wo, u);
         }
+        case LOBE_DIELECTRIC_BSDF: {
+            let m = c.material;
+            return dielectric_sample(alpha, pbr_glass_eta(m), m.thin_walled != 0u, c.wo, u_lobe, u);
+        }
         default: {
             return pbr_sample(c.material, c.wo, u_lobe, u);
         }
@@ -130,10 +148,11 @@ fn draw(case_index: u32, sample_index: u32) -> BsdfSample {
     return lobe_sample(cases[case_index], u_lobe, u);
 }
 
-// Cells uniform in z = cos theta over [0, 1] and in phi over [-pi, pi).
+// Cells uniform in z = cos theta over [0, 1] (or [-1, 1]) and in phi over [-pi, pi).
 fn histogram_cell(wi: vec3f) -> u32 {
     let p = test_params;
-    let iz = min(u32(wi.z * f32(p.grid_z)), p.grid_z - 1u);
+    let z = select(wi.z, 0.5 * (wi.z + 1.0), p.sphere != 0u);
+    let iz = min(u32(max(z, 0.0) * f32(p.grid_z)), p.grid_z - 1u);
     let phi = atan2(wi.y, wi.x) + PI;
     let iphi = min(u32(phi * (0.5 * INV_PI) * f32(p.grid_phi)), p.grid_phi - 1u);
     return iz * p.grid_phi + iphi;
@@ -172,22 +191,27 @@ fn simpson_weight(i: u32, n: u32) -> f32 {
 // cos theta, u resolves lobes around the normal smoothly (sin theta = u sqrt(2 - u^2)). It
 // comes as its centre and half widths, (u, half u, phi, half phi), so that the small
 // rectangles of adaptive refinement keep their exact size in f32. Nodes on the horizon are
-// evaluated just above it: the pdf of a GGX lobe does not vanish there, and the value below
-// (0) would make the integrand jump at the edge of the domain.
+// evaluated just above it (below it, for cells below): the pdf of a GGX lobe does not vanish
+// there, and the value on the other side (0) would make the integrand jump at the edge of the
+// domain.
 fn integrate(c: BsdfTestCase, cell: vec4f) -> vec4f {
     let n = test_params.simpson_n;
     let du = 2.0 * cell.y / f32(n);
     let dphi = 2.0 * cell.w / f32(n);
     var sum = vec4f(0.0);
+    let below = cell.x < 0.0;
     for (var i = 0u; i <= n; i++) {
-        let u = cell.x + (f32(i) - 0.5 * f32(n)) * du;
-        let z = max(1.0 - u * u, 1e-7);
+        let u = abs(cell.x + (f32(i) - 0.5 * f32(n)) * du);
+        var z = max(1.0 - u * u, 1e-7);
+        if below {
+            z = min(u * u - 1.0, -1e-7);
+        }
         let r = u * sqrt(max(0.0, 2.0 - u * u));
         var row = vec4f(0.0);
         for (var j = 0u; j <= n; j++) {
             let phi = cell.z + (f32(j) - 0.5 * f32(n)) * dphi;
             let wi = vec3f(r * cos(phi), r * sin(phi), z);
-            let value = vec4f(lobe_eval(c, c.wo, wi) * z, lobe_pdf(c, c.wo, wi));
+            let value = vec4f(lobe_eval(c, c.wo, wi) * abs(z), lobe_pdf(c, c.wo, wi));
             row += simpson_weight(j, n) * value;
         }
         sum += (simpson_weight(i, n) * 2.0 * u) * row;
@@ -221,7 +245,7 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
             let f = lobe_eval(c, wo, wi);
             let pdf = lobe_pdf(c, wo, wi);
             results[2u * id.x] = vec4f(f, pdf);
-            results[2u * id.x + 1u] = vec4f(select(vec3f(0.0), f * wi.z / pdf, pdf > 0.0), 0.0);
+            results[2u * id.x + 1u] = vec4f(select(vec3f(0.0), f * abs(wi.z) / pdf, pdf > 0.0), 0.0);
         }
         case MODE_INTEGRATE: {
             results[2u * id.x] = integrate(cases[item.case_index], item.arg);

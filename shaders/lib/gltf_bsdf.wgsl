@@ -1,15 +1,16 @@
-//! The glTF 2.0 metallic-roughness BSDF (specification, Appendix B) with KHR_materials_ior and
-//! KHR_materials_specular, reflection only, as pbr_eval / pbr_pdf / pbr_sample in the local
-//! shading frame of bsdf.wgsl (+z = shading normal on the side of wo; wo and wi point away
-//! from the surface):
+//! The glTF 2.0 metallic-roughness BSDF (specification, Appendix B) with KHR_materials_ior,
+//! KHR_materials_specular and KHR_materials_transmission (+ KHR_materials_volume), as pbr_eval
+//! / pbr_pdf / pbr_sample in the local shading frame of bsdf.wgsl (+z = shading normal on the
+//! side of wo; wo and wi point away from the surface; transmitted directions have wi.z < 0):
 //!
-//!   material   = mix(dielectric, metal, metallic)
+//!   material   = mix(mix(opaque, glass, transmission), metal, metallic)
 //!   metal      = (base + (1 - base) w) GGX
-//!   dielectric = F_d GGX + (1 - max(F_d)) base / pi,   F_d = f0 + (f90 - f0) w
+//!   opaque     = F_d GGX + (1 - max(F_d)) base / pi,   F_d = f0 + (f90 - f0) w
 //!   f0 = min(((ior - 1) / (ior + 1))^2 specular_color, 1) specular,   f90 = specular
+//!   glass      = dielectric_bsdf.wgsl's interface, its transmission tinted by base
 //!
 //! with w = (1 - |wo.h|)^5 and GGX = D V, the single-scattering lobe of microfacet.wgsl at
-//! alpha = roughness^2. That model is reciprocal (every term depends on wo and wi only through
+//! alpha = roughness^2. The opaque model is reciprocal (every term depends on wo and wi only through
 //! h, wo.h = wi.h and the symmetric V) but loses the energy GGX scatters more than once, up to
 //! ~70% for a white metal at roughness 1 (src/ggx_albedo/table.rs).
 //!
@@ -27,11 +28,27 @@
 //! 1 - E_l(wo), so a white dielectric reflects all the energy too; the diffuse term stays
 //! reciprocal, the compensated specular term is not (its factor depends on wo alone).
 //!
+//! KHR_materials_transmission replaces the opaque dielectric by `glass` in the share
+//! `transmission`: the rough dielectric interface of dielectric_bsdf.wgsl (exact Fresnel, GGX
+//! reflection and refraction at eta = `eta`, or the thin-walled model at `ior` when
+//! `thin_walled`), its transmitted part tinted by the base colour (the specification's tint of
+//! the specular BTDF). Where the opaque model's Fresnel is Schlick's and splits energy between
+//! the layer and a diffuse base, glass splits it between reflection (F) and transmission
+//! (1 - F). KHR_materials_specular acts on glass as a scale of the reflection alone, by
+//! specular * min(specular_color, 1) per channel, the transmitted 1 - F unchanged: never more
+//! energy than the bare interface (an f0 boost by specular_color > 1 is not reproduced there,
+//! and specular < 1 loses the reflected light rather than transmitting it). The glass lobe
+//! has no energy compensation: a rough glass loses what single-scattering GGX loses, as
+//! tests/suite/bsdf/transmission.rs measures (reflected + transmitted flux into glass of ior
+//! 1.5 at cos theta_o 0.9 / 0.2: 0.999 / 0.957 at roughness 0.3, 0.86 / 0.70 at roughness 1;
+//! out of it 0.99 / 0.91 and 0.45 / 0.50; so rough glass renders darker than it should).
+//!
 //! A kernel that includes this file must bind ggx_albedo::gpu_table() to `ggx_albedo_table`
 //! (ggx_albedo.wgsl, binding 14).
 #include "bsdf.wgsl"
 #include "microfacet.wgsl"
 #include "ggx_albedo.wgsl"
+#include "dielectric_bsdf.wgsl"
 
 // The material at a shading point; the host mirror is gpu_types::PbrParams. Values are
 // clamped to their valid ranges (colours and factors to [0, 1], ior to >= 0) where used.
@@ -87,6 +104,30 @@ fn pbr_dielectric_f90(m: PbrParams) -> f32 {
     return clamp(m.specular, 0.0, 1.0);
 }
 
+// The glass lobe's relative index of refraction: across the volume's boundary, or the thin
+// wall's own ior (its Fresnel; the light does not bend).
+fn pbr_glass_eta(m: PbrParams) -> f32 {
+    return select(m.eta, max(m.ior, 0.0), m.thin_walled != 0u);
+}
+
+// KHR_materials_specular on the glass lobe: a scale of its reflection, at most 1.
+fn pbr_glass_reflection_tint(m: PbrParams) -> vec3f {
+    return clamp(m.specular, 0.0, 1.0) * clamp(m.specular_color, vec3f(0.0), vec3f(1.0));
+}
+
+// The glass lobe with its tints: reflection by pbr_glass_reflection_tint, transmission by the
+// base colour. f without the cosine.
+fn pbr_glass_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
+    let f = dielectric_eval(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+    let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
+    return f * select(pbr_glass_reflection_tint(m), base, wi.z < 0.0);
+}
+
+// The share of the material that is glass: the transmitted share of its dielectric part.
+fn pbr_glass_share(m: PbrParams) -> f32 {
+    return (1.0 - clamp(m.metallic, 0.0, 1.0)) * clamp(m.transmission, 0.0, 1.0);
+}
+
 // The GGX lobe with Schlick's Fresnel from f0 to f90: a conductor with f0 = base colour and
 // f90 = 1, or the dielectric layer alone. f without the cosine; 0 below the surface.
 fn eval_ggx_schlick(f0: vec3f, f90: vec3f, alpha: f32, wo: vec3f, wi: vec3f) -> vec3f {
@@ -133,13 +174,33 @@ fn pbr_layer_albedo_average(f0: f32, f90: f32, a: vec3f) -> f32 {
     return (1.0 - f0) * (f0 * a.x + (f90 - f0) * a.y) + f0 * f0 + f0 * (f90 - f0) * a.z;
 }
 
-// f(wo, wi) without the cosine (like eval_lambert); 0 unless both are above the surface.
+// f(wo, wi) without the cosine (like eval_lambert); 0 for wo below the surface, and for wi
+// below it unless the material transmits.
 fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
-    if wo.z <= 0.0 || wi.z <= 0.0 {
+    let glass_share = pbr_glass_share(m);
+    if wo.z <= 0.0 || wi.z == 0.0 || (wi.z < 0.0 && glass_share <= 0.0) {
         return vec3f(0.0);
     }
+    if wi.z < 0.0 {
+        return glass_share * pbr_glass_eval(m, wo, wi);
+    }
+    let opaque = pbr_eval_reflection(m, wo, wi);
+    var dielectric = opaque.dielectric;
+    if glass_share > 0.0 {
+        dielectric = mix(dielectric, pbr_glass_eval(m, wo, wi), clamp(m.transmission, 0.0, 1.0));
+    }
+    return mix(dielectric, opaque.metal, clamp(m.metallic, 0.0, 1.0));
+}
+
+// The opaque lobes at wo, wi above the surface: the dielectric (layer over the diffuse base)
+// and the metal.
+struct PbrReflection {
+    dielectric: vec3f,
+    metal: vec3f,
+}
+
+fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
     let alpha = ggx_alpha(m.roughness);
-    let metallic = clamp(m.metallic, 0.0, 1.0);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     let f0 = pbr_dielectric_f0(m);
     let f90 = pbr_dielectric_f90(m);
@@ -165,59 +226,94 @@ fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
         let transmitted = max(1.0 - layer_o, 0.0) * max(1.0 - layer_i, 0.0);
         diffuse *= transmitted / max(1.0 - layer_average, 1e-6);
     }
-    let dielectric = dielectric_fresnel * lobe + diffuse;
-    let metal = metal_fresnel * lobe;
-    return mix(dielectric, metal, metallic);
+    return PbrReflection(dielectric_fresnel * lobe + diffuse, metal_fresnel * lobe);
 }
 
-// Probability of sampling the GGX lobe (shared by the metal and the dielectric layer) rather
-// than the diffuse base, from estimates of the lobes' weights: the GGX lobes by Fresnel at
-// wo.z (the mirror direction's wo.h), the diffuse base by its coupling towards the normal,
-// where wo.h = cos(theta_o / 2). (Fresnel at wo.z would leave the diffuse base unsampled at
+// Probabilities of sampling (the GGX lobe shared by the metal and the dielectric layer, the
+// diffuse base, the glass lobe), from estimates of the lobes' weights: the GGX lobes by
+// Fresnel at wo.z (the mirror direction's wo.h), the diffuse base by its coupling towards the
+// normal, where wo.h = cos(theta_o / 2), the glass by its tinted reflection and transmission at
+// the exact Fresnel of wo.z. (Fresnel at wo.z would leave the diffuse base unsampled at
 // grazing angles, where the specification's 1 - F(wo.h) still passes most light to it.)
-fn pbr_specular_probability(m: PbrParams, wo: vec3f) -> f32 {
+fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
     let metallic = clamp(m.metallic, 0.0, 1.0);
+    let opaque = 1.0 - clamp(m.transmission, 0.0, 1.0);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     let f0 = pbr_dielectric_f0(m);
     let f90 = vec3f(pbr_dielectric_f90(m));
     let dielectric_fresnel = fresnel_schlick(f0, f90, wo.z);
     let metal_fresnel = fresnel_schlick(base, vec3f(1.0), wo.z);
-    let specular = mix(pbr_mean_component(dielectric_fresnel), pbr_mean_component(metal_fresnel), metallic);
+    let specular = mix(opaque * pbr_mean_component(dielectric_fresnel), pbr_mean_component(metal_fresnel), metallic);
     let towards_normal = fresnel_schlick(f0, f90, sqrt(0.5 + 0.5 * wo.z));
-    let diffuse = (1.0 - metallic) * (1.0 - pbr_max_component(towards_normal)) * pbr_mean_component(base);
-    // Both zero only for a black material: either lobe covers the hemisphere.
-    if specular + diffuse <= 0.0 {
-        return 1.0;
+    let diffuse = (1.0 - metallic) * opaque * (1.0 - pbr_max_component(towards_normal)) * pbr_mean_component(base);
+    var glass = 0.0;
+    let glass_share = pbr_glass_share(m);
+    if glass_share > 0.0 {
+        let fresnel = fresnel_dielectric(wo.z, dielectric_safe_eta(pbr_glass_eta(m)));
+        let reflected = fresnel * pbr_mean_component(pbr_glass_reflection_tint(m));
+        glass = glass_share * (reflected + (1.0 - fresnel) * pbr_mean_component(base));
     }
-    return specular / (specular + diffuse);
+    let total = specular + diffuse + glass;
+    // All zero only for a black material: the GGX lobe then covers the hemisphere.
+    if total <= 0.0 {
+        return vec3f(1.0, 0.0, 0.0);
+    }
+    return vec3f(specular, diffuse, glass) / total;
 }
 
-// Solid-angle density of pbr_sample: the mixture of visible-normal GGX and cosine sampling.
+// The mixture density of pbr_sample at wi given the lobe probabilities p.
+fn pbr_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
+    var pdf = 0.0;
+    if wi.z > 0.0 {
+        pdf = p.x * ggx_pdf_reflection(ggx_alpha(m.roughness), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
+    }
+    if p.z > 0.0 {
+        pdf += p.z * dielectric_pdf(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+    }
+    return pdf;
+}
+
+// Solid-angle density of pbr_sample: the mixture of visible-normal GGX reflection, cosine
+// sampling and the glass lobe's sampler, over the whole sphere of wi.
 fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
-    if wo.z <= 0.0 || wi.z <= 0.0 {
+    if wo.z <= 0.0 || wi.z == 0.0 {
         return 0.0;
     }
-    let p = pbr_specular_probability(m, wo);
-    return p * ggx_pdf_reflection(ggx_alpha(m.roughness), wo, wi) + (1.0 - p) * pdf_cosine_hemisphere(wi.z);
+    return pbr_mixture_pdf(m, pbr_lobe_probabilities(m, wo), wo, wi);
 }
 
 // u_lobe picks the lobe, u samples it. pdf is the full mixture density (pbr_pdf) and weight
-// = pbr_eval * wi.z / pdf; a lost sample (below the surface) has pdf 0 and weight 0.
+// = pbr_eval * |wi.z| / pdf; a lost sample (where no lobe leads) has pdf 0 and weight 0.
 fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     if wo.z <= 0.0 {
         return bsdf_sample_lost();
     }
-    let p = pbr_specular_probability(m, wo);
+    let p = pbr_lobe_probabilities(m, wo);
     let alpha = ggx_alpha(m.roughness);
     var wi: vec3f;
-    if u_lobe < p {
+    let from_glass = u_lobe >= p.x + p.y && p.z > 0.0;
+    if u_lobe < p.x {
         wi = ggx_sample_reflection(alpha, wo, u);
-    } else {
+    } else if !from_glass {
+        // Also where rounding leaves u_lobe above p.x + p.y without a glass lobe.
         wi = sample_cosine_hemisphere(u);
+    } else {
+        // The rest of u_lobe's range, rescaled, picks the glass lobe's branch.
+        let u_branch = min((u_lobe - p.x - p.y) / p.z, 0.99999994);
+        let s = dielectric_sample(alpha, pbr_glass_eta(m), m.thin_walled != 0u, wo, u_branch, u);
+        if s.pdf <= 0.0 {
+            return bsdf_sample_lost();
+        }
+        wi = s.wi;
     }
-    if wi.z <= 0.0 {
+    // The reflection lobes lose what they send below the surface (their densities in
+    // pbr_mixture_pdf cover the upper hemisphere only); the glass sampler checked its own.
+    if wi.z == 0.0 || (!from_glass && wi.z < 0.0) {
         return bsdf_sample_lost();
     }
-    let pdf = p * ggx_pdf_reflection(alpha, wo, wi) + (1.0 - p) * pdf_cosine_hemisphere(wi.z);
-    return BsdfSample(wi, pbr_eval(m, wo, wi) * (wi.z / pdf), pdf);
+    let pdf = pbr_mixture_pdf(m, p, wo, wi);
+    if pdf <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    return BsdfSample(wi, pbr_eval(m, wo, wi) * (abs(wi.z) / pdf), pdf);
 }

@@ -7,6 +7,7 @@ mod consistency;
 mod furnace;
 mod quadrature;
 mod statistics;
+mod transmission;
 
 use bounce::ggx_albedo;
 use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline};
@@ -29,6 +30,8 @@ pub enum Lobe {
     Dielectric = 2,
     /// The full glTF material: pbr_eval / pbr_pdf / pbr_sample.
     Pbr = 3,
+    /// The rough dielectric interface alone (dielectric_bsdf.wgsl), untinted.
+    DielectricBsdf = 10,
 }
 
 /// Mirror of the kernel's `BsdfTestCase`.
@@ -54,9 +57,20 @@ impl Case {
 
     pub fn describe(&self) -> String {
         let m = &self.material;
-        let lobe = ["lambert", "conductor", "dielectric", "pbr"][self.lobe as usize];
+        let lobe = match self.lobe {
+            10 => "dielectric bsdf",
+            k => ["lambert", "conductor", "dielectric", "pbr"][k as usize],
+        };
+        let transmission = if m.transmission > 0.0 || self.lobe == Lobe::DielectricBsdf as u32 {
+            format!(
+                " transmission {} eta {} thin {}",
+                m.transmission, m.eta, m.thin_walled
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,
@@ -103,7 +117,7 @@ struct Params {
     grid_z: u32,
     grid_phi: u32,
     simpson_n: u32,
-    _pad: u32,
+    sphere: u32,
 }
 
 const MODE_SAMPLE: u32 = 0;
@@ -175,6 +189,17 @@ impl Grid {
     /// (z0, z1, phi0, phi1) of every cell, in histogram order.
     pub fn bounds(&self) -> Vec<[f64; 4]> {
         (0..self.cells()).map(|k| self.cell(k)).collect()
+    }
+
+    /// (z0, z1, phi0, phi1) of every cell of the histogram over the whole sphere (cos theta
+    /// in [-1, 1]), in histogram order.
+    pub fn sphere_bounds(&self) -> Vec<[f64; 4]> {
+        (0..self.cells())
+            .map(|k| {
+                let [z0, z1, p0, p1] = self.cell(k);
+                [2.0 * z0 - 1.0, 2.0 * z1 - 1.0, p0, p1]
+            })
+            .collect()
     }
 
     /// (z0, z1, phi0, phi1) of cell `k`.
@@ -300,6 +325,22 @@ impl Kernel {
 
     /// `count` samples of every case (a multiple of 256), histogrammed over `grid` and reduced.
     pub fn stats(&self, cases: &[Case], count: u32, grid: Grid, seed: u32) -> Vec<Stats> {
+        self.stats_over(cases, count, grid, false, seed)
+    }
+
+    /// As `stats`, with the grid over the whole sphere of directions (Grid::sphere_bounds).
+    pub fn sphere_stats(&self, cases: &[Case], count: u32, grid: Grid, seed: u32) -> Vec<Stats> {
+        self.stats_over(cases, count, grid, true, seed)
+    }
+
+    fn stats_over(
+        &self,
+        cases: &[Case],
+        count: u32,
+        grid: Grid,
+        sphere: bool,
+        seed: u32,
+    ) -> Vec<Stats> {
         const PER_ITEM: u32 = 256;
         assert_eq!(count % PER_ITEM, 0);
         let per_case = count / PER_ITEM;
@@ -318,6 +359,7 @@ impl Kernel {
             seed,
             grid_z: grid.z,
             grid_phi: grid.phi,
+            sphere: u32::from(sphere),
             ..Params::default()
         };
         let bins = grid.cells() + 1;
@@ -452,7 +494,7 @@ fn kernel_structs_match_wgsl() {
         k,
         Params,
         "BsdfTestParams",
-        [mode, item_count, samples, seed, grid_z, grid_phi, simpson_n, _pad]
+        [mode, item_count, samples, seed, grid_z, grid_phi, simpson_n, sphere]
     );
     assert_eq!(k.immediate_size as usize, std::mem::size_of::<Params>());
 }

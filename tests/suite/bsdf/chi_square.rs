@@ -2,10 +2,12 @@
 //! the device over a grid uniform in (cos theta, phi), with lost samples in a cell of their
 //! own; the expected counts integrate the kernel's pdf over each cell (quadrature.rs), the lost
 //! cell gets the rest. Rejection at alpha = 0.01 with a Sidak correction over all cases.
+//! Reflection-only cases are histogrammed over the upper hemisphere, transmissive ones
+//! (transmission.rs) over the whole sphere.
 
 use super::quadrature::{integrate_cells, Converge};
 use super::statistics::{chi_square, sidak};
-use super::{material, Case, Grid, Kernel, Lobe};
+use super::{material, transmission, Case, Grid, Kernel, Lobe};
 
 const SAMPLES: u32 = 1 << 20;
 const GRID: Grid = Grid { z: 16, phi: 32 };
@@ -64,19 +66,35 @@ pub fn cases() -> Vec<Case> {
 
 #[test]
 fn samples_follow_the_pdf() {
-    let cases = cases();
+    let hemisphere = cases();
+    let sphere = transmission::cases();
     let kernel = Kernel::new();
+    let level = sidak(ALPHA, hemisphere.len() + sphere.len());
+    let mut failures = check(&kernel, &hemisphere, false, level);
+    failures.extend(check(&kernel, &sphere, true, level));
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The chi-square test of every case at the per-test `level`, over the hemisphere or the
+/// whole sphere; returns the failures.
+fn check(kernel: &Kernel, cases: &[Case], sphere: bool, level: f64) -> Vec<String> {
     let started = std::time::Instant::now();
-    let stats = kernel.stats(&cases, SAMPLES, GRID, 17);
+    let (stats, bounds) = if sphere {
+        (
+            kernel.sphere_stats(cases, SAMPLES, GRID, 17),
+            GRID.sphere_bounds(),
+        )
+    } else {
+        (kernel.stats(cases, SAMPLES, GRID, 17), GRID.bounds())
+    };
     let sampled = started.elapsed();
-    let integrals = integrate_cells(&kernel, &cases, &GRID.bounds(), Converge::Pdf);
+    let integrals = integrate_cells(kernel, cases, &bounds, Converge::Pdf);
     println!(
         "{} cases x {SAMPLES} samples: sampling {:.2} s, pdf quadrature {:.2} s",
         cases.len(),
         sampled.as_secs_f64(),
         (started.elapsed() - sampled).as_secs_f64()
     );
-    let level = sidak(ALPHA, cases.len());
     let n = f64::from(SAMPLES);
     let mut failures = Vec::new();
     let mut p_range = (1.0f64, 0.0f64);
@@ -121,5 +139,5 @@ fn samples_follow_the_pdf() {
         p_range.0,
         p_range.1
     );
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    failures
 }

@@ -1,4 +1,4 @@
-//! Integrals of f cos and of the pdf over cells of (cos theta, phi), computed on the device
+//! Integrals of f |cos| and of the pdf over cells of (cos theta, phi), computed on the device
 //! from the WGSL code: adaptive composite Simpson in (sqrt(1 - cos theta), phi), which is
 //! smooth at the normal where lobes around it peak. Each rectangle's integral is compared
 //! with the sum over its four quadrants; where they agree within the tolerance the quadrants'
@@ -72,12 +72,17 @@ fn integrate_unique(
         depth: u32,
     }
     let mut out = vec![vec![[0.0; 4]; cells.len()]; cases.len()];
-    // Refinement works in u = sqrt(1 - z), the kernel's coordinate.
+    // Refinement works in u = sqrt(1 - z), the kernel's coordinate; below the surface in
+    // u = -sqrt(1 + z) (negative: the kernel's mark for it), again smooth at the pole.
     let all: Vec<(usize, [f64; 4])> = (0..cases.len())
         .flat_map(|c| {
-            cells
-                .iter()
-                .map(move |[z0, z1, p0, p1]| (c, [(1.0 - z1).sqrt(), (1.0 - z0).sqrt(), *p0, *p1]))
+            cells.iter().map(move |&[z0, z1, p0, p1]| {
+                if z1 <= 0.0 {
+                    (c, [-(1.0 + z1).sqrt(), -(1.0 + z0).sqrt(), p0, p1])
+                } else {
+                    (c, [(1.0 - z1).sqrt(), (1.0 - z0).sqrt(), p0, p1])
+                }
+            })
         })
         .collect();
     let wholes = kernel.integrate(cases, &all, SIMPSON_N);
