@@ -3,6 +3,7 @@
 //! hemisphere, so tests can check the WGSL code itself. One invocation per work item.
 #include "lib/bsdf.wgsl"
 #include "lib/gltf_bsdf.wgsl"
+#include "lib/gltf_layers.wgsl"
 #include "lib/rng.wgsl"
 
 // BsdfTestCase.lobe: which BSDF of the case's material to use.
@@ -13,6 +14,11 @@ const LOBE_CONDUCTOR: u32 = 1u;
 const LOBE_DIELECTRIC: u32 = 2u;
 // pbr_eval / pbr_pdf / pbr_sample.
 const LOBE_PBR: u32 = 3u;
+// gltf_layers.wgsl: the sheen lobe alone (cosine sampled), the clearcoat lobe alone (blend
+// included) and the layered material_eval / material_pdf / material_sample.
+const LOBE_SHEEN: u32 = 20u;
+const LOBE_CLEARCOAT: u32 = 21u;
+const LOBE_MATERIAL: u32 = 22u;
 
 // BsdfTestParams.mode.
 // Per item, `samples` samples: each writes (wi, pdf), (weight, 0) at item * samples + k.
@@ -84,6 +90,15 @@ fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
             return eval_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, wo, wi);
         }
+        case LOBE_SHEEN: {
+            return material_sheen_eval(c.material, wo, wi);
+        }
+        case LOBE_CLEARCOAT: {
+            return material_clearcoat_eval(c.material, wo, wi);
+        }
+        case LOBE_MATERIAL: {
+            return material_eval(c.material, wo, wi);
+        }
         default: {
             return pbr_eval(c.material, wo, wi);
         }
@@ -97,6 +112,16 @@ fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
         }
         case LOBE_CONDUCTOR, LOBE_DIELECTRIC: {
             return pdf_ggx(ggx_alpha(c.material.roughness), wo, wi);
+        }
+        case LOBE_SHEEN: {
+            return material_sheen_pdf(wo, wi);
+        }
+        case LOBE_CLEARCOAT: {
+            let m = c.material;
+            return clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
+        }
+        case LOBE_MATERIAL: {
+            return material_pdf(c.material, wo, wi);
         }
         default: {
             return pbr_pdf(c.material, wo, wi);
@@ -117,10 +142,30 @@ fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
             return sample_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, c.wo, u);
         }
+        case LOBE_SHEEN, LOBE_CLEARCOAT: {
+            return layer_lobe_sample(c, u);
+        }
+        case LOBE_MATERIAL: {
+            return material_sample(c.material, c.wo, u_lobe, u);
+        }
         default: {
             return pbr_sample(c.material, c.wo, u_lobe, u);
         }
     }
+}
+
+// The sheen lobe by cosine sampling, the clearcoat lobe by its visible normals.
+fn layer_lobe_sample(c: BsdfTestCase, u: vec2f) -> BsdfSample {
+    let m = c.material;
+    var wi = sample_cosine_hemisphere(u);
+    if c.lobe == LOBE_CLEARCOAT {
+        wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, c.wo, u);
+    }
+    let pdf = lobe_pdf(c, c.wo, wi);
+    if c.wo.z <= 0.0 || pdf <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    return BsdfSample(wi, lobe_eval(c, c.wo, wi) * (wi.z / pdf), pdf);
 }
 
 fn draw(case_index: u32, sample_index: u32) -> BsdfSample {

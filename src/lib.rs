@@ -2,9 +2,8 @@
 //!
 //! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
-//! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`]), and [`output`] writes
-//! the image. [`cli`] wires them
-//! together for the binary.
+//! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`] and [`sheen_albedo`]),
+//! and [`output`] writes the image. [`cli`] wires them together for the binary.
 
 pub mod bench;
 pub mod bvh;
@@ -16,3 +15,4 @@ pub mod kernels;
 pub mod output;
 pub mod render;
 pub mod scene;
+pub mod sheen_albedo;

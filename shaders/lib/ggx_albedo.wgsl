@@ -13,7 +13,8 @@ const GGX_ALBEDO_SIZE: u32 = 32u;
 
 // Rows j = 0..SIZE (roughness j / (SIZE - 1)) of SIZE - 1 intervals i, each entry holding
 // (E, E_s) at nodes i and i + 1: (E_i, E_s,i, E_i+1, E_s,i+1). Then SIZE entries of averages
-// (E, E_s, E_s / E, 0) per roughness node. Filled from ggx_albedo::gpu_table().
+// (E, E_s, E_s / E, 0) per roughness node, then the sheen section of sheen.wgsl. Filled from
+// ggx_albedo::gpu_table().
 @group(0) @binding(25) var<storage, read> ggx_albedo_table: array<vec4f>;
 
 // (E, E_s) at cos theta_o = mu and glTF roughness r, bilinear in (sqrt(mu), r). sqrt(mu)

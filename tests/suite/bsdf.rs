@@ -5,7 +5,9 @@ mod albedo_table;
 mod chi_square;
 mod consistency;
 mod furnace;
+mod layers;
 mod quadrature;
+mod sheen_table;
 mod statistics;
 
 use bounce::ggx_albedo;
@@ -29,6 +31,12 @@ pub enum Lobe {
     Dielectric = 2,
     /// The full glTF material: pbr_eval / pbr_pdf / pbr_sample.
     Pbr = 3,
+    /// The KHR_materials_sheen lobe alone (gltf_layers.wgsl), cosine sampled.
+    Sheen = 20,
+    /// The KHR_materials_clearcoat lobe alone, blend factor included.
+    Clearcoat = 21,
+    /// The layered material: material_eval / material_pdf / material_sample.
+    Material = 22,
 }
 
 /// Mirror of the kernel's `BsdfTestCase`.
@@ -54,9 +62,30 @@ impl Case {
 
     pub fn describe(&self) -> String {
         let m = &self.material;
-        let lobe = ["lambert", "conductor", "dielectric", "pbr"][self.lobe as usize];
+        let lobe = match self.lobe {
+            0 => "lambert",
+            1 => "conductor",
+            2 => "dielectric",
+            3 => "pbr",
+            20 => "sheen",
+            21 => "clearcoat",
+            22 => "material",
+            _ => "unknown lobe",
+        };
+        let layers = if self.lobe >= Lobe::Sheen as u32 {
+            format!(
+                " sheen {:?} {} clearcoat {} {} normal {:?}",
+                m.sheen_color,
+                m.sheen_roughness,
+                m.clearcoat,
+                m.clearcoat_roughness,
+                m.clearcoat_normal
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{layers} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,

@@ -59,6 +59,41 @@ pub fn cases() -> Vec<Case> {
     tinted.specular = 0.6;
     tinted.specular_color = [1.5, 0.4, 0.9];
     cases.push(Case::new(Lobe::Pbr, tinted, 0.4));
+    cases.extend(layer_cases());
+    cases
+}
+
+/// The sheen and clearcoat lobes alone (the coat also around a tilted normal) and the layered
+/// material with sheen, clearcoat and both over a dielectric and a metal.
+fn layer_cases() -> Vec<Case> {
+    use super::layers::{layered, TILTED};
+    let up = [0.0, 0.0, 1.0];
+    let sheen = [0.9, 0.6, 0.3];
+    let mut cases = Vec::new();
+    for cos_o in [0.2, 0.9] {
+        let base = material(0.7, 0.0, 0.5, 1.5);
+        for r in [0.3, 0.8] {
+            let m = layered(base, (sheen, r), (0.0, 0.0, up));
+            cases.push(Case::new(Lobe::Sheen, m, cos_o));
+        }
+        for r in [0.1, 0.5] {
+            for normal in [up, TILTED] {
+                let m = layered(base, ([0.0; 3], 0.0), (1.0, r, normal));
+                cases.push(Case::new(Lobe::Clearcoat, m, cos_o));
+            }
+        }
+        for metallic in [0.0, 1.0] {
+            let mut base = material(0.0, metallic, 0.4, 1.5);
+            base.base_color = [0.8, 0.5, 0.2];
+            for (s, coat) in [
+                ((sheen, 0.5), (0.0, 0.0, up)),
+                (([0.0; 3], 0.0), (0.8, 0.2, TILTED)),
+                (([1.0; 3], 0.3), (1.0, 0.1, up)),
+            ] {
+                cases.push(Case::new(Lobe::Material, layered(base, s, coat), cos_o));
+            }
+        }
+    }
     cases
 }
 

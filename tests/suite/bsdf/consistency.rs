@@ -39,7 +39,14 @@ fn all_finite(v: &[f32]) -> bool {
 /// length, where the sum cancels at grazing reflection), and D changes by up to
 /// 2 |dh| / alpha relative.
 fn half_vector_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
-    let r = f64::from(case.material.roughness).clamp(0.0, 1.0);
+    let m = &case.material;
+    // A clearcoat adds a lobe of its own roughness.
+    let coat = if m.clearcoat > 0.0 {
+        m.clearcoat_roughness
+    } else {
+        1.0
+    };
+    let r = f64::from(m.roughness.min(coat)).clamp(0.0, 1.0);
     let alpha = (r * r).max(1e-3);
     let sum = (0..3)
         .map(|k| f64::from(case.wo[k] + wi[k]).powi(2))
