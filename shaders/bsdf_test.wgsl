@@ -3,6 +3,7 @@
 //! hemisphere, so tests can check the WGSL code itself. One invocation per work item.
 #include "lib/bsdf.wgsl"
 #include "lib/gltf_bsdf.wgsl"
+#include "lib/gltf_layers.wgsl"
 #include "lib/rng.wgsl"
 
 // BsdfTestCase.lobe: which BSDF of the case's material to use.
@@ -16,6 +17,11 @@ const LOBE_PBR: u32 = 3u;
 // The rough dielectric interface alone (dielectric_bsdf.wgsl) at the material's roughness and
 // pbr_glass_eta, thin-walled as the material says; untinted.
 const LOBE_DIELECTRIC_BSDF: u32 = 10u;
+// gltf_layers.wgsl: the sheen lobe alone (cosine sampled), the clearcoat lobe alone (blend
+// included) and the layered material_eval / material_pdf / material_sample.
+const LOBE_SHEEN: u32 = 20u;
+const LOBE_CLEARCOAT: u32 = 21u;
+const LOBE_MATERIAL: u32 = 22u;
 
 // BsdfTestParams.mode.
 // Per item, `samples` samples: each writes (wi, pdf), (weight, 0) at item * samples + k.
@@ -94,6 +100,15 @@ fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
             let m = c.material;
             return vec3f(dielectric_eval(alpha, pbr_glass_eta(m), m.thin_walled != 0u, wo, wi));
         }
+        case LOBE_SHEEN: {
+            return material_sheen_eval(c.material, wo, wi);
+        }
+        case LOBE_CLEARCOAT: {
+            return material_clearcoat_eval(c.material, wo, wi);
+        }
+        case LOBE_MATERIAL: {
+            return material_eval(c.material, wo, wi);
+        }
         default: {
             return pbr_eval(c.material, wo, wi);
         }
@@ -111,6 +126,16 @@ fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
             return dielectric_pdf(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+        }
+        case LOBE_SHEEN: {
+            return material_sheen_pdf(wo, wi);
+        }
+        case LOBE_CLEARCOAT: {
+            let m = c.material;
+            return clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
+        }
+        case LOBE_MATERIAL: {
+            return material_pdf(c.material, wo, wi);
         }
         default: {
             return pbr_pdf(c.material, wo, wi);
@@ -135,10 +160,30 @@ fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
             let m = c.material;
             return dielectric_sample(alpha, pbr_glass_eta(m), m.thin_walled != 0u, c.wo, u_lobe, u);
         }
+        case LOBE_SHEEN, LOBE_CLEARCOAT: {
+            return layer_lobe_sample(c, u);
+        }
+        case LOBE_MATERIAL: {
+            return material_sample(c.material, c.wo, u_lobe, u);
+        }
         default: {
             return pbr_sample(c.material, c.wo, u_lobe, u);
         }
     }
+}
+
+// The sheen lobe by cosine sampling, the clearcoat lobe by its visible normals.
+fn layer_lobe_sample(c: BsdfTestCase, u: vec2f) -> BsdfSample {
+    let m = c.material;
+    var wi = sample_cosine_hemisphere(u);
+    if c.lobe == LOBE_CLEARCOAT {
+        wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, c.wo, u);
+    }
+    let pdf = lobe_pdf(c, c.wo, wi);
+    if c.wo.z <= 0.0 || pdf <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    return BsdfSample(wi, lobe_eval(c, c.wo, wi) * (wi.z / pdf), pdf);
 }
 
 fn draw(case_index: u32, sample_index: u32) -> BsdfSample {

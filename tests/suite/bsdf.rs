@@ -5,7 +5,9 @@ pub(crate) mod albedo_table;
 mod chi_square;
 mod consistency;
 mod furnace;
+mod layers;
 mod quadrature;
+mod sheen_table;
 mod statistics;
 mod transmission;
 
@@ -32,6 +34,12 @@ pub enum Lobe {
     Pbr = 3,
     /// The rough dielectric interface alone (dielectric_bsdf.wgsl), untinted.
     DielectricBsdf = 10,
+    /// The KHR_materials_sheen lobe alone (gltf_layers.wgsl), cosine sampled.
+    Sheen = 20,
+    /// The KHR_materials_clearcoat lobe alone, blend factor included.
+    Clearcoat = 21,
+    /// The layered material: material_eval / material_pdf / material_sample.
+    Material = 22,
 }
 
 /// Mirror of the kernel's `BsdfTestCase`.
@@ -58,8 +66,15 @@ impl Case {
     pub fn describe(&self) -> String {
         let m = &self.material;
         let lobe = match self.lobe {
+            0 => "lambert",
+            1 => "conductor",
+            2 => "dielectric",
+            3 => "pbr",
             10 => "dielectric bsdf",
-            k => ["lambert", "conductor", "dielectric", "pbr"][k as usize],
+            20 => "sheen",
+            21 => "clearcoat",
+            22 => "material",
+            _ => "unknown lobe",
         };
         let transmission = if m.transmission > 0.0 || self.lobe == Lobe::DielectricBsdf as u32 {
             format!(
@@ -69,8 +84,20 @@ impl Case {
         } else {
             String::new()
         };
+        let layers = if self.lobe >= Lobe::Sheen as u32 {
+            format!(
+                " sheen {:?} {} clearcoat {} {} normal {:?}",
+                m.sheen_color,
+                m.sheen_roughness,
+                m.clearcoat,
+                m.clearcoat_roughness,
+                m.clearcoat_normal
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{layers} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,
