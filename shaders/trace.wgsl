@@ -3,9 +3,9 @@
 //! invocation made results depend on the batch size: the compiler may generate different code
 //! for different iterations, and path tracing amplifies any rounding difference.) Paths are
 //! iterative (no recursion): at every vertex a light is sampled (next-event estimation) and
-//! combined with a sample of the glTF BSDF (lib/gltf_bsdf.wgsl) by multiple importance
-//! sampling with the power heuristic (Veach 1997, ch. 9); the
-//! environment (a map, importance sampled as one of the lights, or a constant background) is
+//! combined with a sample of the glTF material (lib/gltf_layers.wgsl: clearcoat and sheen over
+//! the BSDF of lib/gltf_bsdf.wgsl) by multiple importance sampling with the power heuristic
+//! (Veach 1997, ch. 9); inside volumes light is absorbed by Beer-Lambert; the environment (a map, importance sampled as one of the lights, or a constant background) is
 //! added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth). Materials
@@ -16,7 +16,7 @@
 #include "lib/rng.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/camera.wgsl"
-#include "lib/gltf_bsdf.wgsl"
+#include "lib/gltf_layers.wgsl"
 #include "lib/offset.wgsl"
 #include "lib/lights.wgsl"
 #include "lib/sobol.wgsl"
@@ -185,9 +185,12 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> Pb
         clearcoat_normal = vec3f(0.0, 0.0, 1.0);
     }
     // A volume's boundary bends light by the ratio of the indices seen from the side the ray
-    // arrived from; a surface without thickness bounds no volume.
+    // arrived from; a surface without thickness bounds no volume. The BSDF keeps eta 1e-3
+    // away from 1 (an index-matched interface would be a delta): doing it here, the same way
+    // on both sides, makes entering and leaving cancel exactly.
     let ior = surface.ior;
-    let eta = select(1.0, select(1.0 / ior, ior, front), ior > 0.0);
+    let volume_ior = max(ior, 1.001);
+    let eta = select(1.0, select(1.0 / volume_ior, volume_ior, front), ior > 0.0);
     return PbrParams(
         surface.base_color,
         surface.metallic,
@@ -335,7 +338,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             let cos_geo = dot(ls.wi, n_geo);
             // The shading and the geometric normal must agree on the side wi is on.
             if ls.pdf > 0.0 && wi_local.z * cos_geo > 0.0 {
-                let f = pbr_eval(material, wo, wi_local);
+                let f = material_eval(material, wo, wi_local);
                 // Stop just short of the light so its own triangle does not shadow it.
                 let shadow_origin = offset_ray_origin(p, select(-n_geo, n_geo, cos_geo > 0.0));
                 let shadow = Ray(shadow_origin, ls.wi, ls.distance * (1.0 - 1e-4));
@@ -343,7 +346,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
                 if any(f > vec3f(0.0)) && !trace_any(shadow) {
                     var weight = 1.0;
                     if !ls.is_delta && frame.sampling == SAMPLING_MIS {
-                        weight = power_heuristic(ls.pdf, pbr_pdf(material, wo, wi_local));
+                        weight = power_heuristic(ls.pdf, material_pdf(material, wo, wi_local));
                     }
                     // Beer-Lambert along the shadow ray when it stays inside a volume.
                     let transmittance = exp(-absorption * ls.distance);
@@ -352,7 +355,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             }
         }
         let u_lobe = next_1d(&rng);
-        let s = pbr_sample(material, wo, u_lobe, next_2d(&rng));
+        let s = material_sample(material, wo, u_lobe, next_2d(&rng));
         if s.pdf <= 0.0 {
             break;
         }

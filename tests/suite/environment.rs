@@ -476,6 +476,13 @@ fn the_rough_metal_sphere_matches_the_mitsuba_reference() {
     assert_matches_mitsuba("outdoor-metal", 256, settings);
 }
 
+/// A smooth glass sphere (ior 1.5, with a volume) against Mitsuba's `dielectric`: refraction,
+/// exact Fresnel and total internal reflection, with caustics of the sun on the ground.
+#[test]
+fn the_glass_sphere_matches_the_mitsuba_reference() {
+    assert_matches_mitsuba("outdoor-glass", 512, RenderSettings::default());
+}
+
 /// Renders scenes/NAME.gltf twice at `spp` and compares it with tests/data/NAME-sky-ref.exr.
 fn assert_matches_mitsuba(name: &str, spp: u32, settings: RenderSettings) {
     let file = format!("tests/data/{name}-sky-ref.exr");

@@ -63,9 +63,16 @@ fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Ima
         .0
 }
 
-/// Cosines between the view direction and the sphere's normal at a 3x3 grid of points in
-/// pixel (x, y), or None unless the sphere covers all of them (traced on the CPU).
-fn view_cosines(prepared: &PreparedScene, x: u32, y: u32) -> Option<Vec<f64>> {
+/// At a 3x3 grid of points in pixel (x, y): the cosine between the view direction and the
+/// sphere's normal, and the length of the chord the ray would travel inside the mesh if it
+/// went straight on; None unless the sphere covers all of them (traced on the CPU).
+#[derive(Clone, Copy)]
+struct ViewPoint {
+    cosine: f64,
+    chord: f64,
+}
+
+fn view_points(prepared: &PreparedScene, x: u32, y: u32) -> Option<Vec<ViewPoint>> {
     let settings = RenderSettings {
         width: Some(SIZE),
         height: Some(SIZE),
@@ -87,8 +94,19 @@ fn view_cosines(prepared: &PreparedScene, x: u32, y: u32) -> Option<Vec<f64>> {
                 tmax: f32::MAX,
             };
             let hit = prepared.bvh.intersect(&prepared.scene.positions, &ray)?;
-            let normal = (camera.position + dir * hit.t).normalize();
-            cosines.push(f64::from(-normal.dot(dir)));
+            let entry = camera.position + dir * hit.t;
+            let normal = entry.normalize();
+            let step = 1e-4;
+            let inside = Ray {
+                origin: entry + dir * step,
+                dir,
+                tmax: f32::MAX,
+            };
+            let exit = prepared.bvh.intersect(&prepared.scene.positions, &inside)?;
+            cosines.push(ViewPoint {
+                cosine: f64::from(-normal.dot(dir)),
+                chord: f64::from(step + exit.t),
+            });
         }
     }
     Some(cosines)
@@ -116,7 +134,7 @@ fn single_scattering_albedo(roughness: f32) -> impl Fn(f64) -> f64 {
 fn sphere_bins(
     prepared: &PreparedScene,
     energy_compensation: bool,
-    expect: impl Fn(f64) -> f64,
+    expect: impl Fn(ViewPoint) -> f64,
 ) -> Vec<(f64, f64, f64)> {
     let a = render(prepared, 1, energy_compensation);
     let b = render(prepared, 2, energy_compensation);
@@ -124,13 +142,13 @@ fn sphere_bins(
     let mut bins = [[0.0f64; 4]; 8];
     for y in 0..SIZE {
         for x in 0..SIZE {
-            let Some(cosines) = view_cosines(prepared, x, y) else {
+            let Some(cosines) = view_points(prepared, x, y) else {
                 continue;
             };
-            if cosines.iter().any(|&c| c < 0.2) {
+            if cosines.iter().any(|c| c.cosine < 0.2) {
                 continue;
             }
-            let bin = (((cosines[4] - 0.2) / 0.1) as usize).min(7);
+            let bin = (((cosines[4].cosine - 0.2) / 0.1) as usize).min(7);
             let expected = cosines.iter().map(|&c| expect(c)).sum::<f64>() / cosines.len() as f64;
             let (pa, pb) = (a.get(x, y), b.get(x, y));
             // Green stands for all three: the material and the background are grey.
@@ -173,7 +191,7 @@ fn without_energy_compensation_the_metal_loses_what_single_scattering_loses() {
     let mut centre = Vec::new();
     for roughness in ROUGHNESS {
         let e = single_scattering_albedo(roughness);
-        let bins = sphere_bins(&metal_furnace(roughness), false, e);
+        let bins = sphere_bins(&metal_furnace(roughness), false, |p| e(p.cosine));
         let worst = bins
             .iter()
             .map(|(v, s, e)| ((v - e).abs() - 4.0 * s).max(0.0))
@@ -192,4 +210,76 @@ fn without_energy_compensation_the_metal_loses_what_single_scattering_loses() {
     // The loss grows with roughness: about two thirds at roughness 1, normal incidence.
     assert!(centre.windows(2).all(|w| w[1] < w[0]), "{centre:?}");
     assert!(centre[3] < 0.85, "{centre:?}");
+}
+
+/// A smooth clear glass sphere (transmission 1, ior 1.5, roughness 0), with a volume or
+/// thin-walled: a lossless dielectric, so in the furnace every pixel is 1 in expectation.
+#[test]
+fn a_clear_glass_sphere_vanishes_in_the_furnace() {
+    for (name, volume) in [("glass volume", true), ("thin glass", false)] {
+        let mut extensions = serde_json::json!({
+            "KHR_materials_transmission": {"transmissionFactor": 1.0},
+            "KHR_materials_ior": {"ior": 1.5}
+        });
+        if volume {
+            extensions["KHR_materials_volume"] = serde_json::json!({"thicknessFactor": 2.0});
+        }
+        let material = serde_json::json!({
+            "name": name,
+            "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.0},
+            "extensions": extensions
+        });
+        let prepared = furnace_with(&format!("glass-furnace-{volume}"), material);
+        let bins = sphere_bins(&prepared, true, |_| 1.0);
+        let worst = bins
+            .iter()
+            .map(|(v, s, _)| ((v - 1.0).abs() - 4.0 * s).max(0.0))
+            .fold(0.0, f64::max);
+        let values: Vec<String> = bins.iter().map(|b| format!("{:.5}", b.0)).collect();
+        println!("{name}: bins {values:?}, worst excess over 4 sigma {worst:.5}");
+        assert!(
+            worst <= 1e-3,
+            "{name}: {values:?} is {worst} from 1 beyond 4 sigma"
+        );
+    }
+}
+
+/// Beer-Lambert: an index-matched (ior 1) clear sphere with a volume that keeps the fraction
+/// c of light per unit length bends nothing and reflects nothing, so a camera ray through it
+/// brings back c^L of the white background, L the chord it travels inside. (The renderer
+/// refracts with ior 1.001 there, which lengthens grazing chords by ~0.5%.)
+#[test]
+fn light_through_an_absorbing_volume_follows_beer_lambert() {
+    let colour = [0.5f64, 0.25, 0.8];
+    let material = serde_json::json!({
+        "name": "absorbing",
+        "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.0},
+        "extensions": {
+            "KHR_materials_transmission": {"transmissionFactor": 1.0},
+            "KHR_materials_ior": {"ior": 1.0},
+            "KHR_materials_volume": {
+                "thicknessFactor": 2.0,
+                "attenuationColor": colour,
+                "attenuationDistance": 1.0
+            }
+        }
+    });
+    let prepared = furnace_with("beer-lambert", material);
+    // The chord is traced through the mesh on the CPU (about 2 cos theta for a ray entering
+    // the unit sphere at angle theta to the normal). Green (c = 0.25) absorbs most.
+    let bins = sphere_bins(&prepared, true, |p| colour[1].powf(p.chord));
+    let worst = bins
+        .iter()
+        .map(|(v, s, e)| ((v - e).abs() - 4.0 * s).max(0.0))
+        .fold(0.0, f64::max);
+    let pairs: Vec<String> = bins
+        .iter()
+        .map(|b| format!("{:.4}/{:.4}", b.0, b.2))
+        .collect();
+    println!("Beer-Lambert: bins (rendered/expected) {pairs:?}, worst excess {worst:.4}");
+    // Faceting of the sphere and the 9-point pixel average: ~1e-3.
+    assert!(
+        worst <= 2e-3,
+        "{pairs:?} is {worst} from c^L beyond 4 sigma"
+    );
 }
