@@ -16,13 +16,26 @@ struct Variant {
     overrides: &'static [(&'static str, f64)],
 }
 
-/// The trace kernel without textures compiles the texture code out: lavapipe executes both
-/// sides of every branch, so code a scene never needs still costs time unless it is absent.
-const VARIANTS: &[Variant] = &[Variant {
-    base: "trace",
-    name: "trace_untextured",
-    overrides: &[("SURFACE_TEXTURES", 0.0)],
-}];
+/// The trace kernel without textures compiles the texture code out, and without alpha tests
+/// the traversal's alpha test: lavapipe executes both sides of every branch, so code a scene
+/// never needs still costs time unless it is absent.
+const VARIANTS: &[Variant] = &[
+    Variant {
+        base: "trace",
+        name: "trace_untextured",
+        overrides: &[("SURFACE_TEXTURES", 0.0)],
+    },
+    Variant {
+        base: "trace",
+        name: "trace_opaque",
+        overrides: &[("BVH_ALPHA_TEST", 0.0)],
+    },
+    Variant {
+        base: "trace",
+        name: "trace_untextured_opaque",
+        overrides: &[("SURFACE_TEXTURES", 0.0), ("BVH_ALPHA_TEST", 0.0)],
+    },
+];
 
 fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));

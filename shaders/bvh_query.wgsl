@@ -1,7 +1,8 @@
 //! A test kernel: traces a buffer of rays through the scene BVH, closest hit and any hit, so
-//! tests can compare the GPU traversal with the CPU oracle.
+//! tests can compare the GPU traversal with the CPU oracle (neither applies alpha tests).
 #include "lib/scene.wgsl"
 #include "lib/bvh.wgsl"
+#include "lib/alpha_opaque.wgsl"
 
 struct QueryRay {
     // xyz: origin, w: tmax.

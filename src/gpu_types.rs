@@ -21,7 +21,8 @@ pub struct BvhNode {
     pub b: BvhChild,
 }
 
-/// shaders/lib/scene.wgsl `TriangleVerts`.
+/// shaders/lib/scene.wgsl `TriangleVerts`; `p0[3]` is [`TRIANGLE_ALPHA_TESTED`] or
+/// [`TRIANGLE_OPAQUE`].
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct TriangleVerts {
@@ -29,6 +30,12 @@ pub struct TriangleVerts {
     pub p1: [f32; 4],
     pub p2: [f32; 4],
 }
+
+/// `TriangleVerts::p0[3]`: traversal runs the alpha test (shaders/lib/alpha.wgsl) on the
+/// triangle's hits.
+pub const TRIANGLE_ALPHA_TESTED: f32 = 1.0;
+/// `TriangleVerts::p0[3]`: every hit on the triangle counts.
+pub const TRIANGLE_OPAQUE: f32 = 0.0;
 
 /// shaders/lib/scene.wgsl `TriangleShading`; `n0[3]` holds the material index's bits.
 #[repr(C)]

@@ -3,6 +3,19 @@
 // triangle.rs, traverse.rs). Every arithmetic step follows the Rust code in the same order, so
 // the CPU traversal is an oracle for this one. tri_verts is in BVH leaf order, so hits name
 // leaf-order triangle indices.
+//
+// Alpha-tested triangles (glTF alphaMode MASK or BLEND; TriangleVerts.p0.w = 1) count as hit
+// only where `alpha_accepts(prim, u, v, ray)` says so. That function comes from the kernel's
+// other includes: surface.wgsl provides the real test (it reads the material's textures), and
+// a kernel without surface bindings includes alpha_opaque.wgsl, which accepts every hit (the
+// CPU oracle in src/bvh knows no alpha either). Opaque triangles (p0.w = 0) cost one compare
+// of a value already loaded where the kernel has the test at all; BVH_ALPHA_TEST = false
+// compiles it out, for scenes without alpha-tested triangles.
+
+// False in kernels specialised for scenes without alpha-tested triangles (the build's
+// `trace_opaque` variants): a CPU device runs the masked alpha test (texture lookups
+// included) for every candidate hit even when no lane needs it, so it must be absent.
+override BVH_ALPHA_TEST: bool = true;
 
 // A ray segment: points origin + t * dir with 0 < t < tmax. dir need not be normalised.
 struct Ray {
@@ -207,7 +220,14 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                 for (var k = c.index; k < end; k++) {
                     let tv = tri_verts[k];
                     let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
-                    if h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim)) {
+                    var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
+                    // A constant `if`, so that the opaque build drops the test itself.
+                    if BVH_ALPHA_TEST {
+                        if accept && tv.p0.w != 0.0 {
+                            accept = alpha_accepts(k, h.y, h.z, ray);
+                        }
+                    }
+                    if accept {
                         best = Hit(h.x, h.y, h.z, k);
                         if any_hit {
                             return best;
@@ -233,12 +253,13 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     return best;
 }
 
-// The closest hit with 0 < t < ray.tmax.
+// The closest hit with 0 < t < ray.tmax that the alpha test accepts.
 fn trace_closest(ray: Ray) -> Hit {
     return bvh_traverse(ray, false);
 }
 
-// True when anything is hit with 0 < t < ray.tmax (shadow rays); stops at the first hit.
+// True when anything is hit with 0 < t < ray.tmax that the alpha test accepts (shadow rays);
+// stops at the first such hit.
 fn trace_any(ray: Ray) -> bool {
     return bvh_traverse(ray, true).prim != BVH_MISS;
 }

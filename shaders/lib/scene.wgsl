@@ -18,7 +18,9 @@ struct BvhNode {
     b: BvhChild,
 }
 
-// World-space vertices of one triangle; front face counter-clockwise. w is unused.
+// World-space vertices of one triangle; front face counter-clockwise. p0.w: 1 when the
+// triangle's material is alpha-tested (MASK or BLEND with a coverage that can be below what
+// the mode needs), 0 when it is opaque; the other w are unused.
 struct TriangleVerts {
     p0: vec4f,
     p1: vec4f,

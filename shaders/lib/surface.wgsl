@@ -4,6 +4,7 @@
 //! empty when the scene lacks the attribute. Mirrored in src/gpu_types.rs.
 #include "scene.wgsl"
 #include "textures.wgsl"
+#include "alpha.wgsl"
 
 // False in kernels specialised for scenes without textures and vertex colours (the build's
 // `trace_untextured`): their texture code is compiled out.

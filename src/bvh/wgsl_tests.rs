@@ -12,6 +12,11 @@ const SCENE: &str = include_str!(concat!(
     "/shaders/lib/scene.wgsl"
 ));
 const BVH: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/lib/bvh.wgsl"));
+/// The alpha test of kernels without surface bindings: every hit counts, as here.
+const ALPHA_OPAQUE: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/shaders/lib/alpha_opaque.wgsl"
+));
 
 /// A stand-in kernel that calls both entry points and writes their results, so that validation
 /// covers everything they reach.
@@ -28,7 +33,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 "#;
 
 /// scene.wgsl + bvh.wgsl (its `#include` line dropped, as the assembler replaces it with
-/// scene.wgsl) + the kernel, parsed and validated.
+/// scene.wgsl) + alpha_opaque.wgsl + the kernel, parsed and validated.
 fn module() -> Module {
     assert!(
         BVH.starts_with("#include \"scene.wgsl\"\n"),
@@ -39,7 +44,7 @@ fn module() -> Module {
         .filter(|l| !l.starts_with("#include"))
         .map(|l| format!("{l}\n"))
         .collect();
-    let source = format!("{SCENE}\n{body}\n{KERNEL}");
+    let source = format!("{SCENE}\n{body}\n{ALPHA_OPAQUE}\n{KERNEL}");
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
     Validator::new(ValidationFlags::all(), Capabilities::empty())

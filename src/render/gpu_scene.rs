@@ -137,6 +137,19 @@ fn gpu_material(
     }
 }
 
+/// Whether triangles of `m` need the traversal's alpha test: its mode is MASK or BLEND and its
+/// coverage (baseColorFactor alpha × texture alpha × COLOR_0 alpha) can fall below what the
+/// mode keeps. A constant coverage (no base colour texture, no colours) that always passes
+/// is opaque, so it costs traversal nothing.
+fn alpha_tested(m: &crate::scene::Material, vertex_colors: bool) -> bool {
+    let varies = vertex_colors || m.texture(TextureSlot::BaseColor).is_some();
+    match m.alpha_mode {
+        AlphaMode::Opaque => false,
+        AlphaMode::Mask => varies || m.alpha < m.alpha_cutoff,
+        AlphaMode::Blend => varies || m.alpha < 1.0,
+    }
+}
+
 /// Per image, whether every reference to it decodes sRGB.
 fn srgb_images(scene: &Scene) -> Vec<bool> {
     let mut colour = vec![false; scene.images.len()];
@@ -168,6 +181,12 @@ impl SceneArrays {
                 b: child(&n.children[1]),
             })
             .collect();
+        let vertex_colors = scene.attributes.colors.is_some();
+        let tested: Vec<bool> = scene
+            .materials
+            .iter()
+            .map(|m| alpha_tested(m, vertex_colors))
+            .collect();
         let count = bvh.order.len();
         let mut verts = Vec::with_capacity(count);
         let mut shading = Vec::with_capacity(count);
@@ -175,8 +194,14 @@ impl SceneArrays {
             let i = original as usize;
             let [p0, p1, p2] = scene.positions[i];
             let [n0, n1, n2] = scene.normals[i];
+            let material = scene.triangle_materials[i] as usize;
+            let alpha = if tested.get(material).copied().unwrap_or(false) {
+                g::TRIANGLE_ALPHA_TESTED
+            } else {
+                g::TRIANGLE_OPAQUE
+            };
             verts.push(g::TriangleVerts {
-                p0: vec4(p0, 0.0),
+                p0: vec4(p0, alpha),
                 p1: vec4(p1, 0.0),
                 p2: vec4(p2, 0.0),
             });
@@ -222,7 +247,7 @@ impl SceneArrays {
         let materials = scene
             .materials
             .iter()
-            .map(|m| gpu_material(m, attributes.colors.is_some(), &mut texture_refs))
+            .map(|m| gpu_material(m, vertex_colors, &mut texture_refs))
             .collect();
         SceneArrays {
             nodes,
@@ -262,6 +287,7 @@ pub struct GpuScene {
     /// Things the upload changed (downscaled textures), for the user.
     pub warnings: Vec<String>,
     has_surface_textures: bool,
+    has_alpha_tests: bool,
     pub env_texels: Buffer,
     pub env_cdf: Buffer,
     /// Size, selection probability and settings of the environment map, if any.
@@ -368,6 +394,10 @@ impl GpuScene {
             light_count: l.lights.len() as u32,
             warnings: packed.warnings,
             has_surface_textures: !arrays.texture_refs.is_empty() || !arrays.colors.is_empty(),
+            has_alpha_tests: arrays
+                .verts
+                .iter()
+                .any(|v| v.p0[3] == g::TRIANGLE_ALPHA_TESTED),
             env_texels,
             env_cdf,
             environment,
@@ -378,6 +408,12 @@ impl GpuScene {
     /// texture code is needed.
     pub fn has_surface_textures(&self) -> bool {
         self.has_surface_textures
+    }
+
+    /// Whether any triangle is alpha-tested (MASK or BLEND coverage that can cut): the
+    /// traversal's alpha test is needed.
+    pub fn has_alpha_tests(&self) -> bool {
+        self.has_alpha_tests
     }
 
     /// The bindings of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl.

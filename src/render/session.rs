@@ -92,12 +92,14 @@ impl<'a> Session<'a> {
         state: &FilmState,
     ) -> Result<Session<'a>, RenderError> {
         let (width, height) = (state.width, state.height);
-        // Scenes without textures or vertex colours run the kernel with that code compiled
-        // out (on a CPU device every branch costs, taken or not).
-        let kernel = if scene.has_surface_textures() {
-            &kernels::TRACE
-        } else {
-            &kernels::TRACE_UNTEXTURED
+        // Scenes without textures or vertex colours, or without alpha-tested triangles, run
+        // the kernel with that code compiled out (on a CPU device every branch costs, taken
+        // or not).
+        let kernel = match (scene.has_surface_textures(), scene.has_alpha_tests()) {
+            (true, true) => &kernels::TRACE,
+            (false, true) => &kernels::TRACE_UNTEXTURED,
+            (true, false) => &kernels::TRACE_OPAQUE,
+            (false, false) => &kernels::TRACE_UNTEXTURED_OPAQUE,
         };
         let pipeline = Pipeline::new(context, kernel)?;
         let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);

@@ -3,7 +3,10 @@
 use std::mem::{offset_of, size_of};
 
 use bounce::gpu_types as g;
-use bounce::kernels::{Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE, TRACE_UNTEXTURED};
+use bounce::kernels::{
+    Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE, TRACE_OPAQUE, TRACE_UNTEXTURED,
+    TRACE_UNTEXTURED_OPAQUE,
+};
 
 pub(crate) fn check(kernel: &Kernel, name: &str, size: usize, offsets: &[(&str, usize)]) {
     let layout = kernel
@@ -39,12 +42,20 @@ pub(crate) use mirror;
 
 #[test]
 fn scene_structs_match_wgsl() {
-    // The build drops what a kernel does not use: the surface test kernel has no BVH.
-    for kernel in [&TRACE, &TRACE_UNTEXTURED, &BVH_QUERY] {
+    // The build drops what a kernel does not use: the surface test kernel has no BVH, the
+    // BVH query kernel no shading data or materials.
+    let traces = [
+        &TRACE,
+        &TRACE_UNTEXTURED,
+        &TRACE_OPAQUE,
+        &TRACE_UNTEXTURED_OPAQUE,
+    ];
+    for kernel in traces.iter().copied().chain([&BVH_QUERY]) {
         mirror!(kernel, g::BvhChild, "BvhChild", [lo, index, hi, count]);
         mirror!(kernel, g::BvhNode, "BvhNode", [a, b]);
+        mirror!(kernel, g::TriangleVerts, "TriangleVerts", [p0, p1, p2]);
     }
-    for kernel in [&TRACE, &TRACE_UNTEXTURED, &BVH_QUERY, &SURFACE_TEST] {
+    for kernel in traces.iter().copied().chain([&SURFACE_TEST]) {
         mirror!(kernel, g::TriangleVerts, "TriangleVerts", [p0, p1, p2]);
         mirror!(kernel, g::TriangleShading, "TriangleShading", [n0, n1, n2]);
         mirror!(
@@ -157,10 +168,19 @@ fn surface_bindings_start_at_16() {
         TRACE.bindings.len() <= 32,
         "lavapipe allows 32 storage buffers per stage"
     );
-    // The specialisation without textures keeps the interface, so one binding code serves both.
-    assert_eq!(TRACE_UNTEXTURED.bindings, TRACE.bindings);
-    assert_eq!(TRACE_UNTEXTURED.immediate_size, TRACE.immediate_size);
-    assert_ne!(TRACE_UNTEXTURED.spirv, TRACE.spirv);
+    // The specialisations without textures or alpha tests keep the interface, so one binding
+    // code serves all of them.
+    for variant in [&TRACE_UNTEXTURED, &TRACE_OPAQUE, &TRACE_UNTEXTURED_OPAQUE] {
+        assert_eq!(variant.bindings, TRACE.bindings, "{}", variant.name);
+        assert_eq!(
+            variant.immediate_size, TRACE.immediate_size,
+            "{}",
+            variant.name
+        );
+        assert_ne!(variant.spirv, TRACE.spirv, "{}", variant.name);
+    }
+    assert_ne!(TRACE_UNTEXTURED_OPAQUE.spirv, TRACE_UNTEXTURED.spirv);
+    assert_ne!(TRACE_UNTEXTURED_OPAQUE.spirv, TRACE_OPAQUE.spirv);
 }
 
 #[test]

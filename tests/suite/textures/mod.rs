@@ -2,6 +2,9 @@
 //! the device, compared with independent models of what glTF says they must show.
 
 mod albedo;
+mod alpha_blend;
+mod alpha_mask;
+mod alpha_shadow;
 mod cli;
 mod emission;
 mod many;
