@@ -80,7 +80,7 @@ fn write_scene(dir: &Path, image: &Texels, occluder: bool) -> PathBuf {
     }
     let gltf = json!({
         "asset": {"version": "2.0"},
-        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
         "extensions": {"KHR_lights_punctual": {"lights": [
             {"type": "directional", "intensity": IRRADIANCE}]}},
         "scene": 0,
@@ -94,7 +94,7 @@ fn write_scene(dir: &Path, image: &Texels, occluder: bool) -> PathBuf {
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 1.0, "znear": 0.01}}],
         "meshes": [{"primitives": primitives}],
         "materials": [
-            {"pbrMetallicRoughness": {"baseColorFactor": [ALBEDO, ALBEDO, ALBEDO, 1.0]}},
+            common::lambertian_json([ALBEDO as f32; 3]),
             {"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}},
              "alphaMode": "MASK", "alphaCutoff": CUTOFF, "doubleSided": true}
         ],
