@@ -184,6 +184,11 @@ fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     if wi.z < 0.0 {
         return glass_share * pbr_glass_eval(m, wo, wi);
     }
+    if pbr_is_lambertian(m) {
+        // The same value the general path computes (the coupling is exactly 1 without a
+        // specular layer), without its microfacet terms and table lookups.
+        return eval_lambert(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, wi);
+    }
     let opaque = pbr_eval_reflection(m, wo, wi);
     var dielectric = opaque.dielectric;
     if glass_share > 0.0 {
@@ -262,8 +267,9 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
 }
 
 // True when only the diffuse base is left (metallic 0, specular 0, no transmission): the
-// material is exactly Lambertian, and pbr_sample gives the base colour as the weight without
-// the rounding of pi / pi (so a white furnace stays exactly 1).
+// material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
+// the base colour as the weight without the rounding of pi / pi (so a white furnace stays
+// exactly 1).
 fn pbr_is_lambertian(m: PbrParams) -> bool {
     return m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0;
 }
@@ -285,6 +291,9 @@ fn pbr_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
 fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z == 0.0 {
         return 0.0;
+    }
+    if pbr_is_lambertian(m) {
+        return select(0.0, pdf_cosine_hemisphere(wi.z), wi.z > 0.0);
     }
     return pbr_mixture_pdf(m, pbr_lobe_probabilities(m, wo), wo, wi);
 }
