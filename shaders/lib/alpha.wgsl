@@ -62,3 +62,19 @@ fn alpha_accepts(prim: u32, bary_u: f32, bary_v: f32, ray: Ray) -> bool {
     }
     return true;
 }
+
+// What a point sampled on alpha-tested triangle prim contributes as an emitter, relative to an
+// opaque one: 1 or 0 by the MASK test, alpha for BLEND, the mean of what a ray that meets the
+// point sees (next-event estimation then agrees with BSDF samples that find the emitter).
+fn alpha_coverage(prim: u32, bary_u: f32, bary_v: f32) -> f32 {
+    let m = bitcast<u32>(tri_shading[prim].n0.w);
+    let mode = (materials[m].flags >> MATERIAL_ALPHA_SHIFT) & 3u;
+    let alpha = alpha_at(m, prim, bary_u, bary_v);
+    if mode == ALPHA_MASK {
+        return select(0.0, 1.0, alpha >= materials[m].alpha_cutoff);
+    }
+    if mode == ALPHA_BLEND {
+        return clamp(alpha, 0.0, 1.0);
+    }
+    return 1.0;
+}

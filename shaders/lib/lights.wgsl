@@ -121,6 +121,10 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
                     s.value = emission_at(light.triangle, b1, 1.0 - b0 - b1);
                 }
             }
+            // A cut-out or blended emitter emits only as much as it is there.
+            if BVH_ALPHA_TEST && v.p0.w != 0.0 {
+                s.value *= alpha_coverage(light.triangle, b1, 1.0 - b0 - b1);
+            }
             s.pdf = pmf * dist2 / (cos_light * light.position.w);
         }
         return s;

@@ -203,3 +203,29 @@ fn light_through_a_blended_occluder_is_one_minus_alpha_per_crossing_for_every_st
         k * without
     );
 }
+
+/// A blended emitter: BSDF samples find it with probability alpha, so light sampling must
+/// weight its samples by alpha for the strategies to agree (without that, light sampling
+/// sees the emitter fully there and converges 1 / alpha too bright).
+#[test]
+fn a_blended_emitter_gives_the_same_light_to_every_strategy() {
+    const ALPHA: f64 = 0.4;
+    let dir = common::temp_dir("alpha-blend-emitter");
+    // The open scene (written as open.gltf), with its emitter made blended.
+    lit_floor(&dir, None);
+    let text = std::fs::read_to_string(dir.join("open.gltf")).unwrap();
+    let mut gltf: serde_json::Value = serde_json::from_str(&text).unwrap();
+    gltf["materials"][1]["pbrMetallicRoughness"]["baseColorFactor"] = json!([0.0, 0.0, 0.0, ALPHA]);
+    gltf["materials"][1]["alphaMode"] = json!("BLEND");
+    let path = dir.join("emitter.gltf");
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let blended = PreparedScene::load(&path).unwrap();
+    let modes = [
+        (Sampling::Mis, 64),
+        (Sampling::Light, 64),
+        (Sampling::Bsdf, 256),
+    ];
+    common::assert_strategies_agree("blended emitter", &modes, |mode, spp, seed| {
+        render_lit(&blended, mode, spp, seed)
+    });
+}
