@@ -169,15 +169,26 @@ fn sphere_bins(
         .collect()
 }
 
+/// How far the worst bin lies from its expected value beyond 4 standard errors (0 if none).
+fn worst_excess(bins: &[(f64, f64, f64)]) -> f64 {
+    bins.iter()
+        .map(|(value, sigma, expected)| ((value - expected).abs() - 4.0 * sigma).max(0.0))
+        .fold(0.0, f64::max)
+}
+
+/// The bins as "rendered/expected".
+fn describe(bins: &[(f64, f64, f64)]) -> Vec<String> {
+    bins.iter()
+        .map(|(value, _, expected)| format!("{value:.5}/{expected:.5}"))
+        .collect()
+}
+
 #[test]
 fn a_rough_white_metal_sphere_vanishes_in_the_furnace_with_energy_compensation() {
     for roughness in ROUGHNESS {
         let bins = sphere_bins(&metal_furnace(roughness), true, |_| 1.0);
-        let worst = bins
-            .iter()
-            .map(|(v, s, _)| ((v - 1.0).abs() - 4.0 * s).max(0.0))
-            .fold(0.0, f64::max);
-        let values: Vec<String> = bins.iter().map(|b| format!("{:.4}", b.0)).collect();
+        let worst = worst_excess(&bins);
+        let values = describe(&bins);
         println!("roughness {roughness}: bins {values:?}, worst excess over 4 sigma {worst:.4}");
         assert!(
             worst <= 0.02,
@@ -192,14 +203,8 @@ fn without_energy_compensation_the_metal_loses_what_single_scattering_loses() {
     for roughness in ROUGHNESS {
         let e = single_scattering_albedo(roughness);
         let bins = sphere_bins(&metal_furnace(roughness), false, |p| e(p.cosine));
-        let worst = bins
-            .iter()
-            .map(|(v, s, e)| ((v - e).abs() - 4.0 * s).max(0.0))
-            .fold(0.0, f64::max);
-        let pairs: Vec<String> = bins
-            .iter()
-            .map(|b| format!("{:.4}/{:.4}", b.0, b.2))
-            .collect();
+        let worst = worst_excess(&bins);
+        let pairs = describe(&bins);
         println!("roughness {roughness}: bins (rendered/E) {pairs:?}, worst excess {worst:.4}");
         assert!(
             worst <= 3e-3,
@@ -231,11 +236,8 @@ fn a_clear_glass_sphere_vanishes_in_the_furnace() {
         });
         let prepared = furnace_with(&format!("glass-furnace-{volume}"), material);
         let bins = sphere_bins(&prepared, true, |_| 1.0);
-        let worst = bins
-            .iter()
-            .map(|(v, s, _)| ((v - 1.0).abs() - 4.0 * s).max(0.0))
-            .fold(0.0, f64::max);
-        let values: Vec<String> = bins.iter().map(|b| format!("{:.5}", b.0)).collect();
+        let worst = worst_excess(&bins);
+        let values = describe(&bins);
         println!("{name}: bins {values:?}, worst excess over 4 sigma {worst:.5}");
         assert!(
             worst <= 1e-3,
@@ -268,14 +270,8 @@ fn light_through_an_absorbing_volume_follows_beer_lambert() {
     // The chord is traced through the mesh on the CPU (about 2 cos theta for a ray entering
     // the unit sphere at angle theta to the normal). Green (c = 0.25) absorbs most.
     let bins = sphere_bins(&prepared, true, |p| colour[1].powf(p.chord));
-    let worst = bins
-        .iter()
-        .map(|(v, s, e)| ((v - e).abs() - 4.0 * s).max(0.0))
-        .fold(0.0, f64::max);
-    let pairs: Vec<String> = bins
-        .iter()
-        .map(|b| format!("{:.4}/{:.4}", b.0, b.2))
-        .collect();
+    let worst = worst_excess(&bins);
+    let pairs = describe(&bins);
     println!("Beer-Lambert: bins (rendered/expected) {pairs:?}, worst excess {worst:.4}");
     // Faceting of the sphere and the 9-point pixel average: ~1e-3.
     assert!(
