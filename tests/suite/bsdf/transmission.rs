@@ -65,6 +65,21 @@ pub fn cases() -> Vec<Case> {
     wall.base_color = [0.3, 0.7, 0.9];
     wall.specular = 0.7;
     cases.push(Case::new(Lobe::Pbr, wall, 0.3));
+    // Layers over glass: the coat and the sheen reflect, the transmitted part passes under
+    // them (through material_*).
+    use super::layers::{layered, TILTED};
+    let coated = layered(
+        glass(0.3, Some(1.5), 1.0),
+        ([0.0; 3], 0.0),
+        (1.0, 0.2, TILTED),
+    );
+    cases.push(Case::new(Lobe::Material, coated, 0.6));
+    let sheened = layered(
+        glass(0.5, None, 0.6),
+        ([0.8, 0.6, 0.4], 0.5),
+        (0.0, 0.0, [0.0, 0.0, 1.0]),
+    );
+    cases.push(Case::new(Lobe::Material, sheened, 0.3));
     cases
 }
 
