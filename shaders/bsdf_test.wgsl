@@ -84,21 +84,21 @@ struct BsdfTestParams {
 var<immediate> test_params: BsdfTestParams;
 
 fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
-    let alpha = ggx_alpha(c.material.roughness);
+    let lobe = pbr_ggx_lobe(c.material);
     switch c.lobe {
         case LOBE_LAMBERT: {
             return eval_lambert(c.material.base_color, wo, wi);
         }
         case LOBE_CONDUCTOR: {
-            return eval_ggx_schlick(c.material.base_color, vec3f(1.0), alpha, wo, wi);
+            return eval_ggx_schlick(c.material.base_color, vec3f(1.0), lobe, wo, wi);
         }
         case LOBE_DIELECTRIC: {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
-            return eval_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, wo, wi);
+            return eval_ggx_schlick(pbr_dielectric_f0(c.material), f90, lobe, wo, wi);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
-            return vec3f(dielectric_eval(alpha, pbr_glass_eta(m), m.thin_walled != 0u, wo, wi));
+            return vec3f(dielectric_eval(lobe, pbr_glass_eta(m), m.thin_walled != 0u, wo, wi));
         }
         case LOBE_SHEEN: {
             return material_sheen_eval(c.material, wo, wi);
@@ -121,11 +121,11 @@ fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
             return pdf_lambert(wo, wi);
         }
         case LOBE_CONDUCTOR, LOBE_DIELECTRIC: {
-            return pdf_ggx(ggx_alpha(c.material.roughness), wo, wi);
+            return pdf_ggx(pbr_ggx_lobe(c.material), wo, wi);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
-            return dielectric_pdf(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+            return dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
         }
         case LOBE_SHEEN: {
             return material_sheen_pdf(wo, wi);
@@ -144,21 +144,21 @@ fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
 }
 
 fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
-    let alpha = ggx_alpha(c.material.roughness);
+    let lobe = pbr_ggx_lobe(c.material);
     switch c.lobe {
         case LOBE_LAMBERT: {
             return sample_lambert(c.material.base_color, c.wo, u);
         }
         case LOBE_CONDUCTOR: {
-            return sample_ggx_schlick(c.material.base_color, vec3f(1.0), alpha, c.wo, u);
+            return sample_ggx_schlick(c.material.base_color, vec3f(1.0), lobe, c.wo, u);
         }
         case LOBE_DIELECTRIC: {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
-            return sample_ggx_schlick(pbr_dielectric_f0(c.material), f90, alpha, c.wo, u);
+            return sample_ggx_schlick(pbr_dielectric_f0(c.material), f90, lobe, c.wo, u);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
-            return dielectric_sample(alpha, pbr_glass_eta(m), m.thin_walled != 0u, c.wo, u_lobe, u);
+            return dielectric_sample(lobe, pbr_glass_eta(m), m.thin_walled != 0u, c.wo, u_lobe, u);
         }
         case LOBE_SHEEN, LOBE_CLEARCOAT: {
             return layer_lobe_sample(c, u);

@@ -191,6 +191,19 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> Pb
     let ior = surface.ior;
     let volume_ior = max(ior, 1.001);
     let eta = select(1.0, select(1.0 / volume_ior, volume_ior, front), ior > 0.0);
+    // KHR_materials_anisotropy: the direction in the local frame, orthogonalised against the
+    // shading normal (+z). t and -t give the same lobe, so the side does not matter; a direction
+    // along the normal has no component in the surface and leaves the lobe isotropic.
+    var anisotropy = 0.0;
+    var anisotropy_direction = vec3f(1.0, 0.0, 0.0);
+    if surface.anisotropy > 0.0 {
+        let local = surface.anisotropy_direction * to_world;
+        let length_xy = length(local.xy);
+        if length_xy > 1e-6 {
+            anisotropy = surface.anisotropy;
+            anisotropy_direction = vec3f(local.xy / length_xy, 0.0);
+        }
+    }
     return PbrParams(
         surface.base_color,
         surface.metallic,
@@ -208,6 +221,8 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> Pb
         eta,
         select(0u, 1u, surface.thickness <= 0.0),
         0u,
+        anisotropy_direction,
+        anisotropy,
     );
 }
 

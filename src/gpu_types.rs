@@ -76,10 +76,13 @@ pub struct Material {
     pub texture_mask: u32,
     /// Index of the material's first reference in `texture_refs`.
     pub first_texture: u32,
+    /// KHR_materials_anisotropy: x = anisotropyStrength, (y, z) = (cos, sin) of
+    /// anisotropyRotation; w unused.
+    pub anisotropy: [f32; 4],
 }
 
 /// `Material::texture_mask` bit set when the scene has COLOR_0 (above every texture slot).
-pub const SLOT_VERTEX_COLOR: u32 = 13;
+pub const SLOT_VERTEX_COLOR: u32 = 14;
 
 /// `Material::flags`: the back face is rendered like the front (glTF doubleSided).
 pub const MATERIAL_DOUBLE_SIDED: u32 = 1;
@@ -174,6 +177,9 @@ pub struct Surface {
     pub flags: u32,
     pub _pad0: u32,
     pub _pad1: u32,
+    /// KHR_materials_anisotropy: unit world direction of the stretched width, and strength.
+    pub anisotropy_direction: [f32; 3],
+    pub anisotropy: f32,
 }
 
 /// shaders/surface_test.wgsl `SurfaceQuery`: a hit point to evaluate.
@@ -315,7 +321,8 @@ pub const LIGHT_DIRECTIONAL: u32 = 3;
 pub const LIGHT_ENVIRONMENT: u32 = 4;
 
 /// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
-/// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen and _clearcoat).
+/// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen, _clearcoat and
+/// _anisotropy).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct PbrParams {
@@ -346,11 +353,15 @@ pub struct PbrParams {
     /// Nonzero: thin-walled transmission (no volume, no bending).
     pub thin_walled: u32,
     pub _pad: u32,
+    /// KHR_materials_anisotropy: unit direction in the local frame (z = 0) and strength
+    /// (0: isotropic).
+    pub anisotropy_direction: [f32; 3],
+    pub anisotropy: f32,
 }
 
 impl Default for PbrParams {
     /// The glTF defaults: white, fully metallic, fully rough, ior 1.5, specular 1, no
-    /// transmission, sheen or clearcoat, thin-walled; energy compensation on.
+    /// transmission, sheen, clearcoat or anisotropy, thin-walled; energy compensation on.
     fn default() -> PbrParams {
         PbrParams {
             base_color: [1.0; 3],
@@ -369,6 +380,8 @@ impl Default for PbrParams {
             eta: 1.5,
             thin_walled: 1,
             _pad: 0,
+            anisotropy_direction: [1.0, 0.0, 0.0],
+            anisotropy: 0.0,
         }
     }
 }

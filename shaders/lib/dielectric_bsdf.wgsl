@@ -1,7 +1,8 @@
 //! The rough dielectric interface: GGX microfacet reflection and refraction through one
 //! boundary between two clear media (Walter, Marschner, Li & Torrance 2007, "Microfacet Models
 //! for Refraction through Rough Surfaces"), with the exact unpolarised Fresnel reflectance at
-//! the microfacet normal and sampling of visible normals (microfacet.wgsl), as
+//! the microfacet normal and sampling of visible normals, for a GgxLobe of
+//! anisotropic_ggx.wgsl (isotropic or KHR_materials_anisotropy's anisotropic GGX), as
 //! dielectric_eval / dielectric_pdf / dielectric_sample in the local shading frame (wo.z > 0;
 //! reflected directions have wi.z > 0, transmitted ones wi.z < 0).
 //!
@@ -25,7 +26,7 @@
 //! smooth wall passes light straight through (wi = -wo). That is one interface of the wall;
 //! the light reflected back and forth inside a real thin slab is not modelled.
 #include "bsdf.wgsl"
-#include "microfacet.wgsl"
+#include "anisotropic_ggx.wgsl"
 
 // eta this close to 1 makes the generalised half vector vanish for straight-through
 // transmission (an index-matched interface, a delta lobe however rough): kept this far away,
@@ -88,7 +89,7 @@ fn dielectric_refraction_jacobian(eta: f32, wo: vec3f, wi: vec3f, h: vec3f) -> f
 }
 
 // f(wo, wi) without the cosine, for wi on either side; 0 for wo below the surface.
-fn dielectric_eval(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec3f) -> f32 {
+fn dielectric_eval(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z == 0.0 {
         return 0.0;
     }
@@ -97,23 +98,23 @@ fn dielectric_eval(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, wi: ve
     if h.z <= 0.0 {
         return 0.0;
     }
-    let lobe = ggx_d(alpha, h) * ggx_visibility(alpha, wo, wi);
+    let single = ggx_lobe_d(lobe, h) * ggx_lobe_visibility(lobe, wo, wi);
     if wi.z > 0.0 {
-        return fresnel_dielectric(dot(wo, h), eta) * lobe;
+        return fresnel_dielectric(dot(wo, h), eta) * single;
     }
     let transmittance = dielectric_facet_transmittance(eta, thin_walled, wo, wi, h);
     if thin_walled {
-        return transmittance * lobe;
+        return transmittance * single;
     }
     // D G2 / (4 |wo.z| |wi.z|) = D V, times 4 |wo.h| |wi.h| / (wo.h + eta wi.h)^2.
     let jacobian = dielectric_refraction_jacobian(eta, wo, wi, h);
-    return transmittance * lobe * 4.0 * dot(wo, h) * jacobian / (eta * eta);
+    return transmittance * single * 4.0 * dot(wo, h) * jacobian / (eta * eta);
 }
 
 // Solid-angle density of dielectric_sample: the visible-normal density D_wo(h) times the
 // probability of the branch taken (F or 1 - F) times d(h) / d(wi) (1 / (4 wo.h) for reflection
 // and the thin wall's mirrored reflection).
-fn dielectric_pdf(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec3f) -> f32 {
+fn dielectric_pdf(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z == 0.0 {
         return 0.0;
     }
@@ -122,7 +123,7 @@ fn dielectric_pdf(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec
     if h.z <= 0.0 {
         return 0.0;
     }
-    let visible = ggx_pdf_visible_normal(alpha, wo, h);
+    let visible = ggx_lobe_pdf_visible_normal(lobe, wo, h);
     if wi.z > 0.0 {
         return fresnel_dielectric(dot(wo, h), eta) * visible / (4.0 * dot(wo, h));
     }
@@ -136,13 +137,13 @@ fn dielectric_pdf(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, wi: vec
 // A visible normal h, then reflection with probability F(wo.h), else refraction (or the thin
 // wall's mirrored reflection). The weight f |cos| / pdf is G2 / G1(wo) without D or F, and
 // for refraction also the 1 / eta^2 of radiance transport. u_lobe in [0, 1) picks the branch.
-fn dielectric_sample(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
+fn dielectric_sample(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     let lost = BsdfSample(vec3f(0.0, 0.0, 1.0), vec3f(0.0), 0.0);
     if wo.z <= 0.0 {
         return lost;
     }
     let eta = dielectric_safe_eta(eta_in);
-    let h = ggx_sample_visible_normal(alpha, wo, u);
+    let h = ggx_lobe_sample_visible_normal(lobe, wo, u);
     let cos_o = dot(wo, h);
     let fresnel = fresnel_dielectric(cos_o, eta);
     let reflected = reflect(-wo, h);
@@ -170,8 +171,8 @@ fn dielectric_sample(alpha: f32, eta_in: f32, thin_walled: bool, wo: vec3f, u_lo
         }
     }
     // G2 / G1(wo) with the geometry of the mirrored direction for the thin wall (the same |z|).
-    weight *= ggx_g2_over_g1(alpha, wo, wi);
-    let pdf = dielectric_pdf(alpha, eta_in, thin_walled, wo, wi);
+    weight *= ggx_lobe_g2_over_g1(lobe, wo, wi);
+    let pdf = dielectric_pdf(lobe, eta_in, thin_walled, wo, wi);
     if pdf <= 0.0 {
         return lost;
     }

@@ -1,5 +1,6 @@
 //! The glTF 2.0 metallic-roughness BSDF (specification, Appendix B) with KHR_materials_ior,
-//! KHR_materials_specular and KHR_materials_transmission (+ KHR_materials_volume), as pbr_eval
+//! KHR_materials_specular, KHR_materials_transmission (+ KHR_materials_volume) and
+//! KHR_materials_anisotropy, as pbr_eval
 //! / pbr_pdf / pbr_sample in the local shading frame of bsdf.wgsl (+z = shading normal on the
 //! side of wo; wo and wi point away from the surface; transmitted directions have wi.z < 0):
 //!
@@ -43,10 +44,17 @@
 //! 1.5 at cos theta_o 0.9 / 0.2: 0.999 / 0.957 at roughness 0.3, 0.86 / 0.70 at roughness 1;
 //! out of it 0.99 / 0.91 and 0.45 / 0.50; so rough glass renders darker than it should).
 //!
+//! KHR_materials_anisotropy (strength > 0) makes the GGX lobe shared by the metal, the
+//! dielectric layer and the glass the extension's anisotropic GGX (anisotropic_ggx.wgsl:
+//! alpha_t = mix(alpha, 1, strength^2) along `anisotropy_direction`, alpha_b = alpha). Its
+//! energy compensation reads the isotropic table at the effective roughness of
+//! pbr_compensation_roughness, an approximation (a white metal keeps 96-103% of its energy,
+//! tests/suite/bsdf/anisotropy.rs). Strength 0 runs the isotropic code unchanged.
+//!
 //! A kernel that includes this file must bind ggx_albedo::gpu_table() to `ggx_albedo_table`
 //! (ggx_albedo.wgsl, binding 14).
 #include "bsdf.wgsl"
-#include "microfacet.wgsl"
+#include "anisotropic_ggx.wgsl"
 #include "ggx_albedo.wgsl"
 #include "dielectric_bsdf.wgsl"
 
@@ -84,6 +92,10 @@ struct PbrParams {
     // Nonzero: the surface bounds no volume (thickness 0), so transmission does not bend rays.
     thin_walled: u32,
     _pad: u32,
+    // KHR_materials_anisotropy: the unit anisotropy direction in the local shading frame
+    // (z = 0) and the strength in [0, 1] (0: isotropic GGX, exactly).
+    anisotropy_direction: vec3f,
+    anisotropy: f32,
 }
 
 fn pbr_max_component(v: vec3f) -> f32 {
@@ -104,6 +116,27 @@ fn pbr_dielectric_f90(m: PbrParams) -> f32 {
     return clamp(m.specular, 0.0, 1.0);
 }
 
+// The GGX lobe of the metal, the dielectric layer and the glass: anisotropic where
+// KHR_materials_anisotropy says so.
+fn pbr_ggx_lobe(m: PbrParams) -> GgxLobe {
+    return ggx_lobe(m.roughness, m.anisotropy, m.anisotropy_direction.xy);
+}
+
+// The roughness at which the isotropic albedo table stands in for an anisotropic lobe's
+// (energy compensation): alpha_eff = ((alpha_t^1.5 + alpha_b^1.5) / 2)^(2/3), a power mean
+// chosen by measurement. The single-scattering loss is dominated by the wider width: the
+// geometric mean sqrt(alpha_t alpha_b) left a white metal at strength 1 with 40% of its loss
+// uncompensated, the quadratic mean over-compensated by up to 8%; this one keeps it within
+// ~4% of 1 (tests/suite/bsdf/anisotropy.rs). The roughness is sqrt(alpha_eff).
+fn pbr_compensation_roughness(m: PbrParams, lobe: GgxLobe) -> f32 {
+    if !lobe.anisotropic {
+        return m.roughness;
+    }
+    let t = lobe.alpha_t * sqrt(lobe.alpha_t);
+    let b = lobe.alpha_b * sqrt(lobe.alpha_b);
+    return pow(0.5 * (t + b), 1.0 / 3.0);
+}
+
 // The glass lobe's relative index of refraction: across the volume's boundary, or the thin
 // wall's own ior (its Fresnel; the light does not bend).
 fn pbr_glass_eta(m: PbrParams) -> f32 {
@@ -118,7 +151,7 @@ fn pbr_glass_reflection_tint(m: PbrParams) -> vec3f {
 // The glass lobe with its tints: reflection by pbr_glass_reflection_tint, transmission by the
 // base colour. f without the cosine.
 fn pbr_glass_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
-    let f = dielectric_eval(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+    let f = dielectric_eval(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     return f * select(pbr_glass_reflection_tint(m), base, wi.z < 0.0);
 }
@@ -130,17 +163,17 @@ fn pbr_glass_share(m: PbrParams) -> f32 {
 
 // The GGX lobe with Schlick's Fresnel from f0 to f90: a conductor with f0 = base colour and
 // f90 = 1, or the dielectric layer alone. f without the cosine; 0 below the surface.
-fn eval_ggx_schlick(f0: vec3f, f90: vec3f, alpha: f32, wo: vec3f, wi: vec3f) -> vec3f {
+fn eval_ggx_schlick(f0: vec3f, f90: vec3f, lobe: GgxLobe, wo: vec3f, wi: vec3f) -> vec3f {
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return vec3f(0.0);
     }
     let h = normalize(wo + wi);
-    let lobe = ggx_d(alpha, h) * ggx_visibility(alpha, wo, wi);
-    return fresnel_schlick(f0, f90, dot(wo, h)) * lobe;
+    let single = ggx_lobe_d(lobe, h) * ggx_lobe_visibility(lobe, wo, wi);
+    return fresnel_schlick(f0, f90, dot(wo, h)) * single;
 }
 
-fn pdf_ggx(alpha: f32, wo: vec3f, wi: vec3f) -> f32 {
-    return ggx_pdf_reflection(alpha, wo, wi);
+fn pdf_ggx(lobe: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
+    return ggx_lobe_pdf_reflection(lobe, wo, wi);
 }
 
 // A lost sample: below the surface, or from a direction wo below it.
@@ -149,17 +182,17 @@ fn bsdf_sample_lost() -> BsdfSample {
 }
 
 // Visible-normal sampling makes the weight F G2 / G1(wo), computed here without D or the pdf.
-fn sample_ggx_schlick(f0: vec3f, f90: vec3f, alpha: f32, wo: vec3f, u: vec2f) -> BsdfSample {
+fn sample_ggx_schlick(f0: vec3f, f90: vec3f, lobe: GgxLobe, wo: vec3f, u: vec2f) -> BsdfSample {
     if wo.z <= 0.0 {
         return bsdf_sample_lost();
     }
-    let h = ggx_sample_visible_normal(alpha, wo, u);
+    let h = ggx_lobe_sample_visible_normal(lobe, wo, u);
     let wi = reflect(-wo, h);
     if wi.z <= 0.0 {
         return bsdf_sample_lost();
     }
-    let weight = fresnel_schlick(f0, f90, dot(wo, h)) * ggx_g2_over_g1(alpha, wo, wi);
-    return BsdfSample(wi, weight, ggx_pdf_reflection(alpha, wo, wi));
+    let weight = fresnel_schlick(f0, f90, dot(wo, h)) * ggx_lobe_g2_over_g1(lobe, wo, wi);
+    return BsdfSample(wi, weight, ggx_lobe_pdf_reflection(lobe, wo, wi));
 }
 
 // Directional albedo of the compensated dielectric layer with scalar f0, f90, from the table
@@ -200,28 +233,29 @@ struct PbrReflection {
 }
 
 fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
-    let alpha = ggx_alpha(m.roughness);
+    let ggx = pbr_ggx_lobe(m);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     let f0 = pbr_dielectric_f0(m);
     let f90 = pbr_dielectric_f90(m);
     let h = normalize(wo + wi);
     let w = schlick_weight(dot(wo, h));
-    let lobe = ggx_d(alpha, h) * ggx_visibility(alpha, wo, wi);
+    let lobe = ggx_lobe_d(ggx, h) * ggx_lobe_visibility(ggx, wo, wi);
     var dielectric_fresnel = f0 + (f90 - f0) * w;
     var metal_fresnel = base + (1.0 - base) * w;
     var diffuse = base * INV_PI;
     if m.energy_compensation == 0u {
         diffuse *= 1.0 - pbr_max_component(dielectric_fresnel);
     } else {
-        let e_o = ggx_albedo(wo.z, m.roughness);
-        let e_i = ggx_albedo(wi.z, m.roughness);
+        let roughness = pbr_compensation_roughness(m, ggx);
+        let e_o = ggx_albedo(wo.z, roughness);
+        let e_i = ggx_albedo(wi.z, roughness);
         let lost_over_kept = (1.0 - e_o.x) / e_o.x;
         metal_fresnel *= 1.0 + base * lost_over_kept;
         dielectric_fresnel *= 1.0 + f0 * lost_over_kept;
         let f0_max = pbr_max_component(f0);
         let layer_o = pbr_layer_albedo(f0_max, f90, e_o);
         let layer_i = pbr_layer_albedo(f0_max, f90, e_i);
-        let layer_average = pbr_layer_albedo_average(f0_max, f90, ggx_albedo_average(m.roughness));
+        let layer_average = pbr_layer_albedo_average(f0_max, f90, ggx_albedo_average(roughness));
         // A layer that reflects everything (f0 = 1) leaves the base no light: 0 / 0 -> 0.
         let transmitted = max(1.0 - layer_o, 0.0) * max(1.0 - layer_i, 0.0);
         diffuse *= transmitted / max(1.0 - layer_average, 1e-6);
@@ -272,10 +306,10 @@ fn pbr_is_lambertian(m: PbrParams) -> bool {
 fn pbr_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     var pdf = 0.0;
     if wi.z > 0.0 {
-        pdf = p.x * ggx_pdf_reflection(ggx_alpha(m.roughness), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
+        pdf = p.x * ggx_lobe_pdf_reflection(pbr_ggx_lobe(m), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
     }
     if p.z > 0.0 {
-        pdf += p.z * dielectric_pdf(ggx_alpha(m.roughness), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+        pdf += p.z * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
     }
     return pdf;
 }
@@ -299,18 +333,18 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
         return sample_lambert(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, u);
     }
     let p = pbr_lobe_probabilities(m, wo);
-    let alpha = ggx_alpha(m.roughness);
+    let ggx = pbr_ggx_lobe(m);
     var wi: vec3f;
     let from_glass = u_lobe >= p.x + p.y && p.z > 0.0;
     if u_lobe < p.x {
-        wi = ggx_sample_reflection(alpha, wo, u);
+        wi = ggx_lobe_sample_reflection(ggx, wo, u);
     } else if !from_glass {
         // Also where rounding leaves u_lobe above p.x + p.y without a glass lobe.
         wi = sample_cosine_hemisphere(u);
     } else {
         // The rest of u_lobe's range, rescaled, picks the glass lobe's branch.
         let u_branch = min((u_lobe - p.x - p.y) / p.z, 0.99999994);
-        let s = dielectric_sample(alpha, pbr_glass_eta(m), m.thin_walled != 0u, wo, u_branch, u);
+        let s = dielectric_sample(ggx, pbr_glass_eta(m), m.thin_walled != 0u, wo, u_branch, u);
         if s.pdf <= 0.0 {
             return bsdf_sample_lost();
         }

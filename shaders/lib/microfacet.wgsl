@@ -102,12 +102,19 @@ fn ggx_reflection(alpha: f32, wo: vec3f, wi: vec3f) -> f32 {
 // sample the spherical cap of directions c with c.z >= -wo.z and take h = wo + c (whose
 // distribution there is the visible-normal distribution of the unit hemisphere), unstretch.
 fn ggx_sample_visible_normal(alpha: f32, wo: vec3f, u: vec2f) -> vec3f {
-    let wo_std = normalize(vec3f(alpha * wo.x, alpha * wo.y, wo.z));
+    return ggx_sample_visible_normal_stretched(vec2f(alpha), wo, u);
+}
+
+// The same with the widths alpha.x along x and alpha.y along y (anisotropic_ggx.wgsl): the
+// stretch by (alpha.x, alpha.y) maps the anisotropic configuration to the alpha = 1 one just
+// as well (Heitz 2018, "Sampling the GGX Distribution of Visible Normals").
+fn ggx_sample_visible_normal_stretched(alpha: vec2f, wo: vec3f, u: vec2f) -> vec3f {
+    let wo_std = normalize(vec3f(alpha.x * wo.x, alpha.y * wo.y, wo.z));
     let phi = 2.0 * PI * u.x;
     let z = (1.0 - u.y) * (1.0 + wo_std.z) - wo_std.z;
     let sin_theta = sqrt(clamp(1.0 - z * z, 0.0, 1.0));
     let h_std = vec3f(sin_theta * cos(phi), sin_theta * sin(phi), z) + wo_std;
-    return normalize(vec3f(alpha * h_std.x, alpha * h_std.y, max(h_std.z, 0.0)));
+    return normalize(vec3f(alpha.x * h_std.x, alpha.y * h_std.y, max(h_std.z, 0.0)));
 }
 
 // The visible-normal density D_wo(h) = G1(wo) max(0, wo.h) D(h) / wo.z (Heitz 2014, eq. 38).

@@ -63,6 +63,9 @@ struct Material {
     // number of set bits below s]; bit SLOT_VERTEX_COLOR: apply COLOR_0.
     texture_mask: u32,
     first_texture: u32,
+    // KHR_materials_anisotropy: x = anisotropyStrength, (y, z) = (cos, sin) of
+    // anisotropyRotation; w unused.
+    anisotropy: vec4f,
 }
 
 const BVH_EMPTY: u32 = 0xffffffffu;

@@ -3,6 +3,7 @@
 //! applied in the tangent frame. The per-triangle vertex attributes live here; each array is
 //! empty when the scene lacks the attribute. Mirrored in src/gpu_types.rs.
 #include "scene.wgsl"
+#include "sampling.wgsl"
 #include "textures.wgsl"
 #include "alpha.wgsl"
 
@@ -33,9 +34,10 @@ const SLOT_CLEARCOAT_ROUGHNESS: u32 = 9u;
 const SLOT_CLEARCOAT_NORMAL: u32 = 10u;
 const SLOT_SHEEN_COLOR: u32 = 11u;
 const SLOT_SHEEN_ROUGHNESS: u32 = 12u;
+const SLOT_ANISOTROPY: u32 = 13u;
 // Not a texture: set in every mask when the scene has COLOR_0, which multiplies the base
 // colour and alpha. Above the texture slots, so it never shifts a reference's position.
-const SLOT_VERTEX_COLOR: u32 = 13u;
+const SLOT_VERTEX_COLOR: u32 = 14u;
 
 // The UVs of one triangle's corners in one set.
 struct TriangleTexcoords {
@@ -89,6 +91,10 @@ struct Surface {
     flags: u32,
     _pad0: u32,
     _pad1: u32,
+    // KHR_materials_anisotropy: the unit direction of the stretched GGX width (alpha_t) in
+    // world space, in the surface (along the vertex tangent frame), and the strength (0: none).
+    anisotropy_direction: vec3f,
+    anisotropy: f32,
 }
 
 // The reference of `slot` (which must be set in `mask`): references are stored per material
@@ -154,6 +160,33 @@ fn apply_normal_map(n: vec3f, tangent: vec4f, texel: vec3f, scale: f32) -> vec3f
     return mapped / len;
 }
 
+// KHR_materials_anisotropy's world direction: the tangent-space direction d (the texture's
+// RG mapped to [-1, 1], or (1, 0)) rotated by the angle whose (cos, sin) is `rotation`
+// (counter-clockwise from the tangent towards the bitangent), in the frame (t, cross(n, t) w)
+// of the vertex tangent orthogonalised against the vertex normal n. Without a tangent (a
+// primitive that has none and no UVs to generate them from) the frame is frame_from_normal's,
+// a fixed but arbitrary choice. Zero where d vanishes (no direction).
+fn anisotropy_world(n: vec3f, tangent: vec4f, d: vec2f, rotation: vec2f) -> vec3f {
+    let r = vec2f(rotation.x * d.x - rotation.y * d.y, rotation.y * d.x + rotation.x * d.y);
+    var t = tangent.xyz - n * dot(n, tangent.xyz);
+    var b: vec3f;
+    let t_len = length(t);
+    if t_len < 1.0e-6 {
+        let frame = frame_from_normal(n);
+        t = frame[0];
+        b = frame[1];
+    } else {
+        t /= t_len;
+        b = cross(n, t) * select(1.0, -1.0, tangent.w < 0.0);
+    }
+    let direction = r.x * t + r.y * b;
+    let len = length(direction);
+    if !(len > 1.0e-6) {
+        return vec3f(0.0);
+    }
+    return direction / len;
+}
+
 // The emitted radiance of triangle prim at barycentrics (bary_u, bary_v) (the weights of its
 // second and third vertices); its front face emits, its back face does not.
 fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
@@ -208,6 +241,9 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
     var clearcoat_roughness = material.clearcoat_roughness;
     var transmission = material.transmission;
     var thickness = material.thickness;
+    // KHR_materials_anisotropy: direction (1, 0) in the tangent frame, rotated below.
+    var anisotropy = material.anisotropy.x;
+    var anisotropy_tangent = vec2f(1.0, 0.0);
 
     // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
     // material has. Inside a constant `if` (not only a zero count) so that the build without
@@ -268,12 +304,22 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
                 case SLOT_SHEEN_COLOR: {
                     sheen_color *= texel.rgb;
                 }
+                case SLOT_ANISOTROPY: {
+                    anisotropy_tangent = texel.rg * 2.0 - vec2f(1.0);
+                    anisotropy *= texel.b;
+                }
                 default: {
                     // SLOT_SHEEN_ROUGHNESS.
                     sheen_roughness *= texel.a;
                 }
             }
         }
+    }
+    var anisotropy_direction = vec3f(0.0);
+    if anisotropy > 0.0 {
+        anisotropy_direction = anisotropy_world(n, hit_tangent(prim, bary), anisotropy_tangent,
+            material.anisotropy.yz);
+        anisotropy = select(0.0, anisotropy, any(anisotropy_direction != vec3f(0.0)));
     }
     return Surface(
         base_color,
@@ -298,5 +344,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
         material.flags,
         0u,
         0u,
+        anisotropy_direction,
+        anisotropy,
     );
 }

@@ -134,6 +134,10 @@ fn gpu_material(
         flags,
         texture_mask,
         first_texture,
+        anisotropy: {
+            let (sin, cos) = m.anisotropy_rotation.sin_cos();
+            [m.anisotropy_strength, cos, sin, 0.0]
+        },
     }
 }
 

@@ -19,6 +19,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_clearcoat",
     "KHR_materials_sheen",
+    "KHR_materials_anisotropy",
     "KHR_materials_unlit",
     "KHR_texture_transform",
     "KHR_mesh_quantization",

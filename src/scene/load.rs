@@ -426,17 +426,32 @@ impl Builder<'_> {
 }
 
 /// Generates MikkTSpace tangents where `material` has a normal map (or a clearcoat normal
-/// map) and the primitive has no TANGENT (glTF 2.0 §3.7.2.1). The UV set is the normal
-/// texture's. Returns a warning when the primitive lacks that UV set.
+/// map) or is anisotropic (KHR_materials_anisotropy orients its lobe in the tangent frame)
+/// and the primitive has no TANGENT (glTF 2.0 §3.7.2.1). The UV set is the normal texture's,
+/// else the anisotropy texture's, else TEXCOORD_0. Returns a warning when the primitive lacks
+/// that UV set: a normal map is then ignored, and an anisotropic lobe is oriented by a frame
+/// built from the normal alone (shaders/lib/surface.wgsl `anisotropy_world`).
 fn add_tangents(geometry: &mut LocalGeometry, material: &Material) -> Option<String> {
     if geometry.tangents.is_some() {
         return None;
     }
     let normal_map = material
         .texture(TextureSlot::Normal)
-        .or(material.texture(TextureSlot::ClearcoatNormal))?;
-    let set = normal_map.texcoord as usize;
+        .or(material.texture(TextureSlot::ClearcoatNormal));
+    let set = match (normal_map, material.is_anisotropic()) {
+        (Some(map), _) => map.texcoord as usize,
+        (None, true) => material
+            .texture(TextureSlot::Anisotropy)
+            .map_or(0, |t| t.texcoord as usize),
+        (None, false) => return None,
+    };
     let Some(Some(texcoords)) = geometry.texcoords.get(set) else {
+        if normal_map.is_none() {
+            return Some(format!(
+                "material '{}' is anisotropic but the primitive has neither TANGENT nor TEXCOORD_{set}; its anisotropy direction follows an arbitrary frame",
+                material.name
+            ));
+        }
         return Some(format!(
             "material '{}' has a normal map on TEXCOORD_{set}, which the primitive lacks; not normal-mapped",
             material.name

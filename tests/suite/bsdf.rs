@@ -2,6 +2,7 @@
 //! kernel shaders/bsdf_test.wgsl: this file drives the kernel; the submodules hold the tests.
 
 pub(crate) mod albedo_table;
+mod anisotropy;
 mod chi_square;
 mod consistency;
 mod furnace;
@@ -96,8 +97,17 @@ impl Case {
         } else {
             String::new()
         };
+        let anisotropy = if m.anisotropy > 0.0 {
+            format!(
+                " anisotropy {} along {:?}",
+                m.anisotropy,
+                &m.anisotropy_direction[..2]
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{layers} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{layers}{anisotropy} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,

@@ -79,7 +79,8 @@ fn scene_structs_match_wgsl() {
                 alpha_cutoff,
                 flags,
                 texture_mask,
-                first_texture
+                first_texture,
+                anisotropy
             ]
         );
     }
@@ -133,7 +134,9 @@ fn surface_structs_match_wgsl() {
                 alpha_cutoff,
                 flags,
                 _pad0,
-                _pad1
+                _pad1,
+                anisotropy_direction,
+                anisotropy
             ]
         );
     }
@@ -274,7 +277,9 @@ fn material_structs_match_wgsl() {
             clearcoat_roughness,
             eta,
             thin_walled,
-            _pad
+            _pad,
+            anisotropy_direction,
+            anisotropy
         ]
     );
 }

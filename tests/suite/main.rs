@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod anisotropy;
 mod assets;
 mod bsdf;
 mod bvh_gpu;

@@ -19,14 +19,15 @@ const SPP: u32 = 16;
 const ROUGHNESS: [f32; 4] = [0.05, 0.3, 0.6, 1.0];
 
 /// The bundled furnace (a unit sphere at the origin) with the sphere's material replaced.
-fn furnace_with(name: &str, material: serde_json::Value) -> PreparedScene {
+pub(crate) fn furnace_with(name: &str, material: serde_json::Value) -> PreparedScene {
     let text = std::fs::read_to_string(common::scene_path("furnace.gltf")).unwrap();
     let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
     json["materials"][0] = material;
     json["extensionsUsed"] = serde_json::json!([
         "KHR_materials_transmission",
         "KHR_materials_volume",
-        "KHR_materials_ior"
+        "KHR_materials_ior",
+        "KHR_materials_anisotropy"
     ]);
     let dir = common::temp_dir(name);
     let path = dir.join("furnace.gltf");
@@ -47,7 +48,7 @@ fn metal_furnace(roughness: f32) -> PreparedScene {
     furnace_with(&format!("metal-furnace-{roughness}"), material)
 }
 
-fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Image {
+pub(crate) fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Image {
     let settings = RenderSettings {
         width: Some(SIZE),
         height: Some(SIZE),
@@ -67,7 +68,7 @@ fn render(prepared: &PreparedScene, seed: u32, energy_compensation: bool) -> Ima
 /// sphere's normal, and the length of the chord the ray would travel inside the mesh if it
 /// went straight on; None unless the sphere covers all of them (traced on the CPU).
 #[derive(Clone, Copy)]
-struct ViewPoint {
+pub(crate) struct ViewPoint {
     cosine: f64,
     chord: f64,
 }
@@ -131,7 +132,7 @@ fn single_scattering_albedo(roughness: f32) -> impl Fn(f64) -> f64 {
 /// pixel centre: per bin (rendered mean, its standard error, expected mean from `expect`).
 /// Bins rather than pixels, because one pixel's error from two renders is a poor estimate of
 /// its noise. The sphere's faceting and the 9-point average add ~1e-3.
-fn sphere_bins(
+pub(crate) fn sphere_bins(
     prepared: &PreparedScene,
     energy_compensation: bool,
     expect: impl Fn(ViewPoint) -> f64,

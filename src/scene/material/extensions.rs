@@ -17,6 +17,7 @@ pub(crate) const MATERIAL_EXTENSIONS: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_clearcoat",
     "KHR_materials_sheen",
+    "KHR_materials_anisotropy",
     "KHR_materials_unlit",
 ];
 
@@ -56,6 +57,7 @@ impl Reader<'_> {
                 "KHR_materials_volume" => self.volume(&fields)?,
                 "KHR_materials_clearcoat" => self.clearcoat(&fields)?,
                 "KHR_materials_sheen" => self.sheen(&fields)?,
+                "KHR_materials_anisotropy" => self.anisotropy(&fields)?,
                 "KHR_materials_unlit" => self.material.unlit = true,
                 _ => {}
             }
@@ -119,6 +121,13 @@ impl Reader<'_> {
         self.material.sheen_roughness = unit(f.number("sheenRoughnessFactor", 0.0)?);
         self.texture(f, "sheenColorTexture", TextureSlot::SheenColor)?;
         self.texture(f, "sheenRoughnessTexture", TextureSlot::SheenRoughness)?;
+        Ok(())
+    }
+
+    fn anisotropy(&mut self, f: &Fields) -> Result<(), String> {
+        self.material.anisotropy_strength = unit(f.number("anisotropyStrength", 0.0)?);
+        self.material.anisotropy_rotation = f.number("anisotropyRotation", 0.0)?;
+        self.texture(f, "anisotropyTexture", TextureSlot::Anisotropy)?;
         Ok(())
     }
 }

@@ -1,6 +1,6 @@
 //! glTF materials to bounce materials: the metallic-roughness model of glTF 2.0 §3.9 with its
 //! factors and texture references, and the KHR_materials_* extensions bounce reads (ior,
-//! specular, transmission, volume, clearcoat, sheen, unlit, emissive_strength).
+//! specular, transmission, volume, clearcoat, sheen, anisotropy, unlit, emissive_strength).
 //!
 //! The occlusion texture is not read: it approximates the shadowing of ambient light for
 //! rasterisers, which a path tracer computes.
@@ -77,6 +77,11 @@ pub struct Material {
     pub sheen_color: Vec3,
     /// KHR_materials_sheen sheenRoughnessFactor, in [0, 1].
     pub sheen_roughness: f32,
+    /// KHR_materials_anisotropy anisotropyStrength, in [0, 1] (0: isotropic).
+    pub anisotropy_strength: f32,
+    /// KHR_materials_anisotropy anisotropyRotation: radians, counter-clockwise from the
+    /// tangent towards the bitangent.
+    pub anisotropy_rotation: f32,
     /// The texture of each slot (indexed by `TextureSlot as usize`), where there is one.
     pub textures: [Option<TextureRef>; TEXTURE_SLOTS],
 }
@@ -123,12 +128,20 @@ impl Default for Material {
             clearcoat_normal_scale: 1.0,
             sheen_color: Vec3::ZERO,
             sheen_roughness: 0.0,
+            anisotropy_strength: 0.0,
+            anisotropy_rotation: 0.0,
             textures: [None; TEXTURE_SLOTS],
         }
     }
 }
 
 impl Material {
+    /// Whether KHR_materials_anisotropy makes the GGX lobes anisotropic somewhere: the
+    /// strength factor multiplies the texture's, so a zero factor leaves them isotropic.
+    pub fn is_anisotropic(&self) -> bool {
+        self.anisotropy_strength > 0.0
+    }
+
     /// The texture in `slot`, if any.
     pub fn texture(&self, slot: TextureSlot) -> Option<&TextureRef> {
         self.textures.get(slot as usize).and_then(Option::as_ref)

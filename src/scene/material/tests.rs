@@ -114,6 +114,8 @@ fn every_extension_is_read_with_its_textures() {
                   "clearcoatNormalTexture":{"index":11,"scale":2}},
                "KHR_materials_sheen":{"sheenColorFactor":[0.2,0.4,0.6],"sheenRoughnessFactor":0.7,
                   "sheenColorTexture":{"index":0,"texCoord":1},"sheenRoughnessTexture":{"index":1}},
+               "KHR_materials_anisotropy":{"anisotropyStrength":0.6,"anisotropyRotation":1.25,
+                  "anisotropyTexture":{"index":4,"texCoord":1}},
                "KHR_materials_unlit":{}}}]"#,
         12,
     )
@@ -133,6 +135,8 @@ fn every_extension_is_read_with_its_textures() {
     assert_eq!(m.clearcoat_normal_scale, 2.0);
     assert_eq!(m.sheen_color, Vec3::new(0.2, 0.4, 0.6));
     assert_eq!(m.sheen_roughness, 0.7);
+    assert_eq!((m.anisotropy_strength, m.anisotropy_rotation), (0.6, 1.25));
+    assert!(m.is_anisotropic());
     assert!(m.unlit);
     assert_eq!(m.normal_scale, 0.5);
     // Every slot got its texture (the occlusion texture is not read); colour slots decode sRGB.
@@ -150,6 +154,7 @@ fn every_extension_is_read_with_its_textures() {
         (TextureSlot::ClearcoatNormal, 11, 0),
         (TextureSlot::SheenColor, 0, 1),
         (TextureSlot::SheenRoughness, 1, 0),
+        (TextureSlot::Anisotropy, 4, 1),
     ];
     for (slot, texture, texcoord) in expected {
         let r = m.texture(slot).unwrap_or_else(|| panic!("{slot:?}"));
@@ -221,6 +226,20 @@ fn bad_extension_data_is_an_error_naming_the_property() {
     assert!(
         err.contains("KHR_materials_volume.attenuationColor is not an array of 3 numbers"),
         "{err}"
+    );
+    let err =
+        materials(r#"[{"extensions":{"KHR_materials_anisotropy":{"anisotropyRotation":[]}}}]"#)
+            .unwrap_err()
+            .to_string();
+    assert!(
+        err.contains("KHR_materials_anisotropy.anisotropyRotation is not a number"),
+        "{err}"
+    );
+    let m = materials(r#"[{"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":3}}}]"#)
+        .unwrap();
+    assert_eq!(
+        m[0].anisotropy_strength, 1.0,
+        "clamped to the schema's range"
     );
     let err = materials(r#"[{"extensions":{"KHR_materials_specular":{"specularFactor":"x"}}}]"#)
         .unwrap_err()

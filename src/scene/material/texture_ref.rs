@@ -34,10 +34,12 @@ pub enum TextureSlot {
     SheenColor,
     /// KHR_materials_sheen sheenRoughnessTexture: A.
     SheenRoughness,
+    /// KHR_materials_anisotropy anisotropyTexture: direction in RG, strength in B.
+    Anisotropy,
 }
 
 /// How many texture slots a material has.
-pub const TEXTURE_SLOTS: usize = 13;
+pub const TEXTURE_SLOTS: usize = 14;
 
 impl TextureSlot {
     pub const ALL: [TextureSlot; TEXTURE_SLOTS] = [
@@ -54,6 +56,7 @@ impl TextureSlot {
         TextureSlot::ClearcoatNormal,
         TextureSlot::SheenColor,
         TextureSlot::SheenRoughness,
+        TextureSlot::Anisotropy,
     ];
 
     /// The property name in glTF JSON.
@@ -72,6 +75,7 @@ impl TextureSlot {
             TextureSlot::ClearcoatNormal => "clearcoatNormalTexture",
             TextureSlot::SheenColor => "sheenColorTexture",
             TextureSlot::SheenRoughness => "sheenRoughnessTexture",
+            TextureSlot::Anisotropy => "anisotropyTexture",
         }
     }
 

@@ -7,7 +7,7 @@
 
 use super::quadrature::{integrate_cells, Converge};
 use super::statistics::{chi_square, sidak};
-use super::{material, transmission, Case, Grid, Kernel, Lobe};
+use super::{anisotropy, material, transmission, Case, Grid, Kernel, Lobe};
 
 const SAMPLES: u32 = 1 << 20;
 const GRID: Grid = Grid { z: 16, phi: 32 };
@@ -17,7 +17,7 @@ const ROUGHNESS: [f32; 4] = [0.05, 0.3, 0.7, 1.0];
 const COS_O: [f32; 3] = [0.05, 0.4, 0.9];
 
 /// Every lobe at several roughnesses and angles; the full material also at several metallic,
-/// ior and KHR_materials_specular values.
+/// ior and KHR_materials_specular values; the layers; KHR_materials_anisotropy's lobes.
 pub fn cases() -> Vec<Case> {
     let mut cases = Vec::new();
     for cos_o in COS_O {
@@ -62,6 +62,7 @@ pub fn cases() -> Vec<Case> {
     tinted.specular_color = [1.5, 0.4, 0.9];
     cases.push(Case::new(Lobe::Pbr, tinted, 0.4));
     cases.extend(layer_cases());
+    cases.extend(anisotropy::cases());
     cases
 }
 
@@ -102,7 +103,8 @@ fn layer_cases() -> Vec<Case> {
 #[test]
 fn samples_follow_the_pdf() {
     let hemisphere = cases();
-    let sphere = transmission::cases();
+    let mut sphere = transmission::cases();
+    sphere.extend(anisotropy::sphere_cases());
     let kernel = Kernel::new();
     let level = sidak(ALPHA, hemisphere.len() + sphere.len());
     let mut failures = check(&kernel, &hemisphere, false, level);

@@ -38,7 +38,7 @@ fn all_finite(v: &[f32]) -> bool {
 /// from wo + wi, whose components carry absolute errors of a few 2^-24 (more, relative to its
 /// length, where the sum cancels at grazing reflection), and D changes by up to
 /// 2 |dh| / alpha relative.
-fn half_vector_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
+pub(super) fn half_vector_conditioning(case: &Case, wo: [f32; 3], wi: [f32; 3]) -> f64 {
     let m = &case.material;
     // A clearcoat adds a lobe of its own roughness.
     let coat = if m.clearcoat > 0.0 {
@@ -49,7 +49,7 @@ fn half_vector_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
     let r = f64::from(m.roughness.min(coat)).clamp(0.0, 1.0);
     let alpha = (r * r).max(1e-3);
     let sum = (0..3)
-        .map(|k| f64::from(case.wo[k] + wi[k]).powi(2))
+        .map(|k| f64::from(wo[k] + wi[k]).powi(2))
         .sum::<f64>()
         .sqrt();
     2.0 * 4.0 * 2f64.powi(-24) / (alpha * sum)
@@ -95,7 +95,7 @@ fn samples_carry_the_pdf_and_weight_of_their_direction() {
     let (mut worst_pdf, mut worst_weight) = (0.0f64, 0.0f64);
     for ((q, s), e) in queries.iter().zip(&kept).zip(&evals) {
         let what = cases[q.0].describe();
-        let tolerance = 1e-4 + half_vector_conditioning(&cases[q.0], s.wi);
+        let tolerance = 1e-4 + half_vector_conditioning(&cases[q.0], cases[q.0].wo, s.wi);
         let pdf_error = relative(s.pdf, e.pdf);
         // Per channel, relative to the largest channel (a black channel stays exactly 0).
         let scale = s.weight.iter().fold(0.0f32, |m, w| m.max(*w)).max(1e-30);

@@ -26,8 +26,9 @@ pub enum Converge {
 }
 
 /// (int f cos rgb, int pdf) of every case over every cell (z0, z1, phi0, phi1). Every case
-/// has wo in the xz plane, so its lobes are symmetric in phi: a cell below phi = 0 takes the
-/// value of its mirror image, which is integrated once.
+/// has wo in the xz plane, so an isotropic lobe (or one anisotropic along x or y) is
+/// symmetric in phi: a cell below phi = 0 takes the value of its mirror image, which is
+/// integrated once. Other anisotropic cases are integrated over every cell.
 pub fn integrate_cells(
     kernel: &Kernel,
     cases: &[Case],
@@ -35,12 +36,39 @@ pub fn integrate_cells(
     converge: Converge,
 ) -> Vec<Vec<[f64; 4]>> {
     assert!(cases.iter().all(|c| c.wo[1] == 0.0), "wo off the xz plane");
+    let mirrored = |c: &Case| {
+        let [x, y, _] = c.material.anisotropy_direction;
+        c.material.anisotropy <= 0.0 || x * y == 0.0
+    };
+    let (symmetric, asymmetric): (Vec<usize>, Vec<usize>) =
+        (0..cases.len()).partition(|&k| mirrored(&cases[k]));
+    let mut out = vec![Vec::new(); cases.len()];
+    for (group, symmetric) in [(symmetric, true), (asymmetric, false)] {
+        if group.is_empty() {
+            continue;
+        }
+        let subset: Vec<Case> = group.iter().map(|&k| cases[k]).collect();
+        let values = integrate_group(kernel, &subset, cells, converge, symmetric);
+        for (k, v) in group.into_iter().zip(values) {
+            out[k] = v;
+        }
+    }
+    out
+}
+
+fn integrate_group(
+    kernel: &Kernel,
+    cases: &[Case],
+    cells: &[[f64; 4]],
+    converge: Converge,
+    symmetric: bool,
+) -> Vec<Vec<[f64; 4]>> {
     let mut unique: Vec<[f64; 4]> = Vec::new();
     let mut index = std::collections::HashMap::new();
     let of_cell: Vec<usize> = cells
         .iter()
         .map(|&[z0, z1, p0, p1]| {
-            let canonical = if p1 <= 0.0 {
+            let canonical = if symmetric && p1 <= 0.0 {
                 [z0, z1, -p1, -p0]
             } else {
                 [z0, z1, p0, p1]

@@ -1,7 +1,8 @@
 //! `surface_at` on the device returns every material parameter glTF defines at a hit point:
 //! each factor times the right channel of its texture (sRGB-decoded for colour), COLOR_0, the
 //! normal map in the tangent frame (TANGENT, or MikkTSpace when absent, also under a mirroring
-//! node), and the flags; `emission_at` agrees with it.
+//! node), KHR_materials_anisotropy's direction in that frame, and the flags; `emission_at`
+//! agrees with it.
 
 use bounce::gpu_types::{
     Surface, ALPHA_MASK, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED, MATERIAL_UNLIT,
@@ -55,6 +56,8 @@ fn full_material() -> Plane {
                 "clearcoatNormalTexture": t(json!({"scale": 1.3}))},
             "KHR_materials_sheen": {"sheenColorFactor": [0.5, 0.6, 0.7], "sheenRoughnessFactor": 0.9,
                 "sheenColorTexture": t(json!({})), "sheenRoughnessTexture": t(json!({}))},
+            "KHR_materials_anisotropy": {"anisotropyStrength": 0.8,
+                "anisotropyRotation": ANISOTROPY_ROTATION, "anisotropyTexture": t(json!({}))},
             "KHR_materials_unlit": {}
         }
     });
@@ -66,9 +69,25 @@ fn full_material() -> Plane {
         "KHR_materials_volume",
         "KHR_materials_clearcoat",
         "KHR_materials_sheen",
+        "KHR_materials_anisotropy",
         "KHR_materials_unlit",
     ];
     plane
+}
+
+/// anisotropyRotation of `full_material`, radians.
+const ANISOTROPY_ROTATION: f64 = 0.6;
+
+/// KHR_materials_anisotropy's direction and strength: texel rg in [0, 1] to [-1, 1], rotated
+/// counter-clockwise by the rotation, in the frame (t, b), normalised; strength = factor × b.
+/// None where the direction vanishes.
+fn anisotropy(texel: [f64; 4], t: [f64; 3], b: [f64; 3]) -> Option<([f64; 3], f64)> {
+    let d = [2.0 * texel[0] - 1.0, 2.0 * texel[1] - 1.0];
+    let (sin, cos) = ANISOTROPY_ROTATION.sin_cos();
+    let r = [cos * d[0] - sin * d[1], sin * d[0] + cos * d[1]];
+    let v: [f64; 3] = std::array::from_fn(|i| r[0] * t[i] + r[1] * b[i]);
+    let len = v.iter().map(|c| c * c).sum::<f64>().sqrt();
+    (len > 1e-3).then(|| (v.map(|c| c / len), 0.8 * texel[2]))
 }
 
 /// Evaluates the surface at several points of each triangle; returns (local x, y of the
@@ -174,6 +193,10 @@ fn check_all(plane: &Plane, results: &[(f64, f64, Surface, [f32; 3])], t: [f64; 
             &std::array::from_fn::<f64, 3, _>(|c| [0.5, 0.6, 0.7][c] * srgb[c]),
         );
         close("sheen roughness", &[s.sheen_roughness], &[0.9 * lin[3]]);
+        if let Some((direction, strength)) = anisotropy(lin, t, b) {
+            close("anisotropy direction", &s.anisotropy_direction, &direction);
+            close("anisotropy strength", &[s.anisotropy], &[strength]);
+        }
         close("ior", &[s.ior], &[1.4]);
         close("attenuation colour", &s.attenuation_color, &[0.9, 0.5, 0.1]);
         close("attenuation distance", &[s.attenuation_distance], &[3.0]);
@@ -240,5 +263,6 @@ fn factors_alone_without_textures_or_attributes() {
     close("ior, specular", &[s.ior, s.specular], &[1.5, 1.0]);
     assert_eq!(s.attenuation_distance, f32::MAX);
     assert_eq!((s.alpha, s.transmission, s.clearcoat), (1.0, 0.0, 0.0));
+    assert_eq!(s.anisotropy, 0.0);
     assert_eq!(s.flags, 0);
 }
