@@ -241,11 +241,12 @@ fn sigint_leaves_a_complete_image_and_a_valid_checkpoint() {
 fn merged_sample_ranges_equal_one_run() {
     let dir = common::temp_dir("merge");
     let scene = common::scene_path("cornell-box.gltf");
-    let part = |range: &str, name: &str| -> PathBuf {
+    // Renders samples `range` of `scene` at 32x32 into dir/name, with `extra` options.
+    let render_part = |scene: &Path, range: &str, name: &str, extra: &[&str]| -> PathBuf {
         let out = dir.join(name);
-        let o = common::bounce(&[
+        let mut args = vec![
             "render",
-            s(&scene),
+            s(scene),
             "-o",
             s(&out),
             "--width",
@@ -255,10 +256,13 @@ fn merged_sample_ranges_equal_one_run() {
             "--sample-range",
             range,
             "--quiet",
-        ]);
+        ];
+        args.extend_from_slice(extra);
+        let o = common::bounce(&args);
         assert!(o.status.success(), "{}", common::stderr(&o));
         out
     };
+    let part = |range: &str, name: &str| render_part(&scene, range, name, &[]);
     let a = part("0..32", "a.exr");
     let b = part("32..64", "b.exr");
     let whole = part("0..64", "whole.exr");
@@ -291,22 +295,7 @@ fn merged_sample_ranges_equal_one_run() {
         common::stderr(&o)
     );
     // So is a part rendered with another BSDF model.
-    let plain = dir.join("plain.exr");
-    let o = common::bounce(&[
-        "render",
-        s(&scene),
-        "-o",
-        s(&plain),
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--sample-range",
-        "32..64",
-        "--no-energy-compensation",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    let plain = render_part(&scene, "32..64", "plain.exr", &["--no-energy-compensation"]);
     let o = common::bounce(&["merge", s(&a), s(&plain), "-o", s(&dir.join("bad1.exr"))]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
@@ -315,21 +304,7 @@ fn merged_sample_ranges_equal_one_run() {
         common::stderr(&o)
     );
     let furnace = common::scene_path("furnace.gltf");
-    let other = dir.join("other.exr");
-    let o = common::bounce(&[
-        "render",
-        s(&furnace),
-        "-o",
-        s(&other),
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--sample-range",
-        "32..64",
-        "--quiet",
-    ]);
-    assert!(o.status.success());
+    let other = render_part(&furnace, "32..64", "other.exr", &[]);
     let o = common::bounce(&["merge", s(&a), s(&other), "-o", s(&dir.join("bad2.exr"))]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
