@@ -69,12 +69,29 @@ fn samples_carry_the_pdf_and_weight_of_their_direction() {
         .collect();
     cases.extend(specification);
     let kernel = Kernel::new();
-    let samples = kernel.sample(&cases, 2048, 5);
-    let mut queries = Vec::new();
-    let mut kept = Vec::new();
+    check_samples_against_eval(&kernel, &cases, 5, false, |case, wi| {
+        1e-4 + half_vector_conditioning(case, case.wo, wi)
+    });
+}
+
+/// Draws 2048 samples of every case and checks each against the kernel's own evaluation at
+/// its direction: finite, wi of unit length, a non-negative weight, the pdf equal to the
+/// lobe's pdf and the weight to f |cos| / pdf, within `tolerance(case, wi)`. Lost samples
+/// must weigh nothing. Directions below the surface count as lost unless `sphere` (the
+/// transmitting cases). Returns, per case, how many kept samples were transmitted.
+pub(super) fn check_samples_against_eval(
+    kernel: &Kernel,
+    cases: &[Case],
+    seed: u32,
+    sphere: bool,
+    tolerance: impl Fn(&Case, [f32; 3]) -> f64,
+) -> Vec<usize> {
+    let samples = kernel.sample(cases, 2048, seed);
+    let (mut queries, mut kept) = (Vec::new(), Vec::new());
+    let mut below = vec![0usize; cases.len()];
     for (c, (case, samples)) in cases.iter().zip(&samples).enumerate() {
+        let what = case.describe();
         for s in samples {
-            let what = case.describe();
             assert!(
                 all_finite(&s.wi) && all_finite(&s.weight) && s.pdf.is_finite(),
                 "{what}: {s:?}"
@@ -84,18 +101,25 @@ fn samples_carry_the_pdf_and_weight_of_their_direction() {
                 continue;
             }
             let length = s.wi.iter().map(|v| v * v).sum::<f32>().sqrt();
-            assert!(s.pdf > 0.0 && s.wi[2] > 0.0, "{what}: {s:?}");
+            let side_ok = if sphere {
+                s.wi[2] != 0.0
+            } else {
+                s.wi[2] > 0.0
+            };
+            assert!(s.pdf > 0.0 && side_ok, "{what}: {s:?}");
             assert!((length - 1.0).abs() < 1e-5, "{what}: |wi| = {length}");
             assert!(s.weight.iter().all(|w| *w >= 0.0), "{what}: {s:?}");
+            below[c] += usize::from(s.wi[2] < 0.0);
             queries.push((c, case.wo, s.wi));
             kept.push(*s);
         }
     }
-    let evals = kernel.eval(&cases, &queries);
+    let evals = kernel.eval(cases, &queries);
     let (mut worst_pdf, mut worst_weight) = (0.0f64, 0.0f64);
     for ((q, s), e) in queries.iter().zip(&kept).zip(&evals) {
-        let what = cases[q.0].describe();
-        let tolerance = 1e-4 + half_vector_conditioning(&cases[q.0], cases[q.0].wo, s.wi);
+        let case = &cases[q.0];
+        let what = case.describe();
+        let tolerance = tolerance(case, s.wi);
         let pdf_error = relative(s.pdf, e.pdf);
         // Per channel, relative to the largest channel (a black channel stays exactly 0).
         let scale = s.weight.iter().fold(0.0f32, |m, w| m.max(*w)).max(1e-30);
@@ -113,17 +137,20 @@ fn samples_carry_the_pdf_and_weight_of_their_direction() {
         );
         assert!(
             weight_error < tolerance,
-            "{what}: sample weight {:?} vs f cos / pdf {:?} at {:?}",
+            "{what}: sample weight {:?} vs f |cos| / pdf {:?} at {:?}",
             s.weight,
             e.weight,
             s.wi
         );
     }
     println!(
-        "{} samples of {} cases: largest relative difference pdf {worst_pdf:.2e}, weight {worst_weight:.2e}",
+        "{} samples of {} cases ({} transmitted): largest relative difference pdf \
+         {worst_pdf:.2e}, weight {worst_weight:.2e}",
         kept.len(),
-        cases.len()
+        cases.len(),
+        below.iter().sum::<usize>()
     );
+    below
 }
 
 #[test]

@@ -10,6 +10,7 @@
 //! flux, which radiance concentration does not change). Thin walls do not bend light and
 //! carry no such factor.
 
+use super::consistency::check_samples_against_eval;
 use super::quadrature::{integrate_cells, Converge};
 use super::{material, Case, Grid, Kernel, Lobe};
 use bounce::gpu_types::PbrParams;
@@ -94,7 +95,7 @@ fn direction(z: f64, phi: f64) -> [f32; 3] {
 /// otherwise, wi mirrored on a thin wall), whose components carry errors of a few 2^-24 (1 +
 /// k), relative to its length; and the Fresnel and Jacobian factors, proportional to wo.h and
 /// wi.h near a facet seen edge-on, carry the same absolute error relative to those cosines.
-fn half_vector_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
+fn refraction_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
     let m = &case.material;
     let r = f64::from(m.roughness).clamp(0.0, 1.0);
     let alpha = (r * r).max(1e-3);
@@ -117,66 +118,14 @@ fn half_vector_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
 fn transmitted_samples_carry_the_pdf_and_weight_of_their_direction() {
     let cases = cases();
     let kernel = Kernel::new();
-    let samples = kernel.sample(&cases, 2048, 31);
-    let (mut queries, mut kept) = (Vec::new(), Vec::new());
-    let mut below = vec![0usize; cases.len()];
-    for (c, (case, samples)) in cases.iter().zip(&samples).enumerate() {
-        let what = case.describe();
-        for s in samples {
-            let finite = s.wi.iter().chain(&s.weight).all(|v| v.is_finite()) && s.pdf.is_finite();
-            assert!(finite, "{what}: {s:?}");
-            if s.pdf == 0.0 {
-                assert_eq!(s.weight, [0.0; 3], "{what}: a lost sample with a weight");
-                continue;
-            }
-            let length = s.wi.iter().map(|v| v * v).sum::<f32>().sqrt();
-            assert!((length - 1.0).abs() < 1e-5, "{what}: |wi| = {length}");
-            assert!(s.pdf > 0.0 && s.wi[2] != 0.0, "{what}: {s:?}");
-            assert!(s.weight.iter().all(|w| *w >= 0.0), "{what}: {s:?}");
-            below[c] += usize::from(s.wi[2] < 0.0);
-            queries.push((c, case.wo, s.wi));
-            kept.push(*s);
-        }
-    }
-    let evals = kernel.eval(&cases, &queries);
-    let (mut worst_pdf, mut worst_weight) = (0.0f64, 0.0f64);
-    for ((q, s), e) in queries.iter().zip(&kept).zip(&evals) {
-        let what = cases[q.0].describe();
-        let tolerance = 1e-4 + half_vector_conditioning(&cases[q.0], s.wi);
-        let pdf_error = f64::from((s.pdf - e.pdf).abs() / s.pdf.max(e.pdf));
-        let scale = s.weight.iter().fold(0.0f32, |m, w| m.max(*w)).max(1e-30);
-        let weight_error = (0..3)
-            .map(|c| f64::from((s.weight[c] - e.weight[c]).abs() / scale))
-            .fold(0.0, f64::max);
-        worst_pdf = worst_pdf.max(pdf_error);
-        worst_weight = worst_weight.max(weight_error);
-        assert!(
-            pdf_error < tolerance,
-            "{what}: sample pdf {} vs pdf {} at {:?}",
-            s.pdf,
-            e.pdf,
-            s.wi
-        );
-        assert!(
-            weight_error < tolerance,
-            "{what}: sample weight {:?} vs f |cos| / pdf {:?} at {:?}",
-            s.weight,
-            e.weight,
-            s.wi
-        );
-    }
+    let below = check_samples_against_eval(&kernel, &cases, 31, true, |case, wi| {
+        1e-4 + refraction_conditioning(case, wi)
+    });
     // Every case transmits (from inside near grazing, most light is totally reflected): a
     // sampler that never went below would pass the checks above.
     for (case, n) in cases.iter().zip(&below) {
         assert!(*n > 0, "{}: no sample transmitted", case.describe());
     }
-    println!(
-        "{} samples of {} cases ({} transmitted): largest relative difference pdf \
-         {worst_pdf:.2e}, weight {worst_weight:.2e}",
-        kept.len(),
-        cases.len(),
-        below.iter().sum::<usize>()
-    );
 }
 
 #[test]
@@ -225,8 +174,8 @@ fn the_radiance_btdf_obeys_generalised_reciprocity() {
             ..cases[q[1].0]
         };
         let tolerance = 1e-4
-            + half_vector_conditioning(&cases[q[0].0], q[0].2)
-            + half_vector_conditioning(&backward_case, q[1].2);
+            + refraction_conditioning(&cases[q[0].0], q[0].2)
+            + refraction_conditioning(&backward_case, q[1].2);
         assert!(
             error < tolerance,
             "{}: f({:?}, {:?}) eta^2 = {forward} but f from the other side = {backward}",
