@@ -109,6 +109,30 @@ pub fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
     (mean, (var_sum / (n * n) / 2.0).sqrt())
 }
 
+/// A `size`² render of `prepared` with one bounce (direct light only), by `sampling`.
+pub fn render_direct(
+    prepared: &bounce::render::PreparedScene,
+    size: u32,
+    sampling: bounce::render::Sampling,
+    spp: u32,
+    seed: u32,
+) -> Image {
+    use bounce::render::{self, RenderSettings};
+    let settings = RenderSettings {
+        width: Some(size),
+        height: Some(size),
+        spp,
+        seed,
+        sampling,
+        max_bounces: 1,
+        ..RenderSettings::default()
+    };
+    let context = gpu();
+    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
 /// Renders the scene with each light-sampling strategy (two independent renders of `spp`
 /// samples each, seeds distinct across strategies) and panics unless every two of them
 /// agree on the mean luminance within 4 standard errors: unbiased estimators converge to the

@@ -152,19 +152,7 @@ fn lit_floor(dir: &std::path::Path, alpha: Option<f64>) -> PreparedScene {
 }
 
 fn render_lit(prepared: &PreparedScene, sampling: Sampling, spp: u32, seed: u32) -> Image {
-    let settings = RenderSettings {
-        width: Some(32),
-        height: Some(32),
-        spp,
-        seed,
-        sampling,
-        max_bounces: 1,
-        ..RenderSettings::default()
-    };
-    let context = common::gpu();
-    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
-        .unwrap()
-        .0
+    common::render_direct(prepared, 32, sampling, spp, seed)
 }
 
 #[test]

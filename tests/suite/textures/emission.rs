@@ -115,19 +115,7 @@ fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
 }
 
 fn render_with(prepared: &PreparedScene, sampling: Sampling, spp: u32, seed: u32) -> Image {
-    let settings = RenderSettings {
-        width: Some(SIZE),
-        height: Some(SIZE),
-        spp,
-        seed,
-        sampling,
-        max_bounces: 1,
-        ..RenderSettings::default()
-    };
-    let context = common::gpu();
-    render::render_prepared(&context, prepared, &settings, &mut render::Quiet)
-        .unwrap()
-        .0
+    common::render_direct(prepared, SIZE, sampling, spp, seed)
 }
 
 #[test]
@@ -145,35 +133,7 @@ fn light_sampling_and_bsdf_sampling_see_the_same_textured_emitter() {
         (Sampling::Light, 64),
         (Sampling::Bsdf, 512),
     ];
-    let stats: Vec<(f64, f64)> = modes
-        .iter()
-        .enumerate()
-        .map(|(k, &(mode, spp))| {
-            let seed = 2 * k as u32 + 1;
-            let a = render_with(&prepared, mode, spp, seed);
-            let b = render_with(&prepared, mode, spp, seed + 1);
-            let n = a.pixels.len() as f64;
-            let var: f64 = a
-                .pixels
-                .iter()
-                .zip(&b.pixels)
-                .map(|(pa, pb)| (common::luminance(*pa) - common::luminance(*pb)).powi(2) / 2.0)
-                .sum();
-            let mean = (common::mean_luminance(&a) + common::mean_luminance(&b)) / 2.0;
-            (mean, (var / (n * n) / 2.0).sqrt())
-        })
-        .collect();
-    println!("mean luminance (mis, light, bsdf) with sigma: {stats:?}");
-    for i in 0..stats.len() {
-        for j in i + 1..stats.len() {
-            let ((a, sa), (b, sb)) = (stats[i], stats[j]);
-            let sigma = (sa * sa + sb * sb).sqrt();
-            assert!(
-                (a - b).abs() <= 4.0 * sigma,
-                "{:?} vs {:?}: {a} vs {b} (sigma {sigma})",
-                modes[i].0,
-                modes[j].0
-            );
-        }
-    }
+    common::assert_strategies_agree("textured emitter", &modes, |mode, spp, seed| {
+        render_with(&prepared, mode, spp, seed)
+    });
 }
