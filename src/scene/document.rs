@@ -9,22 +9,21 @@ use gltf::json::validation::Validate;
 use super::error::SceneError;
 use super::light;
 use super::load::label;
+use super::material::MATERIAL_EXTENSIONS;
 
-/// Extensions bounce imports, so a file may require them.
-const SUPPORTED_EXTENSIONS: &[&str] = &[
+/// Extensions bounce imports besides the material ones, so a file may require them.
+const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
-    "KHR_materials_ior",
-    "KHR_materials_specular",
-    "KHR_materials_transmission",
-    "KHR_materials_volume",
-    "KHR_materials_clearcoat",
-    "KHR_materials_sheen",
-    "KHR_materials_anisotropy",
-    "KHR_materials_unlit",
     "KHR_texture_transform",
     "KHR_mesh_quantization",
     "KHR_lights_punctual",
 ];
+
+/// Whether bounce imports extension `name`.
+fn is_supported(name: &str) -> bool {
+    MATERIAL_EXTENSIONS.contains(&name) || OTHER_SUPPORTED_EXTENSIONS.contains(&name)
+}
+
 /// At most this many validation problems are listed in one error.
 const MAX_LISTED_PROBLEMS: usize = 8;
 
@@ -103,11 +102,7 @@ fn check_extensions(
     root: &json::Root,
     warnings: &mut Vec<String>,
 ) -> Result<(), SceneError> {
-    if let Some(extension) = root
-        .extensions_required
-        .iter()
-        .find(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str()))
-    {
+    if let Some(extension) = root.extensions_required.iter().find(|e| !is_supported(e)) {
         return Err(SceneError::UnsupportedExtension {
             file: file.to_path_buf(),
             extension: extension.clone(),
@@ -117,7 +112,7 @@ fn check_extensions(
         .extensions_used
         .iter()
         .map(String::as_str)
-        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        .filter(|e| !is_supported(e))
         .collect();
     if !unsupported.is_empty() {
         warnings.push(format!(

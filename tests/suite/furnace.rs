@@ -39,27 +39,32 @@ fn render(prepared: &PreparedScene, seed: u32) -> Image {
         .0
 }
 
-/// Does the sphere cover the whole pixel? Traced on the CPU at the pixel's corners and centre.
-fn fully_covered(prepared: &PreparedScene, x: u32, y: u32) -> Option<bool> {
+/// The camera ray through a point of a size x size image of `prepared` (pixel coordinates,
+/// y down), as the kernel's pinhole camera makes it; unit direction.
+pub(crate) fn pixel_ray(prepared: &PreparedScene, size: u32, px: f32, py: f32) -> Ray {
     let settings = RenderSettings {
-        width: Some(SIZE),
-        height: Some(SIZE),
+        width: Some(size),
+        height: Some(size),
         ..RenderSettings::default()
     };
     let (camera, _) = prepared.camera(&settings).unwrap();
     let tan_half = (camera.yfov * 0.5).tan();
+    let ndc_x = px / size as f32 * 2.0 - 1.0;
+    let ndc_y = py / size as f32 * 2.0 - 1.0;
+    let dir: Vec3 = camera.forward + camera.right * ndc_x * tan_half - camera.up * ndc_y * tan_half;
+    Ray {
+        origin: camera.position,
+        dir: dir.normalize(),
+        tmax: f32::MAX,
+    }
+}
+
+/// Does the sphere cover the whole pixel? Traced on the CPU at the pixel's corners and centre.
+fn fully_covered(prepared: &PreparedScene, x: u32, y: u32) -> Option<bool> {
     let hits: Vec<bool> = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)]
         .iter()
         .map(|(dx, dy)| {
-            let ndc_x = (x as f32 + dx) / SIZE as f32 * 2.0 - 1.0;
-            let ndc_y = (y as f32 + dy) / SIZE as f32 * 2.0 - 1.0;
-            let dir: Vec3 =
-                camera.forward + camera.right * ndc_x * tan_half - camera.up * ndc_y * tan_half;
-            let ray = Ray {
-                origin: camera.position,
-                dir: dir.normalize(),
-                tmax: f32::MAX,
-            };
+            let ray = pixel_ray(prepared, SIZE, x as f32 + dx, y as f32 + dy);
             prepared
                 .bvh
                 .intersect(&prepared.scene.positions, &ray)

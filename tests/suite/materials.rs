@@ -9,10 +9,10 @@
 use bounce::bvh::Ray;
 use bounce::output::Image;
 use bounce::render::{self, PreparedScene, RenderSettings};
-use glam::Vec3;
 
 use crate::bsdf::albedo_table;
 use crate::common;
+use crate::furnace::pixel_ray;
 
 const SIZE: u32 = 40;
 const SPP: u32 = 16;
@@ -74,28 +74,13 @@ pub(crate) struct ViewPoint {
 }
 
 fn view_points(prepared: &PreparedScene, x: u32, y: u32) -> Option<Vec<ViewPoint>> {
-    let settings = RenderSettings {
-        width: Some(SIZE),
-        height: Some(SIZE),
-        ..RenderSettings::default()
-    };
-    let (camera, _) = prepared.camera(&settings).unwrap();
-    let tan_half = (camera.yfov * 0.5).tan();
     let mut cosines = Vec::new();
     for dy in [1.0 / 6.0, 0.5, 5.0 / 6.0] {
         for dx in [1.0 / 6.0, 0.5, 5.0 / 6.0] {
-            let ndc_x = (x as f32 + dx) / SIZE as f32 * 2.0 - 1.0;
-            let ndc_y = (y as f32 + dy) / SIZE as f32 * 2.0 - 1.0;
-            let dir: Vec3 = (camera.forward + camera.right * ndc_x * tan_half
-                - camera.up * ndc_y * tan_half)
-                .normalize();
-            let ray = Ray {
-                origin: camera.position,
-                dir,
-                tmax: f32::MAX,
-            };
+            let ray = pixel_ray(prepared, SIZE, x as f32 + dx, y as f32 + dy);
+            let (camera_position, dir) = (ray.origin, ray.dir);
             let hit = prepared.bvh.intersect(&prepared.scene.positions, &ray)?;
-            let entry = camera.position + dir * hit.t;
+            let entry = camera_position + dir * hit.t;
             let normal = entry.normalize();
             let step = 1e-4;
             let inside = Ray {

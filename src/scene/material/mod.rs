@@ -7,6 +7,7 @@
 
 mod convert;
 mod extensions;
+pub(crate) use extensions::MATERIAL_EXTENSIONS;
 mod fields;
 mod texture_ref;
 

@@ -8,7 +8,7 @@ use super::chi_square;
 use super::{material, Case, Kernel, Lobe};
 
 /// A deterministic uniform number in [0, 1) per (stream, index): a 64-bit mix (SplitMix64).
-fn uniform(stream: u64, index: u64) -> f64 {
+pub(super) fn uniform(stream: u64, index: u64) -> f64 {
     let mut z = stream
         .wrapping_mul(0x9e37_79b9_7f4a_7c15)
         .wrapping_add(index.wrapping_mul(0xbf58_476d_1ce4_e5b9));

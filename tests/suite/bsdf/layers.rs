@@ -3,19 +3,10 @@
 //! match their closed forms (in f64 here); and a white base under full sheen or clearcoat
 //! reflects at most all the light, by Monte Carlo on the device.
 
+use super::consistency::uniform;
 use super::sheen_table;
 use super::{material, Case, Grid, Kernel, Lobe};
 use bounce::gpu_types::PbrParams;
-
-/// A deterministic uniform number in [0, 1) per (stream, index) (SplitMix64).
-fn uniform(stream: u64, index: u64) -> f64 {
-    let mut z = stream
-        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
-        .wrapping_add(index.wrapping_mul(0xbf58_476d_1ce4_e5b9));
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    (z ^ (z >> 31)) as f64 / 2f64.powi(64)
-}
 
 /// A direction uniform over the sphere (so below the surface too).
 fn direction(stream: u64, index: u64) -> [f32; 3] {
