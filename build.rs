@@ -1,47 +1,29 @@
-//! Compiles every kernel in shaders/ (one `@compute fn main` per file), and the specialised
-//! variants listed in `VARIANTS`, to SPIR-V with naga and writes `kernels.rs` into OUT_DIR:
-//! the SPIR-V, and the bindings, workgroup size, immediate size and struct layouts reflected
-//! from the module. A shader error fails the build with the WGSL file and line.
+//! Compiles every kernel in shaders/ (one `@compute fn main` per file) to SPIR-V with naga
+//! and writes `kernels.rs` into OUT_DIR: the SPIR-V, and the bindings, workgroup size,
+//! immediate size and struct layouts reflected from the module. A shader error fails the build
+//! with the WGSL file and line. The trace kernel's assembled source is written there too: the
+//! library specialises it to a scene's features at run time (src/kernel_variants.rs), and the
+//! build checks that its `FEATURE_*` constants are exactly the list in src/kernel_features.rs.
 
 #[path = "src/shader_build.rs"]
 mod shader_build;
 
+#[path = "src/kernel_features.rs"]
+#[allow(dead_code)]
+mod kernel_features;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// A specialised kernel: another kernel file compiled with some `override` constants set.
-struct Variant {
-    base: &'static str,
-    name: &'static str,
-    overrides: &'static [(&'static str, f64)],
-}
-
-/// The trace kernel without textures compiles the texture code out, and without alpha tests
-/// the traversal's alpha test: lavapipe executes both sides of every branch, so code a scene
-/// never needs still costs time unless it is absent.
-const VARIANTS: &[Variant] = &[
-    Variant {
-        base: "trace",
-        name: "trace_untextured",
-        overrides: &[("SURFACE_TEXTURES", 0.0)],
-    },
-    Variant {
-        base: "trace",
-        name: "trace_opaque",
-        overrides: &[("BVH_ALPHA_TEST", 0.0)],
-    },
-    Variant {
-        base: "trace",
-        name: "trace_untextured_opaque",
-        overrides: &[("SURFACE_TEXTURES", 0.0), ("BVH_ALPHA_TEST", 0.0)],
-    },
-];
+/// The kernel that is specialised at run time.
+const SPECIALISED: &str = "trace";
 
 fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let shader_dir = Path::new("shaders");
     println!("cargo:rerun-if-changed=shaders");
     println!("cargo:rerun-if-changed=src/shader_build.rs");
+    println!("cargo:rerun-if-changed=src/kernel_features.rs");
 
     let mut kernels: Vec<PathBuf> = std::fs::read_dir(shader_dir)
         .expect("shaders/ exists")
@@ -54,27 +36,26 @@ fn main() {
     let mut errors = Vec::new();
     for path in &kernels {
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-        let variants = VARIANTS
-            .iter()
-            .filter(|v| v.base == stem)
-            .map(|v| (v.name.to_string(), v.overrides));
-        for (name, overrides) in std::iter::once((stem.clone(), &[][..])).chain(variants) {
-            match shader_build::compile_with(path, overrides) {
-                Ok(compiled) => {
-                    for file in &compiled.files {
-                        println!("cargo:rerun-if-changed={}", file.display());
-                    }
-                    let spv_path = out_dir.join(format!("{name}.spv"));
-                    let bytes: Vec<u8> = compiled
-                        .spirv
-                        .iter()
-                        .flat_map(|w| w.to_le_bytes())
-                        .collect();
-                    std::fs::write(&spv_path, bytes).expect("write SPIR-V");
-                    write_kernel(&mut table, &name, &spv_path, &compiled.reflection);
+        match shader_build::compile(path) {
+            Ok(compiled) => {
+                for file in &compiled.files {
+                    println!("cargo:rerun-if-changed={}", file.display());
                 }
-                Err(message) => errors.push(message),
+                let spv_path = out_dir.join(format!("{stem}.spv"));
+                let bytes: Vec<u8> = compiled
+                    .spirv
+                    .iter()
+                    .flat_map(|w| w.to_le_bytes())
+                    .collect();
+                std::fs::write(&spv_path, bytes).expect("write SPIR-V");
+                write_kernel(&mut table, &stem, &spv_path, &compiled.reflection);
+                if stem == SPECIALISED {
+                    if let Err(message) = write_specialisable(path, &out_dir) {
+                        errors.push(message);
+                    }
+                }
             }
+            Err(message) => errors.push(message),
         }
     }
     if !errors.is_empty() {
@@ -126,4 +107,39 @@ fn write_kernel(out: &mut String, stem: &str, spv: &Path, r: &shader_build::Refl
     }
     let _ = writeln!(out, "    ],");
     let _ = writeln!(out, "}};");
+}
+
+/// Writes the assembled source of the kernel at `path` for run-time specialisation, after
+/// checking that its feature constants are the ones src/kernel_features.rs lists.
+fn write_specialisable(path: &Path, out_dir: &Path) -> Result<(), String> {
+    let assembled = shader_build::assemble(path)?;
+    let (module, _) = shader_build::parse(&assembled, path)?;
+    let declared: Vec<String> = module
+        .overrides
+        .iter()
+        .filter_map(|(_, o)| o.name.clone())
+        .filter(|name| name.starts_with("FEATURE_"))
+        .collect();
+    for feature in kernel_features::ALL {
+        if !declared.iter().any(|d| d == feature.wgsl) {
+            return Err(format!(
+                "{}: src/kernel_features.rs lists {} but the kernel declares no such override",
+                path.display(),
+                feature.wgsl
+            ));
+        }
+    }
+    for name in &declared {
+        if !kernel_features::ALL.iter().any(|f| f.wgsl == name) {
+            return Err(format!(
+                "{}: override {name} is not in src/kernel_features.rs",
+                path.display()
+            ));
+        }
+    }
+    std::fs::write(
+        out_dir.join(format!("{SPECIALISED}.assembled.wgsl")),
+        &assembled.source,
+    )
+    .map_err(|e| format!("writing the assembled {SPECIALISED} kernel: {e}"))
 }

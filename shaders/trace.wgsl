@@ -20,6 +20,7 @@
 #include "lib/offset.wgsl"
 #include "lib/lights.wgsl"
 #include "lib/sobol.wgsl"
+#include "lib/features.wgsl"
 
 // FrameParams.flags bits.
 const FLAG_AOVS: u32 = 1u;
@@ -106,18 +107,27 @@ struct PathSampler {
     use_sobol: bool,
 }
 
+// A kernel with one sampler's feature only sets up and runs that one.
 fn path_sampler(pixel: u32, sample_index: u32) -> PathSampler {
-    return PathSampler(
-        sampler_for_sample(pixel, sample_index, frame.seed),
-        rng_for_sample(pixel, sample_index, frame.seed),
-        (frame.flags & FLAG_SOBOL) != 0u,
-    );
+    var s: PathSampler;
+    s.use_sobol = FEATURE_SOBOL && (!FEATURE_INDEPENDENT || (frame.flags & FLAG_SOBOL) != 0u);
+    if FEATURE_SOBOL {
+        s.sobol = sampler_for_sample(pixel, sample_index, frame.seed);
+    }
+    if FEATURE_INDEPENDENT {
+        s.rng = rng_for_sample(pixel, sample_index, frame.seed);
+    }
+    return s;
+}
+
+fn uses_sobol(s: ptr<function, PathSampler>) -> bool {
+    return FEATURE_SOBOL && (!FEATURE_INDEPENDENT || (*s).use_sobol);
 }
 
 // The generators work on local copies: naga 31's SPIR-V writer fails on pointers to members
 // reached through a pointer parameter.
 fn next_1d(s: ptr<function, PathSampler>) -> f32 {
-    if (*s).use_sobol {
+    if uses_sobol(s) {
         var sobol = (*s).sobol;
         let value = sampler_next_1d(&sobol);
         (*s).sobol = sobol;
@@ -130,7 +140,7 @@ fn next_1d(s: ptr<function, PathSampler>) -> f32 {
 }
 
 fn next_2d(s: ptr<function, PathSampler>) -> vec2f {
-    if (*s).use_sobol {
+    if uses_sobol(s) {
         var sobol = (*s).sobol;
         let value = sampler_next_2d(&sobol);
         (*s).sobol = sobol;
@@ -148,7 +158,7 @@ fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) ->
     if bounce == 0u && (frame.flags & FLAG_ENV_HIDDEN) != 0u {
         return vec3f(0.0);
     }
-    if frame.env.width == 0u {
+    if !FEATURE_ENVIRONMENT_MAP || frame.env.width == 0u {
         return frame.background.xyz;
     }
     var weight = 1.0;
@@ -290,7 +300,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
             break;
         }
-        if any(absorption > vec3f(0.0)) {
+        if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
             throughput *= exp(-absorption * (hit.t * length(ray.dir)));
         }
         let verts = tri_verts[hit.prim];
@@ -299,7 +309,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         let front = dot(ray.dir, ng) < 0.0;
         // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
         // sample, it is weighted against next-event estimation having found it.
-        if front && any(surface.emission > vec3f(0.0)) {
+        if FEATURE_AREA_LIGHTS && front && any(surface.emission > vec3f(0.0)) {
             var weight = 1.0;
             if bounce > 0u && use_lights {
                 if frame.sampling == SAMPLING_LIGHT {
@@ -312,9 +322,9 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
             sum += throughput * surface.emission * weight;
         }
         // Unlit (KHR_materials_unlit): the surface shows its base colour and scatters nothing.
-        if (surface.flags & MATERIAL_UNLIT) != 0u {
+        if FEATURE_UNLIT && (surface.flags & MATERIAL_UNLIT) != 0u {
             sum += throughput * surface.base_color;
-            if bounce == 0u {
+            if FEATURE_AOVS && bounce == 0u {
                 out.albedo = surface.base_color;
                 out.normal = select(-ng, ng, front);
                 out.depth = hit.t * length(ray.dir);
@@ -334,7 +344,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         }
         n_shade = facing_shading_normal(n_shade, -ray.dir);
         let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
-        if bounce == 0u {
+        if FEATURE_AOVS && bounce == 0u {
             out.albedo = surface.base_color;
             out.normal = n_shade;
             out.depth = distance(p, camera_position);
@@ -379,7 +389,7 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
         throughput *= s.weight;
         // Crossing the boundary of a volume: entering through its front face, leaving through
         // its back face (a thin-walled surface bounds none).
-        if s.wi.z < 0.0 && material.thin_walled == 0u {
+        if FEATURE_TRANSMISSION && s.wi.z < 0.0 && material.thin_walled == 0u {
             absorption = select(vec3f(0.0), volume_absorption(surface), front);
             eta_scale *= material.eta * material.eta;
         }
@@ -409,10 +419,10 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
         return;
     }
     let pixel_index = row * frame.width + id.x;
-    if (frame.flags & FLAG_ADAPTIVE) != 0u && active_mask[pixel_index] == 0u {
+    if FEATURE_ADAPTIVE && (frame.flags & FLAG_ADAPTIVE) != 0u && active_mask[pixel_index] == 0u {
         return;
     }
-    let with_aovs = (frame.flags & FLAG_AOVS) != 0u;
+    let with_aovs = FEATURE_AOVS && (frame.flags & FLAG_AOVS) != 0u;
     let index = id.y * frame.width + id.x;
     let sample = trace_path(vec2u(id.x, row), dispatch.sample_index);
     // Each dispatch adds one sample onto the stored sums, so the sums are the same however

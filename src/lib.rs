@@ -11,8 +11,13 @@ pub mod cli;
 pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;
+pub mod kernel_features;
+pub mod kernel_variants;
 pub mod kernels;
 pub mod output;
 pub mod render;
 pub mod scene;
+// Shared with build.rs, which uses the parts the library does not (assembling from files).
+#[allow(dead_code)]
+mod shader_build;
 pub mod sheen_albedo;

@@ -1,7 +1,7 @@
 //! Assembling, validating, compiling and reflecting the WGSL kernels with naga.
 //!
-//! This file is compiled by `build.rs` (and by the tests that check error reporting), not by
-//! the library: the library only embeds what it produced. WGSL has no include mechanism, so a
+//! This file is compiled by `build.rs`, by the tests that check error reporting, and by the
+//! library, which specialises the embedded trace kernel at run time (`kernel_variants`). WGSL has no include mechanism, so a
 //! kernel names the library files it needs with `#include "lib/name.wgsl"` lines (paths relative
 //! to the including file); each is pasted in once, and a line map turns every naga error
 //! location back into the original file and line.
@@ -124,10 +124,22 @@ pub fn compile(path: &Path) -> Result<Compiled, String> {
 /// (booleans as 0 or 1): one kernel file can give several specialised kernels.
 pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, String> {
     let assembled = assemble(path)?;
+    let (module, info) = parse(&assembled, path)?;
+    let mut compiled = specialise(&module, &info, path, overrides)?;
+    compiled.files = assembled.files;
+    Ok(compiled)
+}
+
+/// Parses and validates assembled WGSL. Errors name the original file and line (`label`
+/// where the source has no line map).
+pub fn parse(
+    assembled: &Assembled,
+    label: &Path,
+) -> Result<(naga::Module, naga::valid::ModuleInfo), String> {
     let module = naga::front::wgsl::parse_str(&assembled.source).map_err(|e| {
         let at = match e.location(&assembled.source) {
             Some(l) => assembled.locate(l.line_number, l.line_position),
-            None => path.display().to_string(),
+            None => label.display().to_string(),
         };
         let mut message = format!("{at}: error: {}", e.message());
         for (span, label) in e.labels() {
@@ -145,7 +157,7 @@ pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, 
     .map_err(|e| {
         let at = match e.spans().next() {
             Some((span, _)) => assembled.locate_span(*span),
-            None => path.display().to_string(),
+            None => label.display().to_string(),
         };
         let mut message = format!("{at}: validation error: {}", e.as_inner());
         let mut source: Option<&dyn std::error::Error> = std::error::Error::source(e.as_inner());
@@ -160,6 +172,18 @@ pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, 
         }
         message
     })?;
+    Ok((module, info))
+}
+
+/// Sets the `override` constants of a validated module and writes it as SPIR-V 1.3, with its
+/// reflection (`files` is left empty). The library calls this at run time for the trace
+/// kernel's specialised variants.
+pub fn specialise(
+    module: &naga::Module,
+    info: &naga::valid::ModuleInfo,
+    label: &Path,
+    overrides: &[(&str, f64)],
+) -> Result<Compiled, String> {
     let mut constants = naga::back::PipelineConstants::default();
     for (name, value) in overrides {
         constants.insert((*name).to_string(), *value);
@@ -169,10 +193,10 @@ pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, 
         .first()
         .map(|e| (e.stage, e.name.as_str()));
     let (module, info) =
-        naga::back::pipeline_constants::process_overrides(&module, &info, entry_point, &constants)
-            .map_err(|e| format!("{}: override constants: {e}", path.display()))?;
+        naga::back::pipeline_constants::process_overrides(module, info, entry_point, &constants)
+            .map_err(|e| format!("{}: override constants: {e}", label.display()))?;
     let (module, info) = (module.as_ref(), info.as_ref());
-    let reflection = reflect(module, path)?;
+    let reflection = reflect(module, label)?;
     let options = naga::back::spv::Options {
         lang_version: (1, 3),
         flags: naga::back::spv::WriterFlags::LABEL_VARYINGS,
@@ -184,21 +208,21 @@ pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, 
         entry_point: entry.name.clone(),
     };
     // naga's writer has internal assertions that some valid modules trip: report them as an
-    // error of this kernel rather than a bare panic of the build script.
+    // error of this kernel rather than a bare panic.
     let written = std::panic::catch_unwind(|| {
         naga::back::spv::write_vec(module, info, &options, Some(&pipeline))
     })
     .map_err(|_| {
         format!(
             "{}: naga failed writing SPIR-V (an internal error; see the panic above)",
-            path.display()
+            label.display()
         )
     })?;
-    let spirv = written.map_err(|e| format!("{}: SPIR-V output: {e}", path.display()))?;
+    let spirv = written.map_err(|e| format!("{}: SPIR-V output: {e}", label.display()))?;
     Ok(Compiled {
         spirv,
         reflection,
-        files: assembled.files,
+        files: Vec::new(),
     })
 }
 

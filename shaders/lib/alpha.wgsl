@@ -15,7 +15,7 @@
 // (bary_u, bary_v): the same product, in the same order, as Surface.alpha.
 fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
     var alpha = materials[m].base_color.w;
-    if SURFACE_TEXTURES {
+    if FEATURE_TEXTURES {
         let mask = materials[m].texture_mask;
         let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
         if ((mask >> SLOT_BASE_COLOR) & 1u) != 0u {

@@ -13,6 +13,7 @@
 //! Every function branches on `anisotropic`: an isotropic lobe runs exactly the code of
 //! microfacet.wgsl, so strength 0 renders bit for bit as before.
 #include "microfacet.wgsl"
+#include "features.wgsl"
 
 struct GgxLobe {
     // Width along t; equal to alpha_b for an isotropic lobe.
@@ -33,7 +34,7 @@ fn ggx_lobe_isotropic(alpha: f32) -> GgxLobe {
 fn ggx_lobe(roughness: f32, strength: f32, direction: vec2f) -> GgxLobe {
     let alpha = ggx_alpha(roughness);
     let length_xy = length(direction);
-    if !(strength > 0.0) || !(length_xy > 1e-6) {
+    if !FEATURE_ANISOTROPY || !(strength > 0.0) || !(length_xy > 1e-6) {
         return ggx_lobe_isotropic(alpha);
     }
     let s = min(strength, 1.0);
@@ -51,7 +52,7 @@ fn ggx_lobe_from_frame(l: GgxLobe, w: vec3f) -> vec3f {
 }
 
 fn ggx_lobe_d(l: GgxLobe, h: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_d(l.alpha_b, h);
     }
     if h.z <= 0.0 {
@@ -67,7 +68,7 @@ fn ggx_lobe_d(l: GgxLobe, h: vec3f) -> f32 {
 // sqrt(w.z^2 + alpha_t^2 w.t^2 + alpha_b^2 w.b^2) = |w.z| (1 + 2 Lambda(w)), the anisotropic
 // ggx_lambda_root.
 fn ggx_lobe_root(l: GgxLobe, w: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_lambda_root(l.alpha_b, w);
     }
     let f = ggx_lobe_to_frame(l, w);
@@ -77,7 +78,7 @@ fn ggx_lobe_root(l: GgxLobe, w: vec3f) -> f32 {
 }
 
 fn ggx_lobe_visibility(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_visibility(l.alpha_b, wo, wi);
     }
     let denominator = abs(wo.z) * ggx_lobe_root(l, wi) + abs(wi.z) * ggx_lobe_root(l, wo);
@@ -88,7 +89,7 @@ fn ggx_lobe_visibility(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
 }
 
 fn ggx_lobe_g2_over_g1(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_g2_over_g1(l.alpha_b, wo, wi);
     }
     let co = abs(wo.z);
@@ -104,7 +105,7 @@ fn ggx_lobe_g2_over_g1(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
 // A visible normal for wo (wo.z > 0): rotate into the anisotropy frame, sample there with the
 // stretch (alpha_t, alpha_b), rotate back.
 fn ggx_lobe_sample_visible_normal(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_sample_visible_normal(l.alpha_b, wo, u);
     }
     let alpha = vec2f(l.alpha_t, l.alpha_b);
@@ -114,7 +115,7 @@ fn ggx_lobe_sample_visible_normal(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
 
 // D_wo(h) = G1(wo) max(0, wo.h) D(h) / wo.z.
 fn ggx_lobe_pdf_visible_normal(l: GgxLobe, wo: vec3f, h: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_pdf_visible_normal(l.alpha_b, wo, h);
     }
     if wo.z <= 0.0 {
@@ -125,7 +126,7 @@ fn ggx_lobe_pdf_visible_normal(l: GgxLobe, wo: vec3f, h: vec3f) -> f32 {
 }
 
 fn ggx_lobe_sample_reflection(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_sample_reflection(l.alpha_b, wo, u);
     }
     return reflect(-wo, ggx_lobe_sample_visible_normal(l, wo, u));
@@ -133,7 +134,7 @@ fn ggx_lobe_sample_reflection(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
 
 // Solid-angle density of ggx_lobe_sample_reflection: G1(wo) D(h) / (4 wo.z).
 fn ggx_lobe_pdf_reflection(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !l.anisotropic {
+    if !FEATURE_ANISOTROPY || !l.anisotropic {
         return ggx_pdf_reflection(l.alpha_b, wo, wi);
     }
     if wo.z <= 0.0 || wi.z <= 0.0 {

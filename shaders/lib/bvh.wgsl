@@ -1,4 +1,5 @@
 #include "scene.wgsl"
+#include "features.wgsl"
 // BVH traversal and the watertight ray/triangle test: the GPU twin of src/bvh (ray.rs,
 // triangle.rs, traverse.rs). Every arithmetic step follows the Rust code in the same order, so
 // the CPU traversal is an oracle for this one. tri_verts is in BVH leaf order, so hits name
@@ -9,13 +10,10 @@
 // other includes: surface.wgsl provides the real test (it reads the material's textures), and
 // a kernel without surface bindings includes alpha_opaque.wgsl, which accepts every hit (the
 // CPU oracle in src/bvh knows no alpha either). Opaque triangles (p0.w = 0) cost one compare
-// of a value already loaded where the kernel has the test at all; BVH_ALPHA_TEST = false
-// compiles it out, for scenes without alpha-tested triangles.
-
-// False in kernels specialised for scenes without alpha-tested triangles (the build's
-// `trace_opaque` variants): a CPU device runs the masked alpha test (texture lookups
-// included) for every candidate hit even when no lane needs it, so it must be absent.
-override BVH_ALPHA_TEST: bool = true;
+// of a value already loaded where the kernel has the test at all; FEATURE_ALPHA_TEST = false
+// (features.wgsl) compiles it out, for scenes without alpha-tested triangles: a CPU device
+// runs the masked alpha test (texture lookups included) for every candidate hit even when no
+// lane needs it, so it must be absent.
 
 // A ray segment: points origin + t * dir with 0 < t < tmax. dir need not be normalised.
 struct Ray {
@@ -222,7 +220,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
                     var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
                     // A constant `if`, so that the opaque build drops the test itself.
-                    if BVH_ALPHA_TEST {
+                    if FEATURE_ALPHA_TEST {
                         if accept && tv.p0.w != 0.0 {
                             accept = alpha_accepts(k, h.y, h.z, ray);
                         }

@@ -57,6 +57,7 @@
 #include "anisotropic_ggx.wgsl"
 #include "ggx_albedo.wgsl"
 #include "dielectric_bsdf.wgsl"
+#include "features.wgsl"
 
 // The material at a shading point; the host mirror is gpu_types::PbrParams. Values are
 // clamped to their valid ranges (colours and factors to [0, 1], ior to >= 0) where used.
@@ -129,7 +130,7 @@ fn pbr_ggx_lobe(m: PbrParams) -> GgxLobe {
 // uncompensated, the quadratic mean over-compensated by up to 8%; this one keeps it within
 // ~4% of 1 (tests/suite/bsdf/anisotropy.rs). The roughness is sqrt(alpha_eff).
 fn pbr_compensation_roughness(m: PbrParams, lobe: GgxLobe) -> f32 {
-    if !lobe.anisotropic {
+    if !FEATURE_ANISOTROPY || !lobe.anisotropic {
         return m.roughness;
     }
     let t = lobe.alpha_t * sqrt(lobe.alpha_t);
@@ -158,6 +159,9 @@ fn pbr_glass_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
 
 // The share of the material that is glass: the transmitted share of its dielectric part.
 fn pbr_glass_share(m: PbrParams) -> f32 {
+    if !FEATURE_TRANSMISSION {
+        return 0.0;
+    }
     return (1.0 - clamp(m.metallic, 0.0, 1.0)) * clamp(m.transmission, 0.0, 1.0);
 }
 
@@ -303,9 +307,9 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
 // True when only the diffuse base is left (metallic 0, specular 0, no transmission): the
 // material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
 // the base colour as the weight without the rounding of pi / pi (so a white furnace stays
-// exactly 1).
+// exactly 1). Kernels for scenes whose every material is Lambertian compile the rest out.
 fn pbr_is_lambertian(m: PbrParams) -> bool {
-    return m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0;
+    return !FEATURE_GLOSSY || m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0;
 }
 
 // The mixture density of pbr_sample at wi given the lobe probabilities p.

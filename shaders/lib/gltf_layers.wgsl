@@ -25,13 +25,23 @@
 #include "gltf_bsdf.wgsl"
 #include "sheen.wgsl"
 #include "clearcoat.wgsl"
+#include "features.wgsl"
 
 fn material_sheen_color(m: PbrParams) -> vec3f {
     return clamp(m.sheen_color, vec3f(0.0), vec3f(1.0));
 }
 
+// The layers are gated by their features, so kernels for scenes without them compile them out.
+fn material_has_sheen(m: PbrParams) -> bool {
+    return FEATURE_SHEEN && pbr_max_component(material_sheen_color(m)) > 0.0;
+}
+
+fn material_has_clearcoat(m: PbrParams) -> bool {
+    return FEATURE_CLEARCOAT && m.clearcoat > 0.0;
+}
+
 fn material_has_layers(m: PbrParams) -> bool {
-    return pbr_max_component(material_sheen_color(m)) > 0.0 || m.clearcoat > 0.0;
+    return material_has_sheen(m) || material_has_clearcoat(m);
 }
 
 // E of the sheen scaling: the larger of the lobe's albedos at wo and wi (wo alone for
@@ -80,12 +90,12 @@ fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     if wo.z <= 0.0 {
         return f;
     }
-    let strength = pbr_max_component(material_sheen_color(m));
-    if strength > 0.0 {
+    if material_has_sheen(m) {
+        let strength = pbr_max_component(material_sheen_color(m));
         let albedo = material_sheen_albedo(m, wo, wi);
         f = material_sheen_lobe(m, albedo, wo, wi) + max(1.0 - strength * albedo, 0.0) * f;
     }
-    if m.clearcoat > 0.0 {
+    if material_has_clearcoat(m) {
         let blend = clearcoat_blend(m.clearcoat, m.clearcoat_normal, wo);
         f = (1.0 - blend) * f + material_clearcoat_eval(m, wo, wi);
     }
@@ -97,11 +107,15 @@ fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
 // albedo bound) under the coat; the base under both layers at its mean base colour (at
 // least the 0.04 of a dielectric's specular layer).
 fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
-    let blend = clearcoat_blend(m.clearcoat, m.clearcoat_normal, wo);
+    // Without the feature the coat's blend is 0, as clearcoat_blend gives for clearcoat 0.
+    var blend = 0.0;
+    if FEATURE_CLEARCOAT {
+        blend = clearcoat_blend(m.clearcoat, m.clearcoat_normal, wo);
+    }
     let sheen_color = material_sheen_color(m);
     var sheen = 0.0;
     var base_scale = 1.0;
-    if pbr_max_component(sheen_color) > 0.0 {
+    if material_has_sheen(m) {
         let e = sheen_albedo(wo.z, m.sheen_roughness);
         sheen = pbr_mean_component(sheen_color) * min(e, 1.0);
         base_scale = max(1.0 - pbr_max_component(sheen_color) * e, 0.0);
@@ -117,10 +131,10 @@ fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
 
 fn material_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     var pdf = p.z * pbr_pdf(m, wo, wi);
-    if p.x > 0.0 {
+    if FEATURE_CLEARCOAT && p.x > 0.0 {
         pdf += p.x * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
     }
-    if p.y > 0.0 {
+    if FEATURE_SHEEN && p.y > 0.0 {
         pdf += p.y * material_sheen_pdf(wo, wi);
     }
     return pdf;
@@ -148,9 +162,10 @@ fn material_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample
     }
     let p = material_lobe_probabilities(m, wo);
     var wi: vec3f;
-    if u_lobe < p.x {
+    // Without a layer's feature its probability is 0 and its branch never taken.
+    if FEATURE_CLEARCOAT && u_lobe < p.x {
         wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, wo, u);
-    } else if u_lobe < p.x + p.y {
+    } else if FEATURE_SHEEN && u_lobe < p.x + p.y {
         wi = sample_cosine_hemisphere(u);
     } else {
         let u_base = clamp((u_lobe - p.x - p.y) / p.z, 0.0, 0.99999994);

@@ -8,6 +8,7 @@
 #include "scene.wgsl"
 #include "environment.wgsl"
 #include "surface.wgsl"
+#include "features.wgsl"
 
 const LIGHT_AREA: u32 = 0u;
 const LIGHT_POINT: u32 = 1u;
@@ -82,12 +83,13 @@ fn spot_falloff(light: Light, wi: vec3f) -> f32 {
 
 // Samples light `index` as seen from point p; u: two uniform numbers for area (and
 // environment) sampling. value = 0 when the light cannot reach p (its back face, outside its
-// cone or range).
+// cone or range). Each kind of light is behind its feature: a kernel for a scene without
+// that kind compiles its code out (pdf 0 there, as no light of the scene is of that kind).
 fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample {
     let light = lights[index];
     let pmf = light.emission.w;
     var s = LightSample(vec3f(0.0, 0.0, 1.0), 0.0, vec3f(0.0), 0.0, true);
-    if light.kind == LIGHT_ENVIRONMENT {
+    if FEATURE_ENVIRONMENT_MAP && light.kind == LIGHT_ENVIRONMENT {
         let e = env_sample(env, u);
         s.wi = e.wi;
         s.distance = 3.0e38;
@@ -98,7 +100,7 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
         }
         return s;
     }
-    if light.kind == LIGHT_AREA {
+    if FEATURE_AREA_LIGHTS && light.kind == LIGHT_AREA {
         let v = tri_verts[light.triangle];
         // Uniform point on the triangle (pbrt-v4 4.10; Osada et al. 2002).
         let su = sqrt(u.x);
@@ -116,17 +118,20 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
         if cos_light > 0.0 && dist2 > 0.0 {
             s.value = light.emission.xyz;
             // A textured emitter's radiance at the sampled point.
-            if SURFACE_TEXTURES {
+            if FEATURE_TEXTURES {
                 if light.direction.w > 0.0 {
                     s.value = emission_at(light.triangle, b1, 1.0 - b0 - b1);
                 }
             }
             // A cut-out or blended emitter emits only as much as it is there.
-            if BVH_ALPHA_TEST && v.p0.w != 0.0 {
+            if FEATURE_ALPHA_TEST && v.p0.w != 0.0 {
                 s.value *= alpha_coverage(light.triangle, b1, 1.0 - b0 - b1);
             }
             s.pdf = pmf * dist2 / (cos_light * light.position.w);
         }
+        return s;
+    }
+    if !FEATURE_PUNCTUAL_LIGHTS {
         return s;
     }
     s.pdf = pmf;
@@ -151,6 +156,9 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
 // Solid-angle pdf of next-event estimation having chosen the point a ray from `origin` hit
 // on leaf-order triangle `prim` at distance t (unit direction dir), for MIS.
 fn light_pdf_of_hit(prim: u32, dir: vec3f, t: f32) -> f32 {
+    if !FEATURE_AREA_LIGHTS {
+        return 0.0;
+    }
     let pmf = tri_light_pmf[prim];
     if pmf <= 0.0 {
         return 0.0;

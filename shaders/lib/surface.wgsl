@@ -6,10 +6,7 @@
 #include "sampling.wgsl"
 #include "textures.wgsl"
 #include "alpha.wgsl"
-
-// False in kernels specialised for scenes without textures and vertex colours (the build's
-// `trace_untextured`): their texture code is compiled out.
-override SURFACE_TEXTURES: bool = true;
+#include "features.wgsl"
 
 // Material.flags bits.
 const MATERIAL_DOUBLE_SIDED: u32 = 1u;
@@ -192,7 +189,7 @@ fn anisotropy_world(n: vec3f, tangent: vec4f, d: vec2f, rotation: vec2f) -> vec3
 fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
     let material = materials[bitcast<u32>(tri_shading[prim].n0.w)];
     var emission = material.emission.xyz;
-    if SURFACE_TEXTURES {
+    if FEATURE_TEXTURES {
         if ((material.texture_mask >> SLOT_EMISSIVE) & 1u) != 0u {
             let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
             let uvs = hit_uvs(prim, bary);
@@ -248,7 +245,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
     // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
     // material has. Inside a constant `if` (not only a zero count) so that the build without
     // textures drops the loop itself: lavapipe runs a loop body at least once, masked.
-    if SURFACE_TEXTURES {
+    if FEATURE_TEXTURES {
         let mask = material.texture_mask;
         let first = material.first_texture;
         var pending = mask;
@@ -316,7 +313,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
         }
     }
     var anisotropy_direction = vec3f(0.0);
-    if anisotropy > 0.0 {
+    if FEATURE_ANISOTROPY && anisotropy > 0.0 {
         anisotropy_direction = anisotropy_world(n, hit_tangent(prim, bary), anisotropy_tangent,
             material.anisotropy.yz);
         anisotropy = select(0.0, anisotropy, any(anisotropy_direction != vec3f(0.0)));

@@ -63,6 +63,10 @@ pub struct RenderArgs {
     /// energy rough GGX loses (what comparisons with other renderers' plain GGX use).
     #[arg(long)]
     pub no_energy_compensation: bool,
+    /// Run the trace kernel with every feature compiled in instead of one specialised to the
+    /// scene (same image, slower on CPU devices): for checking the specialisation.
+    #[arg(long)]
+    pub full_kernel: bool,
     /// Random numbers: sobol (Owen-scrambled Sobol points) or independent (a PCG stream).
     #[arg(long, default_value = "sobol")]
     pub sampler: render::SamplerKind,
@@ -257,6 +261,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         }),
         camera: args.camera.clone(),
         batch: None,
+        full_kernel: args.full_kernel,
     };
     let mut prepared = PreparedScene::load(&args.scene)?;
     print_warnings(&args.scene, &prepared.scene.warnings);
@@ -390,6 +395,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         },
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),
         batch: None,
+        full_kernel: false,
     };
     let mut prepared = PreparedScene::load(&scene_path)
         .with_context(|| format!("resuming {}", args.checkpoint.display()))?;

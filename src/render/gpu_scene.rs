@@ -5,6 +5,7 @@
 use crate::bvh::{self, Bvh};
 use crate::gpu::{Buffer, BufferBinding, Context};
 use crate::gpu_types::{self as g, TEXEL_PAGES};
+use crate::kernel_features::FeatureSet;
 use crate::scene::{AlphaMode, Scene, Texture, TextureImage, TextureSlot, TEXTURE_SLOTS};
 
 use super::environment::{EnvironmentArrays, EnvironmentSettings};
@@ -292,8 +293,8 @@ pub struct GpuScene {
     pub light_count: u32,
     /// Things the upload changed (downscaled textures), for the user.
     pub warnings: Vec<String>,
-    has_surface_textures: bool,
-    has_alpha_tests: bool,
+    /// The kernel features the scene's data needs (`scene_features`).
+    features: FeatureSet,
     pub env_texels: Buffer,
     pub env_cdf: Buffer,
     /// Size, selection probability and settings of the environment map, if any.
@@ -404,27 +405,17 @@ impl GpuScene {
             tri_light_pmf,
             light_count: l.lights.len() as u32,
             warnings: packed.warnings,
-            has_surface_textures: !arrays.texture_refs.is_empty() || !arrays.colors.is_empty(),
-            has_alpha_tests: arrays
-                .verts
-                .iter()
-                .any(|v| v.p0[3] == g::TRIANGLE_ALPHA_TESTED),
+            features: scene_features(arrays),
             env_texels,
             env_cdf,
             environment,
         })
     }
 
-    /// Whether any material has a texture or the scene has vertex colours: the kernels'
-    /// texture code is needed.
-    pub fn has_surface_textures(&self) -> bool {
-        self.has_surface_textures
-    }
-
-    /// Whether any triangle is alpha-tested (MASK or BLEND coverage that can cut): the
-    /// traversal's alpha test is needed.
-    pub fn has_alpha_tests(&self) -> bool {
-        self.has_alpha_tests
+    /// The trace kernel features this scene's data needs; the settings add theirs
+    /// (`render::kernel_features`).
+    pub fn features(&self) -> FeatureSet {
+        self.features
     }
 
     /// The bindings of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl.
@@ -467,4 +458,62 @@ impl GpuScene {
         );
         out
     }
+}
+
+/// The kernel features the arrays need: a feature is left out only where no material of a
+/// triangle, no light and no triangle could reach its code, so the kernel without it takes
+/// the same path as the full one. The tests are written so that NaN keeps a feature in.
+pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
+    use crate::kernel_features as f;
+    // Only the materials triangles use: the importer appends a default material (metallic 1,
+    // so glossy) that most scenes never reference.
+    let mut used = vec![false; arrays.materials.len()];
+    for s in &arrays.shading {
+        if let Some(u) = used.get_mut(s.n0[3].to_bits() as usize) {
+            *u = true;
+        }
+    }
+    let materials: Vec<&g::Material> = arrays
+        .materials
+        .iter()
+        .zip(&used)
+        .filter_map(|(m, &u)| u.then_some(m))
+        .collect();
+    let any = |test: &dyn Fn(&g::Material) -> bool| materials.iter().any(|m| test(m));
+    // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
+    let positive = |x: f32| x > 0.0 || x.is_nan();
+    let lights = &arrays.lights.lights;
+    let has_light = |kinds: &[u32]| lights.iter().any(|l| kinds.contains(&l.kind));
+    FeatureSet::EMPTY
+        // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
+        .with(f::TEXTURES, any(&|m| m.texture_mask != 0))
+        .with(
+            f::ALPHA_TEST,
+            arrays
+                .verts
+                .iter()
+                .any(|v| v.p0[3] == g::TRIANGLE_ALPHA_TESTED),
+        )
+        // shaders/lib/gltf_bsdf.wgsl `pbr_is_lambertian`.
+        .with(
+            f::GLOSSY,
+            any(&|m| positive(m.metallic) || positive(m.specular[3]) || positive(m.transmission)),
+        )
+        .with(f::TRANSMISSION, any(&|m| positive(m.transmission)))
+        .with(f::CLEARCOAT, any(&|m| positive(m.clearcoat)))
+        .with(
+            f::SHEEN,
+            any(&|m| m.sheen[..3].iter().any(|c| positive(*c))),
+        )
+        .with(f::ANISOTROPY, any(&|m| positive(m.anisotropy[0])))
+        .with(f::UNLIT, any(&|m| m.flags & g::MATERIAL_UNLIT != 0))
+        .with(
+            f::AREA_LIGHTS,
+            has_light(&[g::LIGHT_AREA]) || any(&|m| m.emission[..3].iter().any(|c| *c != 0.0)),
+        )
+        .with(
+            f::PUNCTUAL_LIGHTS,
+            has_light(&[g::LIGHT_POINT, g::LIGHT_SPOT, g::LIGHT_DIRECTIONAL]),
+        )
+        .with(f::ENVIRONMENT_MAP, arrays.environment.is_some())
 }

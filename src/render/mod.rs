@@ -22,10 +22,11 @@ pub use camera::PinholeCamera;
 pub use emission_mean::emissive_texture_mean;
 pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
-pub use gpu_scene::{GpuScene, SceneArrays};
+pub use gpu_scene::{scene_features, GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
 pub use query::trace_rays;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
+pub use session::kernel_features;
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
     RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,

@@ -4,11 +4,14 @@
 
 use std::time::Duration;
 
+use crate::gpu::GpuError;
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
 use crate::gpu_types::{
     Dispatch, Environment, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN,
     FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
 };
+use crate::kernel_features::{self as f, FeatureSet};
+use crate::kernel_variants;
 use crate::kernels;
 
 use super::camera::PinholeCamera;
@@ -68,6 +71,25 @@ fn environment_params(
     }
 }
 
+/// The trace kernel features a render needs: the scene's and those of its settings, or every
+/// feature where the settings ask for the full kernel. On a CPU device every branch costs,
+/// taken or not, so code the render cannot reach is compiled out.
+pub fn kernel_features(
+    scene: &GpuScene,
+    settings: &RenderSettings,
+    state: &FilmState,
+) -> FeatureSet {
+    if settings.full_kernel {
+        return FeatureSet::all();
+    }
+    scene
+        .features()
+        .with(f::AOVS, state.aovs.is_some())
+        .with(f::ADAPTIVE, state.active.is_some())
+        .with(f::SOBOL, settings.sampler == SamplerKind::Sobol)
+        .with(f::INDEPENDENT, settings.sampler == SamplerKind::Independent)
+}
+
 /// `buffer`'s rows of `band`, bound to `name`.
 fn banded<'b>(
     name: &'static str,
@@ -93,15 +115,8 @@ impl<'a> Session<'a> {
         state: &FilmState,
     ) -> Result<Session<'a>, RenderError> {
         let (width, height) = (state.width, state.height);
-        // Scenes without textures or vertex colours, or without alpha-tested triangles, run
-        // the kernel with that code compiled out (on a CPU device every branch costs, taken
-        // or not).
-        let kernel = match (scene.has_surface_textures(), scene.has_alpha_tests()) {
-            (true, true) => &kernels::TRACE,
-            (false, true) => &kernels::TRACE_UNTEXTURED,
-            (true, false) => &kernels::TRACE_OPAQUE,
-            (false, false) => &kernels::TRACE_UNTEXTURED_OPAQUE,
-        };
+        let features = kernel_features(scene, settings, state);
+        let kernel = kernel_variants::trace_kernel(features).map_err(GpuError::Kernel)?;
         let pipeline = Pipeline::new(context, kernel)?;
         let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
         let [b0, b1, b2] = settings.background;

@@ -44,6 +44,10 @@ pub struct RenderSettings {
     /// Samples per pixel in each dispatch; `None` adapts the batch to the device's speed.
     /// Either way the image is the same: only the number of dispatches changes.
     pub batch: Option<u32>,
+    /// Run the trace kernel with every feature compiled in, instead of one specialised to
+    /// the scene and these settings. The image is the same (tests compare the two); this is
+    /// for checking that, not for speed.
+    pub full_kernel: bool,
 }
 
 impl Default for RenderSettings {
@@ -66,6 +70,7 @@ impl Default for RenderSettings {
             energy_compensation: true,
             camera: None,
             batch: None,
+            full_kernel: false,
         }
     }
 }

@@ -3,10 +3,21 @@
 use std::mem::{offset_of, size_of};
 
 use bounce::gpu_types as g;
-use bounce::kernels::{
-    Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE, TRACE_OPAQUE, TRACE_UNTEXTURED,
-    TRACE_UNTEXTURED_OPAQUE,
-};
+use bounce::kernel_features::{self as features, FeatureSet};
+use bounce::kernel_variants::trace_kernel;
+use bounce::kernels::{Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE};
+
+/// Trace kernels that leave features out: each feature alone, and all of them (the
+/// Lambertian, untextured, opaque kernel). Compiled at run time like a render's.
+fn specialised_traces() -> Vec<&'static Kernel> {
+    let all = FeatureSet::all();
+    features::ALL
+        .iter()
+        .map(|f| FeatureSet(all.0 & !(1 << f.bit)))
+        .chain([FeatureSet::EMPTY])
+        .map(|set| trace_kernel(set).unwrap_or_else(|e| panic!("{e}")))
+        .collect()
+}
 
 pub(crate) fn check(kernel: &Kernel, name: &str, size: usize, offsets: &[(&str, usize)]) {
     let layout = kernel
@@ -44,12 +55,9 @@ pub(crate) use mirror;
 fn scene_structs_match_wgsl() {
     // The build drops what a kernel does not use: the surface test kernel has no BVH, the
     // BVH query kernel no shading data or materials.
-    let traces = [
-        &TRACE,
-        &TRACE_UNTEXTURED,
-        &TRACE_OPAQUE,
-        &TRACE_UNTEXTURED_OPAQUE,
-    ];
+    let traces: Vec<&Kernel> = std::iter::once(&TRACE)
+        .chain(specialised_traces())
+        .collect();
     for kernel in traces.iter().copied().chain([&BVH_QUERY]) {
         mirror!(kernel, g::BvhChild, "BvhChild", [lo, index, hi, count]);
         mirror!(kernel, g::BvhNode, "BvhNode", [a, b]);
@@ -88,7 +96,9 @@ fn scene_structs_match_wgsl() {
 
 #[test]
 fn surface_structs_match_wgsl() {
-    for kernel in [&TRACE, &TRACE_UNTEXTURED, &SURFACE_TEST] {
+    let without_textures = FeatureSet(FeatureSet::all().0 & !(1 << features::TEXTURES.bit));
+    let untextured = trace_kernel(without_textures).unwrap();
+    for kernel in [&TRACE, untextured, &SURFACE_TEST] {
         mirror!(
             kernel,
             g::TextureRef,
@@ -171,19 +181,26 @@ fn surface_bindings_start_at_16() {
         TRACE.bindings.len() <= 32,
         "lavapipe allows 32 storage buffers per stage"
     );
-    // The specialisations without textures or alpha tests keep the interface, so one binding
-    // code serves all of them.
-    for variant in [&TRACE_UNTEXTURED, &TRACE_OPAQUE, &TRACE_UNTEXTURED_OPAQUE] {
-        assert_eq!(variant.bindings, TRACE.bindings, "{}", variant.name);
+    // Every specialisation keeps the interface (at most it reads fewer bindings), so one
+    // binding code serves all of them, and each is a kernel of its own.
+    let specialised = specialised_traces();
+    for variant in &specialised {
+        for b in variant.bindings {
+            assert_eq!(TRACE.binding(b.name), Some(b), "{}", variant.name);
+        }
         assert_eq!(
             variant.immediate_size, TRACE.immediate_size,
             "{}",
             variant.name
         );
+        assert_eq!(variant.workgroup_size, TRACE.workgroup_size);
         assert_ne!(variant.spirv, TRACE.spirv, "{}", variant.name);
     }
-    assert_ne!(TRACE_UNTEXTURED_OPAQUE.spirv, TRACE_UNTEXTURED.spirv);
-    assert_ne!(TRACE_UNTEXTURED_OPAQUE.spirv, TRACE_OPAQUE.spirv);
+    for (i, a) in specialised.iter().enumerate() {
+        for b in &specialised[i + 1..] {
+            assert_ne!(a.spirv, b.spirv, "{} and {} are the same", a.name, b.name);
+        }
+    }
 }
 
 #[test]

@@ -20,4 +20,5 @@ mod materials;
 mod progressive;
 mod sampler;
 mod shader_errors;
+mod specialisation;
 mod textures;

@@ -1,0 +1,132 @@
+//! Trace kernels specialised to a [`FeatureSet`], compiled from the embedded WGSL at run time
+//! and kept for the life of the process.
+//!
+//! Why at run time: with 15 features there are 2^15 kernels, far too many to compile in the
+//! build; a scene needs one. naga parses and validates the assembled trace kernel once per
+//! process (tens of milliseconds in a release build), then sets the feature constants and
+//! writes SPIR-V for each key asked for (a few milliseconds). The driver's compile of that
+//! SPIR-V is what costs, and the persistent pipeline cache (`gpu::PipelineCache`) and the
+//! driver's own shader cache serve it on later runs.
+//!
+//! Each variant is leaked into a `&'static Kernel`, as the build's kernels are: the cache is
+//! bounded by the keys a process renders with (a handful), and a kernel lives as long as the
+//! pipelines made from it may.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Mutex, OnceLock};
+
+use crate::kernel_features::FeatureSet;
+use crate::kernels::{Binding, Kernel, StructLayout, TRACE};
+use crate::shader_build;
+
+/// The trace kernel with its includes pasted in, as build.rs assembled and validated it.
+const TRACE_SOURCE: &str = include_str!(concat!(env!("OUT_DIR"), "/trace.assembled.wgsl"));
+
+type Parsed = (naga::Module, naga::valid::ModuleInfo);
+
+fn parsed() -> Result<&'static Parsed, String> {
+    static PARSED: OnceLock<Result<Parsed, String>> = OnceLock::new();
+    PARSED
+        .get_or_init(|| {
+            let assembled = shader_build::Assembled {
+                source: TRACE_SOURCE.to_string(),
+                origins: Vec::new(),
+                files: Vec::new(),
+            };
+            shader_build::parse(&assembled, Path::new("trace.wgsl"))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
+/// The trace kernel compiled with exactly `features`: the build's full kernel for every
+/// feature, else a variant compiled now or earlier in this process.
+pub fn trace_kernel(features: FeatureSet) -> Result<&'static Kernel, String> {
+    if features == FeatureSet::all() {
+        return Ok(&TRACE);
+    }
+    static VARIANTS: Mutex<BTreeMap<FeatureSet, &'static Kernel>> = Mutex::new(BTreeMap::new());
+    // A panic elsewhere while the lock was held leaves the map as valid as before.
+    let mut variants = VARIANTS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(kernel) = variants.get(&features) {
+        return Ok(kernel);
+    }
+    let kernel = compile(features)?;
+    variants.insert(features, kernel);
+    Ok(kernel)
+}
+
+/// A short name of the variant for messages and debug names: `trace` and the features it
+/// lacks, e.g. `trace-no-textures-no-sheen`.
+pub fn variant_name(features: FeatureSet) -> String {
+    let mut name = String::from("trace");
+    for feature in crate::kernel_features::ALL {
+        if !features.contains(*feature) {
+            name.push_str("-no-");
+            name.push_str(feature.name);
+        }
+    }
+    name
+}
+
+fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
+    let (module, info) = parsed()?;
+    let overrides: Vec<(&str, f64)> = features.overrides().collect();
+    let name = variant_name(features);
+    let compiled = shader_build::specialise(module, info, Path::new(&name), &overrides)?;
+    let r = compiled.reflection;
+    // The variant's interface is the full kernel's, less bindings it no longer reads.
+    if r.workgroup_size != TRACE.workgroup_size || r.immediate_size != TRACE.immediate_size {
+        return Err(format!(
+            "{name}: workgroup size or immediates differ from the full trace kernel's"
+        ));
+    }
+    let bindings: Vec<Binding> = r
+        .bindings
+        .iter()
+        .map(|(group, binding, var, writable)| {
+            TRACE
+                .bindings
+                .iter()
+                .find(|b| b.name == var)
+                .filter(|b| b.group == *group && b.binding == *binding && b.writable == *writable)
+                .copied()
+                .ok_or_else(|| format!("{name}: binding `{var}` differs from the full kernel's"))
+        })
+        .collect::<Result<_, _>>()?;
+    let structs: Vec<StructLayout> = r
+        .structs
+        .iter()
+        .map(|(struct_name, size, members)| {
+            TRACE
+                .struct_layout(struct_name)
+                .filter(|full| {
+                    full.size == *size
+                        && full.members.len() == members.len()
+                        && full
+                            .members
+                            .iter()
+                            .zip(members)
+                            .all(|((a, x), (b, y))| a == b && x == y)
+                })
+                .copied()
+                .ok_or_else(|| {
+                    format!("{name}: struct `{struct_name}` differs from the full kernel's")
+                })
+        })
+        .collect::<Result<_, _>>()?;
+    let bytes: Vec<u8> = compiled
+        .spirv
+        .iter()
+        .flat_map(|w| w.to_le_bytes())
+        .collect();
+    Ok(Box::leak(Box::new(Kernel {
+        name: Box::leak(name.into_boxed_str()),
+        spirv: Box::leak(bytes.into_boxed_slice()),
+        workgroup_size: TRACE.workgroup_size,
+        immediate_size: TRACE.immediate_size,
+        bindings: Box::leak(bindings.into_boxed_slice()),
+        structs: Box::leak(structs.into_boxed_slice()),
+    })))
+}
