@@ -1,6 +1,7 @@
-//! `bounce bench`: renders the bundled scenes at fixed settings, several times each, and
-//! reports the median BVH build time, time to first sample (shader compile included),
-//! samples/s and rays/s. The project's benchmark: quote it when a change is about speed.
+//! `bounce bench`: renders the bundled scenes (and Sponza, from the sample models, lit by the
+//! bundled sky) at fixed settings, several times each, and reports the median BVH build time,
+//! time to first sample (kernel compile included), samples/s and rays/s. The project's
+//! benchmark: quote it when a change is about speed.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -9,7 +10,9 @@ use anyhow::{Context as _, Result};
 
 use crate::cli::{format_duration, si};
 use crate::gpu::Context;
-use crate::render::{self, PreparedScene, RenderSettings};
+use crate::render::{
+    self, EnvironmentSettings, GpuScene, PinholeCamera, PreparedScene, RenderSettings,
+};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -22,43 +25,109 @@ pub struct BenchArgs {
     /// Directory holding the bundled scenes.
     #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes"))]
     pub scenes: PathBuf,
+    /// Directory holding the glTF sample models (Sponza).
+    #[arg(long, default_value = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf-assets"))]
+    pub assets: PathBuf,
     /// Vulkan device by index or name substring.
     #[arg(long)]
     pub device: Option<String>,
 }
 
-/// A bundled scene and the fixed settings it is benchmarked at.
+/// Where a benchmark scene comes from.
+#[derive(Clone, Copy)]
+enum Source {
+    /// A bundled scene, in `--scenes`.
+    Bundled(&'static str),
+    /// A sample model in `--assets` (skipped, with a note, when that is absent).
+    Asset(&'static str),
+}
+
+/// How the scene is seen.
+#[derive(Clone, Copy)]
+enum View {
+    /// The scene's camera, or the framing one.
+    Scene,
+    /// From inside the bounds, a fifth of the way along x and low down, looking along +x:
+    /// Sponza's atrium, which no camera of the file shows.
+    Inside,
+}
+
+/// A scene and the fixed settings it is benchmarked at.
 struct Case {
-    file: &'static str,
+    source: Source,
     width: u32,
     height: u32,
     spp: u32,
     background: [f32; 3],
+    /// Lit by the bundled sky (scenes/sky.exr, turned 30°).
+    sky: bool,
+    view: View,
 }
 
 const CASES: &[Case] = &[
     Case {
-        file: "cornell-box.gltf",
+        source: Source::Bundled("cornell-box.gltf"),
         width: 256,
         height: 256,
         spp: 16,
         background: [0.0; 3],
+        sky: false,
+        view: View::Scene,
     },
     Case {
-        file: "furnace.gltf",
+        source: Source::Bundled("furnace.gltf"),
         width: 256,
         height: 256,
         spp: 16,
         background: [1.0; 3],
+        sky: false,
+        view: View::Scene,
     },
     Case {
-        file: "blob-field.glb",
+        source: Source::Bundled("blob-field.glb"),
         width: 320,
         height: 180,
         spp: 8,
         background: [0.0; 3],
+        sky: false,
+        view: View::Scene,
+    },
+    Case {
+        source: Source::Bundled("outdoor.gltf"),
+        width: 256,
+        height: 256,
+        spp: 16,
+        background: [0.0; 3],
+        sky: true,
+        view: View::Scene,
+    },
+    Case {
+        source: Source::Asset("Sponza/Sponza.gltf"),
+        width: 320,
+        height: 180,
+        spp: 4,
+        background: [0.0; 3],
+        sky: true,
+        view: View::Inside,
     },
 ];
+
+fn inside_camera(bounds: &crate::scene::Bounds) -> PinholeCamera {
+    let extent = bounds.max - bounds.min;
+    let centre = (bounds.min + bounds.max) * 0.5;
+    PinholeCamera {
+        position: glam::Vec3::new(
+            bounds.min.x + 0.2 * extent.x,
+            bounds.min.y + 0.15 * extent.y,
+            centre.z,
+        ),
+        forward: glam::Vec3::X,
+        right: glam::Vec3::Z,
+        up: glam::Vec3::Y,
+        yfov: 60f32.to_radians(),
+        znear: 0.0,
+    }
+}
 
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
@@ -67,6 +136,9 @@ fn median(mut values: Vec<f64>) -> f64 {
 
 pub fn run(args: &BenchArgs) -> Result<()> {
     let context = Context::new(args.device.as_deref())?;
+    if let Some(warning) = context.info().slow_driver_warning() {
+        eprintln!("warning: {warning}");
+    }
     if !args.json {
         println!("device: {}", context.info().describe());
         println!(
@@ -75,22 +147,51 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     for case in CASES {
-        let path = args.scenes.join(case.file);
+        let (path, name) = match case.source {
+            Source::Bundled(file) => (args.scenes.join(file), file),
+            Source::Asset(file) => (args.assets.join(file), file),
+        };
+        if matches!(case.source, Source::Asset(_)) && !path.is_file() {
+            eprintln!(
+                "skipped {name}: {} not found (give --assets)",
+                path.display()
+            );
+            continue;
+        }
+        let environment = case.sky.then(|| EnvironmentSettings {
+            rotation_degrees: 30.0,
+            ..EnvironmentSettings::new(args.scenes.join("sky.exr"))
+        });
         let settings = RenderSettings {
             width: Some(case.width),
             height: Some(case.height),
             spp: case.spp,
             background: case.background,
+            environment,
             ..RenderSettings::default()
         };
         let (mut bvh, mut first, mut sps, mut rps) = (vec![], vec![], vec![], vec![]);
         let mut triangles = 0;
         for _ in 0..args.runs {
-            let prepared = PreparedScene::load(&path)
+            let mut prepared = PreparedScene::load(&path)
                 .with_context(|| format!("bench scene {}", path.display()))?;
+            if let Some(env) = &settings.environment {
+                prepared.load_environment(env)?;
+            }
             triangles = prepared.scene.positions.len();
-            let (_, stats) =
-                render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)?;
+            let (mut camera, size) = prepared.camera(&settings)?;
+            if let View::Inside = case.view {
+                camera = inside_camera(&prepared.scene.bounds);
+            }
+            let gpu_scene = GpuScene::upload(&context, &prepared.arrays)?;
+            let (_, stats) = render::render(
+                &context,
+                &gpu_scene,
+                &camera,
+                &settings,
+                size,
+                &mut render::Quiet,
+            )?;
             bvh.push(prepared.bvh_time.as_secs_f64());
             first.push(stats.first_sample.as_secs_f64());
             sps.push(stats.samples_per_second());
@@ -100,12 +201,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         if args.json {
             println!(
                 "{{\"scene\":\"{}\",\"triangles\":{triangles},\"width\":{},\"height\":{},\"spp\":{},\"runs\":{},\"device\":{:?},\"bvh_build_s\":{bvh:.6},\"first_sample_s\":{first:.6},\"samples_per_s\":{sps:.1},\"rays_per_s\":{rps:.1}}}",
-                case.file, case.width, case.height, case.spp, args.runs, context.info().name
+                name, case.width, case.height, case.spp, args.runs, context.info().name
             );
         } else {
             println!(
                 "{:<18} {:>9} {:>6} {:>10} {:>12} {:>14} {:>12}",
-                case.file,
+                name,
                 format!("{}x{}", case.width, case.height),
                 case.spp,
                 format_duration(Duration::from_secs_f64(bvh)),

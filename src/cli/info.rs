@@ -75,6 +75,11 @@ pub fn devices() -> Result<()> {
         };
         println!("{}{mark}", d.describe());
     }
+    for d in &devices {
+        if let Some(warning) = d.slow_driver_warning() {
+            eprintln!("warning: device {}: {warning}", d.index);
+        }
+    }
     Ok(())
 }
 

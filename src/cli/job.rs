@@ -304,6 +304,11 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
             .context("installing the signal handler")?;
     }
     let context = Context::new(job.device.as_deref())?;
+    if let Some(warning) = context.info().slow_driver_warning() {
+        if !job.quiet {
+            eprintln!("warning: {warning}");
+        }
+    }
     let gpu_scene = GpuScene::upload(&context, &job.prepared.arrays)?;
     super::render_cmd::print_warnings(&job.scene_path, &gpu_scene.warnings);
     let (state, stats) = std::thread::scope(|scope| -> Result<_> {

@@ -10,6 +10,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
 use super::instance::{choose, DeviceInfo, Instance, Validation};
+use super::pipeline_cache::PipelineCache;
 use super::GpuError;
 
 /// What buffers and pipelines need to free themselves: shared, destroyed last.
@@ -17,6 +18,8 @@ pub(crate) struct Shared {
     pub device: ash::Device,
     pub allocator: Mutex<Option<Allocator>>,
     pub debug_utils: Option<ash::ext::debug_utils::Device>,
+    /// Taken (saved and destroyed) on drop.
+    pub pipeline_cache: Mutex<Option<PipelineCache>>,
     pub instance: Instance,
 }
 
@@ -38,6 +41,9 @@ impl Drop for Shared {
         // Every buffer and pipeline holds an Arc<Shared>, so none is left.
         if let Ok(mut allocator) = self.allocator.lock() {
             allocator.take();
+        }
+        if let Some(cache) = self.pipeline_cache.get_mut().ok().and_then(Option::take) {
+            cache.close(&self.device);
         }
         // SAFETY: all child objects are gone (see above) and the device is idle.
         unsafe {
@@ -117,10 +123,12 @@ impl Context {
             .debug_utils
             .as_ref()
             .map(|_| ash::ext::debug_utils::Device::new(&instance.raw, &device));
+        let pipeline_cache = PipelineCache::open(&device, &info);
         let shared = Arc::new(Shared {
             device,
             allocator: Mutex::new(Some(allocator)),
             debug_utils,
+            pipeline_cache: Mutex::new(Some(pipeline_cache)),
             instance,
         });
         let device = &shared.device;

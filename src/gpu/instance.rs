@@ -62,6 +62,11 @@ pub struct DeviceInfo {
     pub max_workgroup_count: [u32; 3],
     pub min_storage_buffer_offset_alignment: u64,
     pub max_push_constants_size: u32,
+    /// What a pipeline cache's data is only valid for (with the driver's own UUID).
+    pub vendor_id: u32,
+    pub device_id: u32,
+    pub driver_version: u32,
+    pub pipeline_cache_uuid: [u8; 16],
 }
 
 impl DeviceInfo {
@@ -84,6 +89,30 @@ impl DeviceInfo {
             vk::PhysicalDeviceType::CPU => 3,
             _ => 4,
         }
+    }
+
+    /// The Mesa version (major, minor) of a Mesa driver, from its driver string
+    /// ("Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)").
+    pub fn mesa_version(&self) -> Option<(u32, u32)> {
+        let rest = &self.driver[self.driver.find("Mesa ")? + 5..];
+        let mut parts = rest.split(|c: char| !c.is_ascii_digit());
+        let major = parts.next()?.parse().ok()?;
+        let minor = parts.next()?.parse().ok()?;
+        Some((major, minor))
+    }
+
+    /// A one-line warning where the device is lavapipe from a Mesa older than 24, which runs
+    /// bounce's kernel about 3x slower than later versions, with how to get a newer one.
+    pub fn slow_driver_warning(&self) -> Option<String> {
+        let (major, minor) = self.mesa_version()?;
+        if !self.name.starts_with("llvmpipe") || major >= 24 {
+            return None;
+        }
+        Some(format!(
+            "lavapipe from Mesa {major}.{minor} renders about 3x slower than from Mesa 24 or \
+             later; on Debian 12 install mesa-vulkan-drivers from bookworm-backports \
+             (scripts/install_vulkan.sh does)"
+        ))
     }
 
     pub fn describe(&self) -> String {
@@ -259,6 +288,10 @@ impl Instance {
                         .limits
                         .min_storage_buffer_offset_alignment,
                     max_push_constants_size: props.limits.max_push_constants_size,
+                    vendor_id: props.vendor_id,
+                    device_id: props.device_id,
+                    driver_version: props.driver_version,
+                    pipeline_cache_uuid: props.pipeline_cache_uuid,
                 },
             ));
         }
@@ -337,5 +370,51 @@ pub fn choose<'a, T>(
                 .find(|(_, d)| d.name.to_lowercase().contains(&needle))
                 .ok_or_else(|| GpuError::UnknownDevice(s.to_string(), list()))
         }
+    }
+}
+
+#[cfg(test)]
+mod driver_version_tests {
+    use super::*;
+
+    fn device(name: &str, driver: &str) -> DeviceInfo {
+        DeviceInfo {
+            index: 0,
+            name: name.into(),
+            kind: vk::PhysicalDeviceType::CPU,
+            api_version: 0,
+            driver: driver.into(),
+            max_storage_buffer_range: 0,
+            max_workgroup_count: [0; 3],
+            min_storage_buffer_offset_alignment: 0,
+            max_push_constants_size: 0,
+            vendor_id: 0,
+            device_id: 0,
+            driver_version: 0,
+            pipeline_cache_uuid: [0; 16],
+        }
+    }
+
+    #[test]
+    fn lavapipe_older_than_mesa_24_is_warned_about() {
+        let old = device(
+            "llvmpipe (LLVM 15.0.6, 256 bits)",
+            "Mesa 22.3.6 (LLVM 15.0.6)",
+        );
+        assert_eq!(old.mesa_version(), Some((22, 3)));
+        let warning = old.slow_driver_warning().expect("a warning");
+        assert!(warning.contains("22.3") && warning.contains("bookworm-backports"));
+        let new = device(
+            "llvmpipe (LLVM 15.0.6, 256 bits)",
+            "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)",
+        );
+        assert_eq!(new.mesa_version(), Some((25, 0)));
+        assert_eq!(new.slow_driver_warning(), None);
+        // Only lavapipe: another Mesa driver of that age is not slow for this reason.
+        assert_eq!(
+            device("AMD RADV", "Mesa 22.3.6").slow_driver_warning(),
+            None
+        );
+        assert_eq!(device("NVIDIA H100", "575.57.08").mesa_version(), None);
     }
 }

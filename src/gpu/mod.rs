@@ -5,11 +5,13 @@ mod buffer;
 mod context;
 mod instance;
 mod pipeline;
+mod pipeline_cache;
 
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
 pub use pipeline::{BindGroup, BufferBinding, Pipeline};
+pub use pipeline_cache::cache_dir;
 
 use ash::vk;
 

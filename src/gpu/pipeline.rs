@@ -125,7 +125,15 @@ impl Pipeline {
             let info = [vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(layout)];
-            let result = device.create_compute_pipelines(vk::PipelineCache::null(), &info, None);
+            // The process's pipeline cache; held for the call, since a cache may not be used
+            // from two threads at once.
+            let cache = shared.pipeline_cache.lock().ok();
+            let raw_cache = cache
+                .as_ref()
+                .and_then(|c| c.as_ref().map(|c| c.raw))
+                .unwrap_or(vk::PipelineCache::null());
+            let result = device.create_compute_pipelines(raw_cache, &info, None);
+            drop(cache);
             device.destroy_shader_module(module, None);
             let raw = match result {
                 Ok(p) => p[0],

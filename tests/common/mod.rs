@@ -49,9 +49,15 @@ pub fn temp_dir(test: &str) -> PathBuf {
 
 /// Runs the bounce binary with validation on.
 pub fn bounce(args: &[&str]) -> Output {
+    bounce_with_env(args, &[])
+}
+
+/// [`bounce`] with extra environment variables.
+pub fn bounce_with_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args(args)
         .env("BOUNCE_VALIDATION", validation_env())
+        .envs(env.iter().copied())
         .output()
         .expect("run bounce")
 }

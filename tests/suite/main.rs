@@ -17,6 +17,7 @@ mod furnace;
 mod layouts;
 mod lights;
 mod materials;
+mod pipeline_cache;
 mod progressive;
 mod sampler;
 mod shader_errors;
