@@ -301,8 +301,11 @@ def mitsuba_bsdf(mesh: dict) -> dict:
     raise GltfError(f"material {mesh['material']}: no exact Mitsuba equivalent for this reference")
 
 
-def mitsuba_scene(mi, meshes: list[dict], camera: dict, seed: int, extra: dict | None = None):
-    """The Mitsuba scene of `meshes` seen by `camera`; `extra` adds objects (e.g. emitters)."""
+def mitsuba_scene(
+    mi, meshes: list[dict], camera: dict, seed: int, extra: dict | None = None, size: int = SIZE
+):
+    """The Mitsuba scene of `meshes` seen by `camera` on a `size` x `size` film; `extra` adds
+    objects (e.g. emitters)."""
     objects = {"type": "scene", "integrator": {"type": "path", "max_depth": MAX_DEPTH}}
     objects.update(extra or {})
     for m in meshes:
@@ -334,8 +337,8 @@ def mitsuba_scene(mi, meshes: list[dict], camera: dict, seed: int, extra: dict |
         "sampler": {"type": "independent", "sample_count": 1, "seed": seed},
         "film": {
             "type": "hdrfilm",
-            "width": SIZE,
-            "height": SIZE,
+            "width": size,
+            "height": size,
             "rfilter": {"type": "box"},
             "pixel_format": "rgb",
             "component_format": "float32",

@@ -12,6 +12,11 @@ const SCENE: &str = include_str!(concat!(
     "/shaders/lib/scene.wgsl"
 ));
 const BVH: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/lib/bvh.wgsl"));
+/// The feature constants bvh.wgsl includes (the alpha test's).
+const FEATURES: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/shaders/lib/features.wgsl"
+));
 /// The alpha test of kernels without surface bindings: every hit counts, as here.
 const ALPHA_OPAQUE: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -32,8 +37,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 }
 "#;
 
-/// scene.wgsl + bvh.wgsl (its `#include` line dropped, as the assembler replaces it with
-/// scene.wgsl) + alpha_opaque.wgsl + the kernel, parsed and validated.
+/// scene.wgsl + features.wgsl + bvh.wgsl (its `#include` lines dropped, as the assembler
+/// replaces them with those files) + alpha_opaque.wgsl + the kernel, parsed and validated.
 fn module() -> Module {
     assert!(
         BVH.starts_with("#include \"scene.wgsl\"\n"),
@@ -44,7 +49,7 @@ fn module() -> Module {
         .filter(|l| !l.starts_with("#include"))
         .map(|l| format!("{l}\n"))
         .collect();
-    let source = format!("{SCENE}\n{body}\n{ALPHA_OPAQUE}\n{KERNEL}");
+    let source = format!("{SCENE}\n{FEATURES}\n{body}\n{ALPHA_OPAQUE}\n{KERNEL}");
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
     Validator::new(ValidationFlags::all(), Capabilities::empty())
