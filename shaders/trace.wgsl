@@ -56,11 +56,14 @@ struct FrameParams {
 }
 
 // What changes between dispatches. The per-pixel film bindings start at row `row_start`.
+// Dispatch row r of workgroups shades the band's tile row r * tile_row_stride mod (its tile
+// rows), a bijection that spreads every contiguous range of workgroups over the band (see
+// `main`).
 struct Dispatch {
     sample_index: u32,
     row_start: u32,
     row_count: u32,
-    _pad: u32,
+    tile_row_stride: u32,
 }
 
 @group(0) @binding(4) var<storage, read> frame: FrameParams;
@@ -412,8 +415,18 @@ fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
     return out;
 }
 
+// The workgroup's tile is 8 x 8 pixels.
+const TILE: u32 = 8u;
+
 @compute @workgroup_size(8, 8, 1)
-fn main(@builtin(global_invocation_id) id: vec3u) {
+fn main(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_id) local: vec3u) {
+    // lavapipe gives each thread one contiguous range of workgroups: in image order one
+    // thread would get the sky and another the ground. Tile rows are visited in a stride
+    // permutation instead (src/render/film.rs `tile_row_stride`); what a pixel computes does
+    // not depend on where it runs, so the image is the same.
+    let tile_rows = (dispatch.row_count + TILE - 1u) / TILE;
+    let tile_row = (group.y * dispatch.tile_row_stride) % tile_rows;
+    let id = vec2u(group.x * TILE + local.x, tile_row * TILE + local.y);
     let row = dispatch.row_start + id.y;
     if id.x >= frame.width || id.y >= dispatch.row_count || row >= frame.height {
         return;

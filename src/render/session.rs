@@ -240,7 +240,7 @@ impl<'a> Session<'a> {
                     sample_index,
                     row_start: band.row_start,
                     row_count: band.row_count,
-                    _pad: 0,
+                    tile_row_stride: Band::tile_row_stride(band.row_count.div_ceil(group_h)),
                 })
                 .collect();
             let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();

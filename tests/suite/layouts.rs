@@ -245,7 +245,7 @@ fn trace_structs_match_wgsl() {
         &TRACE,
         g::Dispatch,
         "Dispatch",
-        [sample_index, row_start, row_count, _pad]
+        [sample_index, row_start, row_count, tile_row_stride]
     );
     assert_eq!(TRACE.immediate_size as usize, size_of::<g::Dispatch>());
 }
