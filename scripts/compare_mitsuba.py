@@ -86,16 +86,11 @@ def mitsuba_worker(scene_name: str, spp: int, seed: int, out: Path, chunks: int)
     meshes, camera = scene_from_gltf(spec["gltf"])
     extra = None
     if spec["sky"]:
-        from reference_sky import mitsuba_sky
+        from reference_sky import ROTATE_DEGREES as SKY_ROTATION, sky_emitter
 
-        bitmap = mi.Bitmap(mitsuba_sky().astype(np.float32), mi.Bitmap.PixelFormat.RGB)
-        extra = {
-            "sky": {
-                "type": "envmap",
-                "bitmap": bitmap,
-                "to_world": mi.ScalarTransform4f().rotate([0.0, 1.0, 0.0], ROTATE_DEGREES),
-            }
-        }
+        # bounce is given the same turn on its command line.
+        assert SKY_ROTATION == ROTATE_DEGREES
+        extra = sky_emitter(mi)
     scene = mitsuba_scene(mi, meshes, camera, seed, extra, size=SIZE)
     total = np.zeros((SIZE, SIZE, 3))
     per_chunk = spp // chunks

@@ -100,6 +100,18 @@ def mitsuba_sky() -> np.ndarray:
     return sky(d)
 
 
+def sky_emitter(mi) -> dict:
+    """The sky as Mitsuba's envmap emitter, turned as bounce's --env-rotate 30 turns it."""
+    bitmap = mi.Bitmap(mitsuba_sky().astype(np.float32), mi.Bitmap.PixelFormat.RGB)
+    return {
+        "sky": {
+            "type": "envmap",
+            "bitmap": bitmap,
+            "to_world": mi.ScalarTransform4f().rotate([0.0, 1.0, 0.0], ROTATE_DEGREES),
+        }
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--spp", type=int, default=32768, help="samples per pixel of the reference")
@@ -124,15 +136,7 @@ def main() -> None:
 
     meshes, camera = scene_from_gltf(args.scene)
     stem = args.scene.stem
-    bitmap = mi.Bitmap(mitsuba_sky().astype(np.float32), mi.Bitmap.PixelFormat.RGB)
-    emitter = {
-        "sky": {
-            "type": "envmap",
-            "bitmap": bitmap,
-            "to_world": mi.ScalarTransform4f().rotate([0.0, 1.0, 0.0], ROTATE_DEGREES),
-        }
-    }
-    scene = mitsuba_scene(mi, meshes, camera, REFERENCE_SEED, emitter)
+    scene = mitsuba_scene(mi, meshes, camera, REFERENCE_SEED, sky_emitter(mi))
     reference, stderr, seconds = render_chunks(mi, scene, args.spp, args.chunks, REFERENCE_SEED)
     mean = luminance(reference)
     args.out.mkdir(parents=True, exist_ok=True)

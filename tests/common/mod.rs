@@ -215,3 +215,20 @@ pub fn lambertian_json(rgb: [f32; 3]) -> serde_json::Value {
         "extensions": {"KHR_materials_specular": {"specularFactor": 0.0}}
     })
 }
+
+/// The shared glTF sample models (`BOUNCE_GLTF_ASSETS`, default `../shared/gltf-assets`), or
+/// None, saying so, where they are absent.
+pub fn gltf_assets() -> Option<PathBuf> {
+    let dir = std::env::var_os("BOUNCE_GLTF_ASSETS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo().join("../shared/gltf-assets"));
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!(
+            "skipped: {} not found (set BOUNCE_GLTF_ASSETS)",
+            dir.display()
+        );
+        None
+    }
+}

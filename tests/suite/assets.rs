@@ -11,24 +11,11 @@ use bounce::scene::SceneError;
 
 use crate::common;
 
-fn assets_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("BOUNCE_GLTF_ASSETS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| common::repo().join("../shared/gltf-assets"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        println!(
-            "skipped: {} not found (set BOUNCE_GLTF_ASSETS)",
-            dir.display()
-        );
-        None
-    }
-}
-
 #[test]
 fn every_sample_model_renders() {
-    let Some(dir) = assets_dir() else { return };
+    let Some(dir) = common::gltf_assets() else {
+        return;
+    };
     let mut models: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .flatten()

@@ -32,17 +32,11 @@ fn base(spp: u32) -> RenderSettings {
 }
 
 fn asset(dir: &str, file: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("BOUNCE_GLTF_ASSETS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| common::repo().join("../shared/gltf-assets"));
-    let path = root.join(dir).join(file);
+    let path = common::gltf_assets()?.join(dir).join(file);
     if path.is_file() {
         Some(path)
     } else {
-        println!(
-            "skipped: {} not found (set BOUNCE_GLTF_ASSETS)",
-            path.display()
-        );
+        println!("skipped: {} not found", path.display());
         None
     }
 }
