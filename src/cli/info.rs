@@ -49,6 +49,13 @@ pub fn info(path: &Path) -> Result<()> {
         ),
         None => println!("camera     none: an automatic camera frames the bounds"),
     }
+    // What the trace kernel keeps for this scene (the settings may add AOVs, adaptive
+    // sampling, the sampler and an environment map).
+    let features: Vec<&str> = crate::render::scene_features(&prepared.arrays)
+        .iter()
+        .map(|f| f.name)
+        .collect();
+    println!("kernel     {}", list(&features));
     println!(
         "bvh        {} nodes, {} leaves, depth {}, SAH cost {:.2}, largest leaf {}",
         stats.node_count, stats.leaf_count, stats.depth, stats.sah_cost, stats.max_leaf_size

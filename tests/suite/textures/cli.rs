@@ -84,6 +84,12 @@ fn info_lists_textures_attributes_and_extensions() {
     );
     assert!(out.contains("attributes TEXCOORD_0, COLOR_0"), "{out}");
     assert!(out.contains("extensions KHR_texture_transform"), "{out}");
+    // The kernel features the scene needs: a textured plane keeps the texture code.
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("kernel ") && l.contains("textures")),
+        "{out}"
+    );
 }
 
 #[test]
