@@ -36,24 +36,14 @@ fn main() {
     let mut errors = Vec::new();
     for path in &kernels {
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-        match shader_build::compile(path) {
-            Ok(compiled) => {
-                for file in &compiled.files {
+        match compile(path, stem == SPECIALISED, &out_dir) {
+            Ok((compiled, files)) => {
+                for file in &files {
                     println!("cargo:rerun-if-changed={}", file.display());
                 }
                 let spv_path = out_dir.join(format!("{stem}.spv"));
-                let bytes: Vec<u8> = compiled
-                    .spirv
-                    .iter()
-                    .flat_map(|w| w.to_le_bytes())
-                    .collect();
-                std::fs::write(&spv_path, bytes).expect("write SPIR-V");
+                std::fs::write(&spv_path, compiled.spirv_bytes()).expect("write SPIR-V");
                 write_kernel(&mut table, &stem, &spv_path, &compiled.reflection);
-                if stem == SPECIALISED {
-                    if let Err(message) = write_specialisable(path, &out_dir) {
-                        errors.push(message);
-                    }
-                }
             }
             Err(message) => errors.push(message),
         }
@@ -109,11 +99,31 @@ fn write_kernel(out: &mut String, stem: &str, spv: &Path, r: &shader_build::Refl
     let _ = writeln!(out, "}};");
 }
 
-/// Writes the assembled source of the kernel at `path` for run-time specialisation, after
-/// checking that its feature constants are the ones src/kernel_features.rs lists.
-fn write_specialisable(path: &Path, out_dir: &Path) -> Result<(), String> {
+/// Compiles the kernel at `path` with its `override` constants at their defaults, and returns
+/// it with the files it was assembled from. The kernel that is `specialisable` also has its
+/// assembled source written for run-time specialisation, after a check that its feature
+/// constants are the ones src/kernel_features.rs lists.
+fn compile(
+    path: &Path,
+    specialisable: bool,
+    out_dir: &Path,
+) -> Result<(shader_build::Compiled, Vec<PathBuf>), String> {
     let assembled = shader_build::assemble(path)?;
-    let (module, _) = shader_build::parse(&assembled, path)?;
+    let (module, info) = shader_build::parse(&assembled, path)?;
+    let compiled = shader_build::specialise(&module, &info, path, &[])?;
+    if specialisable {
+        check_features(&module, path)?;
+        std::fs::write(
+            out_dir.join(format!("{SPECIALISED}.assembled.wgsl")),
+            &assembled.source,
+        )
+        .map_err(|e| format!("writing the assembled {SPECIALISED} kernel: {e}"))?;
+    }
+    Ok((compiled, assembled.files))
+}
+
+/// The module's `FEATURE_*` overrides are exactly src/kernel_features.rs's list.
+fn check_features(module: &naga::Module, path: &Path) -> Result<(), String> {
     let declared: Vec<String> = module
         .overrides
         .iter()
@@ -137,9 +147,5 @@ fn write_specialisable(path: &Path, out_dir: &Path) -> Result<(), String> {
             ));
         }
     }
-    std::fs::write(
-        out_dir.join(format!("{SPECIALISED}.assembled.wgsl")),
-        &assembled.source,
-    )
-    .map_err(|e| format!("writing the assembled {SPECIALISED} kernel: {e}"))
+    Ok(())
 }

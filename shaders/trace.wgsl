@@ -113,7 +113,7 @@ struct PathSampler {
 // A kernel with one sampler's feature only sets up and runs that one.
 fn path_sampler(pixel: u32, sample_index: u32) -> PathSampler {
     var s: PathSampler;
-    s.use_sobol = FEATURE_SOBOL && (!FEATURE_INDEPENDENT || (frame.flags & FLAG_SOBOL) != 0u);
+    s.use_sobol = (frame.flags & FLAG_SOBOL) != 0u;
     if FEATURE_SOBOL {
         s.sobol = sampler_for_sample(pixel, sample_index, frame.seed);
     }
@@ -123,6 +123,7 @@ fn path_sampler(pixel: u32, sample_index: u32) -> PathSampler {
     return s;
 }
 
+// The run-time choice, where the kernel has both samplers.
 fn uses_sobol(s: ptr<function, PathSampler>) -> bool {
     return FEATURE_SOBOL && (!FEATURE_INDEPENDENT || (*s).use_sobol);
 }

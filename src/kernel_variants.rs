@@ -75,7 +75,7 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
     let overrides: Vec<(&str, f64)> = features.overrides().collect();
     let name = variant_name(features);
     let compiled = shader_build::specialise(module, info, Path::new(&name), &overrides)?;
-    let r = compiled.reflection;
+    let r = &compiled.reflection;
     // The variant's interface is the full kernel's, less bindings it no longer reads.
     if r.workgroup_size != TRACE.workgroup_size || r.immediate_size != TRACE.immediate_size {
         return Err(format!(
@@ -116,11 +116,7 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
                 })
         })
         .collect::<Result<_, _>>()?;
-    let bytes: Vec<u8> = compiled
-        .spirv
-        .iter()
-        .flat_map(|w| w.to_le_bytes())
-        .collect();
+    let bytes = compiled.spirv_bytes();
     Ok(Box::leak(Box::new(Kernel {
         name: Box::leak(name.into_boxed_str()),
         spirv: Box::leak(bytes.into_boxed_slice()),

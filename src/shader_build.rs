@@ -38,6 +38,13 @@ pub struct Compiled {
     pub files: Vec<PathBuf>,
 }
 
+impl Compiled {
+    /// The SPIR-V words as little-endian bytes, as Vulkan reads them.
+    pub fn spirv_bytes(&self) -> Vec<u8> {
+        self.spirv.iter().flat_map(|w| w.to_le_bytes()).collect()
+    }
+}
+
 /// Pastes the `#include`d files into the kernel at `path`, each at most once.
 pub fn assemble(path: &Path) -> Result<Assembled, String> {
     let mut out = Assembled {
@@ -114,18 +121,12 @@ impl Assembled {
 
 /// Assembles, parses, validates and compiles the kernel at `path` to SPIR-V 1.3, its
 /// `override` constants at their defaults. Errors name the original WGSL file and line.
-// The build uses `compile_with`; the shader error tests call this.
+// The shader error tests call this; the build takes the steps one by one, to reuse the module.
 #[allow(dead_code)]
 pub fn compile(path: &Path) -> Result<Compiled, String> {
-    compile_with(path, &[])
-}
-
-/// [`compile`] with the `override` constants named in `overrides` set to the given values
-/// (booleans as 0 or 1): one kernel file can give several specialised kernels.
-pub fn compile_with(path: &Path, overrides: &[(&str, f64)]) -> Result<Compiled, String> {
     let assembled = assemble(path)?;
     let (module, info) = parse(&assembled, path)?;
-    let mut compiled = specialise(&module, &info, path, overrides)?;
+    let mut compiled = specialise(&module, &info, path, &[])?;
     compiled.files = assembled.files;
     Ok(compiled)
 }

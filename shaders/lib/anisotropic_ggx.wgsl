@@ -29,6 +29,12 @@ fn ggx_lobe_isotropic(alpha: f32) -> GgxLobe {
     return GgxLobe(alpha, alpha, vec2f(1.0, 0.0), false);
 }
 
+// Whether the lobe is stretched; false in kernels without FEATURE_ANISOTROPY, so that the
+// anisotropic paths below are compiled out there.
+fn ggx_lobe_is_anisotropic(l: GgxLobe) -> bool {
+    return FEATURE_ANISOTROPY && l.anisotropic;
+}
+
 // The lobe of glTF perceptual roughness `roughness` with anisotropy `strength` in [0, 1]
 // along `direction` (the local xy of a direction in the surface; need not be unit).
 fn ggx_lobe(roughness: f32, strength: f32, direction: vec2f) -> GgxLobe {
@@ -52,7 +58,7 @@ fn ggx_lobe_from_frame(l: GgxLobe, w: vec3f) -> vec3f {
 }
 
 fn ggx_lobe_d(l: GgxLobe, h: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_d(l.alpha_b, h);
     }
     if h.z <= 0.0 {
@@ -68,7 +74,7 @@ fn ggx_lobe_d(l: GgxLobe, h: vec3f) -> f32 {
 // sqrt(w.z^2 + alpha_t^2 w.t^2 + alpha_b^2 w.b^2) = |w.z| (1 + 2 Lambda(w)), the anisotropic
 // ggx_lambda_root.
 fn ggx_lobe_root(l: GgxLobe, w: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_lambda_root(l.alpha_b, w);
     }
     let f = ggx_lobe_to_frame(l, w);
@@ -78,7 +84,7 @@ fn ggx_lobe_root(l: GgxLobe, w: vec3f) -> f32 {
 }
 
 fn ggx_lobe_visibility(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_visibility(l.alpha_b, wo, wi);
     }
     let denominator = abs(wo.z) * ggx_lobe_root(l, wi) + abs(wi.z) * ggx_lobe_root(l, wo);
@@ -89,7 +95,7 @@ fn ggx_lobe_visibility(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
 }
 
 fn ggx_lobe_g2_over_g1(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_g2_over_g1(l.alpha_b, wo, wi);
     }
     let co = abs(wo.z);
@@ -105,7 +111,7 @@ fn ggx_lobe_g2_over_g1(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
 // A visible normal for wo (wo.z > 0): rotate into the anisotropy frame, sample there with the
 // stretch (alpha_t, alpha_b), rotate back.
 fn ggx_lobe_sample_visible_normal(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_sample_visible_normal(l.alpha_b, wo, u);
     }
     let alpha = vec2f(l.alpha_t, l.alpha_b);
@@ -115,7 +121,7 @@ fn ggx_lobe_sample_visible_normal(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
 
 // D_wo(h) = G1(wo) max(0, wo.h) D(h) / wo.z.
 fn ggx_lobe_pdf_visible_normal(l: GgxLobe, wo: vec3f, h: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_pdf_visible_normal(l.alpha_b, wo, h);
     }
     if wo.z <= 0.0 {
@@ -126,7 +132,7 @@ fn ggx_lobe_pdf_visible_normal(l: GgxLobe, wo: vec3f, h: vec3f) -> f32 {
 }
 
 fn ggx_lobe_sample_reflection(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_sample_reflection(l.alpha_b, wo, u);
     }
     return reflect(-wo, ggx_lobe_sample_visible_normal(l, wo, u));
@@ -134,7 +140,7 @@ fn ggx_lobe_sample_reflection(l: GgxLobe, wo: vec3f, u: vec2f) -> vec3f {
 
 // Solid-angle density of ggx_lobe_sample_reflection: G1(wo) D(h) / (4 wo.z).
 fn ggx_lobe_pdf_reflection(l: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    if !FEATURE_ANISOTROPY || !l.anisotropic {
+    if !ggx_lobe_is_anisotropic(l) {
         return ggx_pdf_reflection(l.alpha_b, wo, wi);
     }
     if wo.z <= 0.0 || wi.z <= 0.0 {

@@ -130,7 +130,7 @@ fn pbr_ggx_lobe(m: PbrParams) -> GgxLobe {
 // uncompensated, the quadratic mean over-compensated by up to 8%; this one keeps it within
 // ~4% of 1 (tests/suite/bsdf/anisotropy.rs). The roughness is sqrt(alpha_eff).
 fn pbr_compensation_roughness(m: PbrParams, lobe: GgxLobe) -> f32 {
-    if !FEATURE_ANISOTROPY || !lobe.anisotropic {
+    if !ggx_lobe_is_anisotropic(lobe) {
         return m.roughness;
     }
     let t = lobe.alpha_t * sqrt(lobe.alpha_t);

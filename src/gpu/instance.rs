@@ -374,10 +374,9 @@ pub fn choose<'a, T>(
 }
 
 #[cfg(test)]
-mod driver_version_tests {
-    use super::*;
-
-    fn device(name: &str, driver: &str) -> DeviceInfo {
+impl DeviceInfo {
+    /// A CPU device of that name and driver string, with every limit and id zero.
+    pub(crate) fn for_tests(name: &str, driver: &str) -> DeviceInfo {
         DeviceInfo {
             index: 0,
             name: name.into(),
@@ -393,6 +392,15 @@ mod driver_version_tests {
             driver_version: 0,
             pipeline_cache_uuid: [0; 16],
         }
+    }
+}
+
+#[cfg(test)]
+mod driver_version_tests {
+    use super::*;
+
+    fn device(name: &str, driver: &str) -> DeviceInfo {
+        DeviceInfo::for_tests(name, driver)
     }
 
     #[test]

@@ -11,7 +11,6 @@ pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
 pub use pipeline::{BindGroup, BufferBinding, Pipeline};
-pub use pipeline_cache::cache_dir;
 
 use ash::vk;
 

@@ -4,14 +4,17 @@
 //! `$XDG_CACHE_HOME/bounce`, else `~/.cache/bounce`; `BOUNCE_NO_CACHE=1` turns it off.
 //!
 //! A cache never fails a render: a file that cannot be read, or whose header names another
-//! device, starts an empty cache; one that cannot be written is skipped. Files are written to
-//! a temporary name and renamed, so concurrent runs leave one whole file or the other.
+//! device, starts an empty cache; one that cannot be written is skipped. Files are replaced
+//! atomically (`output::atomic_write`), so concurrent runs leave one whole file or the other.
 
 use std::path::{Path, PathBuf};
 
 use ash::vk;
 
+use std::io::Write as _;
+
 use super::instance::DeviceInfo;
+use crate::output::{atomic_write, OutputError};
 
 /// The pipeline cache of one device, and where it is saved.
 pub(crate) struct PipelineCache {
@@ -91,24 +94,24 @@ impl PipelineCache {
         // SAFETY: the cache belongs to `device`, and no pipeline is being created with it.
         let data = unsafe { device.get_pipeline_cache_data(self.raw) };
         if let (Some(path), Ok(data)) = (&self.path, data) {
-            let _ = write_atomically(path, &data);
+            // Best effort: a cache that cannot be saved only makes the next start slower.
+            let _ = save(path, &data);
         }
         // SAFETY: as above; the handle is not used again.
         unsafe { device.destroy_pipeline_cache(self.raw, None) };
     }
 }
 
-fn write_atomically(path: &Path, data: &[u8]) -> std::io::Result<()> {
+/// Replaces the cache file at `path` with `data`, creating its directory.
+fn save(path: &Path, data: &[u8]) -> Result<(), OutputError> {
+    let write_error = |path: &Path, source| OutputError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
     let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let temporary = dir.join(format!(
-        ".{}.{}.tmp",
-        path.file_name().and_then(|n| n.to_str()).unwrap_or("cache"),
-        std::process::id()
-    ));
-    std::fs::write(&temporary, data)?;
-    std::fs::rename(&temporary, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&temporary);
+    std::fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
+    atomic_write(path, |w| {
+        w.write_all(data).map_err(|e| write_error(path, e))
     })
 }
 
@@ -118,19 +121,11 @@ mod tests {
 
     fn info() -> DeviceInfo {
         DeviceInfo {
-            index: 0,
-            name: "test".into(),
-            kind: vk::PhysicalDeviceType::CPU,
-            api_version: 0,
-            driver: String::new(),
-            max_storage_buffer_range: 0,
-            max_workgroup_count: [0; 3],
-            min_storage_buffer_offset_alignment: 0,
-            max_push_constants_size: 0,
             vendor_id: 0x10de,
             device_id: 0x2330,
             driver_version: 7,
             pipeline_cache_uuid: [9; 16],
+            ..DeviceInfo::for_tests("test", "")
         }
     }
 

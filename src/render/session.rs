@@ -235,12 +235,13 @@ impl<'a> Session<'a> {
         let [group_w, group_h, _] = self.kernel.workgroup_size;
         let mut slowest = Duration::ZERO;
         for (band, group) in self.bands.iter().zip(&self.groups) {
+            let tile_row_stride = Band::tile_row_stride(band.row_count.div_ceil(group_h));
             let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
                 .map(|sample_index| Dispatch {
                     sample_index,
                     row_start: band.row_start,
                     row_count: band.row_count,
-                    tile_row_stride: Band::tile_row_stride(band.row_count.div_ceil(group_h)),
+                    tile_row_stride,
                 })
                 .collect();
             let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
