@@ -16,6 +16,8 @@ use crate::render::{
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
+    /// Only the scenes whose file name contains one of these (e.g. `cornell sponza`).
+    pub only: Vec<String>,
     /// Print one JSON object per scene instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -151,6 +153,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             Source::Bundled(file) => (args.scenes.join(file), file),
             Source::Asset(file) => (args.assets.join(file), file),
         };
+        if !args.only.is_empty() && !args.only.iter().any(|part| name.contains(part.as_str())) {
+            continue;
+        }
         if matches!(case.source, Source::Asset(_)) && !path.is_file() {
             eprintln!(
                 "skipped {name}: {} not found (give --assets)",

@@ -51,19 +51,20 @@ fn nested_uniform_scramble(value: u32, seed: u32) -> u32 {
 
 // The second Sobol dimension as a 32-bit fraction: the xor of the direction numbers of the set
 // index bits. Its primitive polynomial is x + 1, so v_0 = 1/2 and v_j = v_{j-1} xor v_{j-1}/2
-// (the Pascal matrix mod 2; Joe & Kuo 2008). The first dimension is reverseBits(index).
+// (Joe & Kuo 2008): fraction digit k + 1 of v_j is C(j, k) mod 2, which by Lucas' theorem is 1
+// exactly when the bits of k are a subset of those of j. Digit k + 1 of the result is thus the
+// xor of the index bits j that are supersets of k: a superset transform over the five bits of a
+// bit position, one shift-and-mask step per bit, then the reversal that puts digit 1 on top.
+// Five steps instead of a loop over all 32 bits of the scrambled index (src/render/sobol.rs
+// keeps that loop, and the sampler test checks the two agree bit for bit).
 fn sobol_second_dimension(index: u32) -> u32 {
-    var result = 0u;
-    var direction = 0x80000000u;
-    var bits = index;
-    while bits != 0u {
-        if (bits & 1u) != 0u {
-            result ^= direction;
-        }
-        bits >>= 1u;
-        direction ^= direction >> 1u;
-    }
-    return result;
+    var x = index;
+    x ^= (x >> 1u) & 0x55555555u;
+    x ^= (x >> 2u) & 0x33333333u;
+    x ^= (x >> 4u) & 0x0f0f0f0fu;
+    x ^= (x >> 8u) & 0x00ff00ffu;
+    x ^= (x >> 16u) & 0x0000ffffu;
+    return reverseBits(x);
 }
 
 // The seed of the current dimension: chained hashes, as in rng_for_sample.
