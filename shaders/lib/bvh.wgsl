@@ -144,47 +144,37 @@ fn bvh_triangle(r: BvhRayPre, p0: vec3f, p1: vec3f, p2: vec3f, tmax: f32) -> vec
 
     // Origin outside the sheared triangle's 2D bounds: outside. Rounding may zero (never flip)
     // edge functions, so without this a tiny triangle beside the ray could pass as a hit.
-    if min(min(ax, bx), cx) > 0.0 || max(max(ax, bx), cx) < 0.0
-        || min(min(ay, by), cy) > 0.0 || max(max(ay, by), cy) < 0.0 {
-        return miss;
-    }
-
+    let outside = min(min(ax, bx), cx) > 0.0 || max(max(ax, bx), cx) < 0.0
+        || min(min(ay, by), cy) > 0.0 || max(max(ay, by), cy) < 0.0;
     let eu = cx * by - cy * bx;
     let ev = ax * cy - ay * cx;
     let ew = bx * ay - by * ax;
-    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
-        return miss;
-    }
+    let mixed = (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0);
     let det = eu + ev + ew;
-    if det == 0.0 {
-        return miss;
-    }
-
     let az = s.z * a.z;
     let bz = s.z * b.z;
     let cz = s.z * c.z;
     let tt = eu * az + ev * bz + ew * cz;
     // Acceptance conditions, so that a NaN from overflowing coordinates rejects.
-    var in_range = false;
-    if det > 0.0 {
-        in_range = tt > 0.0 && tt < tmax * det;
-    } else {
-        in_range = tt < 0.0 && tt > tmax * det;
-    }
-    if !in_range {
-        return miss;
-    }
+    let in_range = select((tt < 0.0) && (tt > tmax * det), (tt > 0.0) && (tt < tmax * det), det > 0.0);
+    // Branch-free: every test is computed and the verdict picked at the end (a CPU device
+    // would pay for each early return with mask bookkeeping in every lane). Where det is 0
+    // the quotients are not finite, and discarded.
     let t = tt / det;
-    if !(t > 0.0 && t < tmax) {
-        return miss;
-    }
-    return vec3f(t, ev / det, ew / det);
+    let hit = !outside && !mixed && det != 0.0 && in_range && t > 0.0 && t < tmax;
+    return select(miss, vec3f(t, ev / det, ew / det), hit);
 }
 
 // Nearest-child-first traversal with a private stack: both child boxes are tested against the
 // closest hit so far, leaf children are intersected at once (nearer first), the farther of two
 // interior children is pushed. Of hits at exactly the same t the lowest leaf index wins, so the
 // result does not depend on visiting order.
+//
+// The children are ordered with selects and the triangles of both leaf children run in one
+// loop, rather than a loop over the two children with a triangle loop in each: a CPU device
+// runs eight rays in lock step and pays for every loop and branch in the mask bookkeeping of
+// all of them (15-20% of traversal time on lavapipe). The order of tests, and so every hit,
+// is the same as src/bvh/traverse.rs computes.
 fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     var best = Hit(ray.tmax, 0.0, 0.0, BVH_MISS);
     let r = bvh_ray_setup(ray);
@@ -201,41 +191,43 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
         let hit_a = sa.x <= sa.y && n.a.index != BVH_EMPTY;
         let hit_b = sb.x <= sb.y && n.b.index != BVH_EMPTY;
         let swap = hit_b && (!hit_a || sb.x < sa.x);
-
-        var next = BVH_EMPTY;
-        for (var i = 0u; i < 2u; i++) {
-            var c = n.a;
-            var hit = hit_a;
-            if swap != (i == 1u) {
-                c = n.b;
-                hit = hit_b;
-            }
-            if !hit {
-                continue;
-            }
-            if c.count > 0u {
-                let end = c.index + c.count;
-                for (var k = c.index; k < end; k++) {
-                    let tv = tri_verts[k];
-                    let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
-                    var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
-                    // A constant `if`, so that the opaque build drops the test itself.
-                    if FEATURE_ALPHA_TEST {
-                        if accept && tv.p0.w != 0.0 {
-                            accept = alpha_accepts(k, h.y, h.z, ray);
-                        }
-                    }
-                    if accept {
-                        best = Hit(h.x, h.y, h.z, k);
-                        if any_hit {
-                            return best;
-                        }
-                    }
+        // The nearer child first: (index, count, hit) of both, as selects.
+        let first_index = select(n.a.index, n.b.index, swap);
+        let first_count = select(n.a.count, n.b.count, swap);
+        let first_hit = select(hit_a, hit_b, swap);
+        let second_index = select(n.b.index, n.a.index, swap);
+        let second_count = select(n.b.count, n.a.count, swap);
+        let second_hit = select(hit_b, hit_a, swap);
+        // Leaf children visited: one loop over the nearer leaf's triangles, then the other's.
+        let len1 = select(0u, first_count, first_hit);
+        let len2 = select(0u, second_count, second_hit);
+        let total = len1 + len2;
+        for (var j = 0u; j < total; j++) {
+            let k = select(second_index + (j - len1), first_index + j, j < len1);
+            let tv = tri_verts[k];
+            let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
+            var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
+            if FEATURE_ALPHA_TEST {
+                if accept && tv.p0.w != 0.0 {
+                    accept = alpha_accepts(k, h.y, h.z, ray);
                 }
-            } else if next == BVH_EMPTY {
-                next = c.index;
+            }
+            if accept {
+                best = Hit(h.x, h.y, h.z, k);
+                if any_hit {
+                    return best;
+                }
+            }
+        }
+        // Interior children visited: the nearer next, the farther pushed.
+        let first_inner = first_hit && first_count == 0u;
+        let second_inner = second_hit && second_count == 0u;
+        var next = select(BVH_EMPTY, first_index, first_inner);
+        if second_inner {
+            if next == BVH_EMPTY {
+                next = second_index;
             } else if sp < BVH_STACK_SIZE {
-                stack[sp] = c.index;
+                stack[sp] = second_index;
                 sp += 1u;
             }
         }
