@@ -18,25 +18,8 @@ use bounce::gpu_types::{QueryHit, QueryParams, QueryRay};
 use bounce::kernels;
 use bounce::render::PreparedScene;
 
+/// The probe's kernel; the ray and hit structs come from `QUERY_IO`, which `bvh_query` shares.
 const RAY_QUERY_KERNEL: &str = r#"
-enable wgpu_ray_query;
-
-struct QueryRay {
-    origin: vec4f,
-    dir: vec4f,
-}
-
-struct QueryHit {
-    t: f32,
-    u: f32,
-    v: f32,
-    prim: u32,
-    any: u32,
-}
-
-struct QueryParams {
-    count: u32,
-}
 
 @group(0) @binding(0) var scene_tlas: acceleration_structure;
 @group(0) @binding(1) var<storage, read> query_rays: array<QueryRay>;
@@ -69,15 +52,18 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
 }
 "#;
 
+const QUERY_IO: &str = include_str!("../shaders/lib/query_io.wgsl");
+
 fn ray_query_spirv() -> Result<Vec<u32>> {
-    let module = naga::front::wgsl::parse_str(RAY_QUERY_KERNEL)
-        .map_err(|e| anyhow!("{}", e.emit_to_string(RAY_QUERY_KERNEL)))?;
+    let source = format!("enable wgpu_ray_query;\n{QUERY_IO}{RAY_QUERY_KERNEL}");
+    let module = naga::front::wgsl::parse_str(&source)
+        .map_err(|e| anyhow!("{}", e.emit_to_string(&source)))?;
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::IMMEDIATES | naga::valid::Capabilities::RAY_QUERY,
     )
     .validate(&module)
-    .map_err(|e| anyhow!("{}", e.emit_to_string(RAY_QUERY_KERNEL)))?;
+    .map_err(|e| anyhow!("{}", e.emit_to_string(&source)))?;
     let options = naga::back::spv::Options {
         lang_version: (1, 4),
         ..Default::default()

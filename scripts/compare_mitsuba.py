@@ -220,8 +220,9 @@ def main() -> None:
         for renderer, fit in r["renderers"].items():
             print(f"{r['scene']:8} {renderer:8} {fit['samples_per_second']:11.0f} {fit['startup_seconds']:8.2f}s "
                   f"{fit['spp_at_target']:9.1f} {fit['seconds_to_target']:9.2f}s")
+        # Both ratios read "bounce is this many times as fast": above 1 bounce wins.
         print(f"{r['scene']:8} bounce/Mitsuba: samples/s {r['samples_per_second_ratio']:.2f}x, "
-              f"time to relMSE {TARGET} {r['time_to_target_ratio']:.2f}x faster")
+              f"speed to relMSE {TARGET} (Mitsuba's time / bounce's) {r['time_to_target_ratio']:.2f}x")
 
 
 if __name__ == "__main__":

@@ -3,25 +3,7 @@
 #include "lib/scene.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/alpha_opaque.wgsl"
-
-struct QueryRay {
-    // xyz: origin, w: tmax.
-    origin: vec4f,
-    dir: vec4f,
-}
-
-struct QueryHit {
-    t: f32,
-    u: f32,
-    v: f32,
-    prim: u32,
-    // 1 when trace_any found an occluder.
-    any: u32,
-}
-
-struct QueryParams {
-    count: u32,
-}
+#include "lib/query_io.wgsl"
 
 @group(0) @binding(4) var<storage, read> query_rays: array<QueryRay>;
 @group(0) @binding(5) var<storage, read_write> query_hits: array<QueryHit>;
