@@ -10,7 +10,7 @@ fn main() -> ExitCode {
         Ok(bounce::cli::Outcome::Done) => ExitCode::SUCCESS,
         Ok(bounce::cli::Outcome::Interrupted) => ExitCode::from(bounce::cli::EXIT_INTERRUPTED),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", bounce::cli::error_message(&e));
             ExitCode::FAILURE
         }
     }

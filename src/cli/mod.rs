@@ -77,6 +77,23 @@ pub fn run(cli: Cli) -> Result<Outcome> {
 }
 
 /// The one-line summary of a render.
+/// The one-line message of an error and its causes, outermost first, joined by ": ". A cause
+/// whose text the message already ends with is left out: several errors spell their cause in
+/// their own message and also name it as their source, and printing it twice says nothing new.
+pub fn error_message(error: &anyhow::Error) -> String {
+    let mut message = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if message.is_empty() {
+            message = text;
+        } else if !message.ends_with(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
 pub fn summary(stats: &RenderStats) -> String {
     format!(
         "{}x{}, {} spp, {}, {} samples/s, {} rays/s",
@@ -108,5 +125,34 @@ pub fn si(x: f64) -> String {
         format!("{:.2} k", x / 1e3)
     } else {
         format!("{x:.1}")
+    }
+}
+
+#[cfg(test)]
+mod error_message_tests {
+    use super::error_message;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("scene.gltf: not valid JSON: {source}")]
+    struct Spelled {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let cause = std::io::Error::other("expected value at line 1 column 1");
+        let error = anyhow::Error::new(Spelled { source: cause });
+        assert_eq!(
+            error_message(&error),
+            "scene.gltf: not valid JSON: expected value at line 1 column 1"
+        );
+    }
+
+    #[test]
+    fn context_and_causes_are_joined() {
+        let error = anyhow::Error::new(std::io::Error::other("disk full"))
+            .context("writing out.exr")
+            .context("render");
+        assert_eq!(error_message(&error), "render: writing out.exr: disk full");
     }
 }

@@ -24,8 +24,37 @@ pub(crate) struct Container<'a> {
     pub trailing_bytes: usize,
 }
 
+/// The signatures of image files that are given where a scene is expected (an easy slip with
+/// `bounce info` and `render`, which also write and read such images): named in the error
+/// instead of a JSON parse error at line 1.
+const IMAGE_SIGNATURES: &[(&[u8], &str)] = &[
+    (&[0x76, 0x2f, 0x31, 0x01], "an OpenEXR image"),
+    (b"\x89PNG\r\n\x1a\n", "a PNG image"),
+    (&[0xff, 0xd8, 0xff], "a JPEG image"),
+    (b"#?RADIANCE", "a Radiance HDR image"),
+    (b"#?RGBE", "a Radiance HDR image"),
+    (b"\xabKTX 20\xbb", "a KTX2 texture"),
+];
+
+/// What kind of image `bytes` start like, if any.
+fn image_kind(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.len() >= 12 && bytes.starts_with(b"RIFF") && &bytes[8..12] == b"WEBP" {
+        return Some("a WebP image");
+    }
+    IMAGE_SIGNATURES
+        .iter()
+        .find(|(signature, _)| bytes.starts_with(signature))
+        .map(|&(_, kind)| kind)
+}
+
 /// Splits a file's bytes into JSON and the optional GLB binary chunk.
 pub(crate) fn split<'a>(file: &Path, bytes: &'a [u8]) -> Result<Container<'a>, SceneError> {
+    if let Some(kind) = image_kind(bytes) {
+        return Err(SceneError::NotAScene {
+            file: file.to_path_buf(),
+            kind,
+        });
+    }
     if bytes.starts_with(GLB_MAGIC) {
         split_glb(bytes).map_err(|cause| SceneError::Glb {
             file: file.to_path_buf(),

@@ -19,6 +19,10 @@ pub enum SceneError {
     #[error("{}: not a valid GLB file: {cause}", file.display())]
     Glb { file: PathBuf, cause: String },
 
+    /// The file is an image, not a glTF document.
+    #[error("{}: is {kind}, not a glTF scene (.gltf or .glb)", file.display())]
+    NotAScene { file: PathBuf, kind: &'static str },
+
     /// The JSON could not be parsed into a glTF document.
     #[error("{}: not valid glTF JSON: {source}", file.display())]
     Json {

@@ -44,6 +44,34 @@ fn malformed_json() {
 }
 
 #[test]
+fn images_given_as_scenes_are_named() {
+    let dir = fixture::temp_dir("images");
+    let cases: [(&str, &[u8], &str); 4] = [
+        (
+            "render.exr",
+            &[0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0],
+            "is an OpenEXR image",
+        ),
+        (
+            "render.png",
+            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR",
+            "is a PNG image",
+        ),
+        (
+            "sky.hdr",
+            b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n",
+            "is a Radiance HDR image",
+        ),
+        ("tex.webp", b"RIFF\x10\0\0\0WEBPVP8 ", "is a WebP image"),
+    ];
+    for (name, bytes, cause) in cases {
+        let path = fixture::write_file(&dir, name, bytes);
+        let msg = expect_error(&path, &[cause, "not a glTF scene"]);
+        assert!(!msg.contains("JSON"), "{msg}");
+    }
+}
+
+#[test]
 fn truncated_glb() {
     let dir = fixture::temp_dir("glb");
     let mut doc = Doc::default();
