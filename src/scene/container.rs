@@ -36,8 +36,11 @@ const IMAGE_SIGNATURES: &[(&[u8], &str)] = &[
     (b"\xabKTX 20\xbb", "a KTX2 texture"),
 ];
 
-/// What kind of image `bytes` start like, if any.
+/// What kind of image `bytes` start like (or that they are empty), if any.
 fn image_kind(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.is_empty() {
+        return Some("an empty file");
+    }
     if bytes.len() >= 12 && bytes.starts_with(b"RIFF") && &bytes[8..12] == b"WEBP" {
         return Some("a WebP image");
     }

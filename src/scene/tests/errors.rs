@@ -46,7 +46,8 @@ fn malformed_json() {
 #[test]
 fn images_given_as_scenes_are_named() {
     let dir = fixture::temp_dir("images");
-    let cases: [(&str, &[u8], &str); 4] = [
+    let cases: [(&str, &[u8], &str); 5] = [
+        ("empty.gltf", b"", "is an empty file"),
         (
             "render.exr",
             &[0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0],
