@@ -16,7 +16,8 @@ use crate::render::{
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// Only the scenes whose file name contains one of these (e.g. `cornell sponza`).
+    /// Only the scenes whose file name contains one of these, ignoring case (e.g. `cornell
+    /// sponza`).
     pub only: Vec<String>,
     /// Print one JSON object per scene instead of a table.
     #[arg(long)]
@@ -114,6 +115,13 @@ const CASES: &[Case] = &[
     },
 ];
 
+/// Whether `only` (words from the command line) selects the scene file `name`: every scene
+/// when empty, else those whose name contains one of the words, ignoring case.
+fn is_selected(name: &str, only: &[String]) -> bool {
+    let name = name.to_lowercase();
+    only.is_empty() || only.iter().any(|part| name.contains(&part.to_lowercase()))
+}
+
 fn inside_camera(bounds: &crate::scene::Bounds) -> PinholeCamera {
     let extent = bounds.max - bounds.min;
     let centre = (bounds.min + bounds.max) * 0.5;
@@ -153,7 +161,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             Source::Bundled(file) => (args.scenes.join(file), file),
             Source::Asset(file) => (args.assets.join(file), file),
         };
-        if !args.only.is_empty() && !args.only.iter().any(|part| name.contains(part.as_str())) {
+        if !is_selected(name, &args.only) {
             continue;
         }
         if matches!(case.source, Source::Asset(_)) && !path.is_file() {
@@ -222,4 +230,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_selected;
+
+    #[test]
+    fn scene_words_select_by_file_name_ignoring_case() {
+        let words = |w: &[&str]| w.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        assert!(is_selected("Sponza/Sponza.gltf", &[]));
+        assert!(is_selected("Sponza/Sponza.gltf", &words(&["sponza"])));
+        assert!(is_selected("cornell-box.gltf", &words(&["CORNELL", "sky"])));
+        assert!(!is_selected("outdoor.gltf", &words(&["cornell", "sponza"])));
+    }
 }
