@@ -259,17 +259,30 @@ struct CliObserver<'scope, 'env> {
     stop: Arc<AtomicBool>,
     scope: &'scope std::thread::Scope<'scope, 'env>,
     pending: Option<std::thread::ScopedJoinHandle<'scope, Result<()>>>,
+    /// A snapshot has failed and said so: later failures are not repeated.
+    snapshot_warned: bool,
 }
 
 impl CliObserver<'_, '_> {
-    /// Waits for the snapshot being written, if any, and reports its failure.
-    fn finish_snapshot(&mut self) -> Result<()> {
-        match self.pending.take() {
-            Some(handle) => handle
-                .join()
-                .map_err(|_| anyhow::anyhow!("the snapshot writer panicked"))?
-                .context("writing a snapshot"),
-            None => Ok(()),
+    /// Waits for the snapshot being written, if any. A failed snapshot (a full disk, a
+    /// file-size limit, a directory removed) does not stop the render: the film is still on
+    /// the device and the final write may yet succeed, so it prints one warning, the first
+    /// time, and the render goes on.
+    fn finish_snapshot(&mut self) {
+        let Some(handle) = self.pending.take() else {
+            return;
+        };
+        let result = handle
+            .join()
+            .unwrap_or_else(|_| Err(anyhow::anyhow!("the snapshot writer panicked")));
+        if let Err(e) = result {
+            if !self.snapshot_warned {
+                self.snapshot_warned = true;
+                self.display.warn(&format!(
+                    "a snapshot failed, rendering goes on: {}",
+                    super::error_message(&e)
+                ));
+            }
         }
     }
 }
@@ -282,8 +295,7 @@ impl Observer for CliObserver<'_, '_> {
         self.job.snapshot_every
     }
     fn snapshot(&mut self, state: &FilmState) -> Result<(), RenderError> {
-        self.finish_snapshot()
-            .map_err(|e| RenderError::Settings(format!("{e:#}")))?;
+        self.finish_snapshot();
         let (job, state) = (self.job, state.clone());
         self.pending = Some(self.scope.spawn(move || job.save(&state)));
         Ok(())
@@ -318,6 +330,7 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
             stop,
             scope,
             pending: None,
+            snapshot_warned: false,
         };
         let result = render::render_state(
             &context,
@@ -328,11 +341,9 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
             &mut observer,
         );
         // The last snapshot must land before the final outputs, never after them.
-        let snapshot = observer.finish_snapshot();
+        observer.finish_snapshot();
         observer.display.finish();
-        let rendered = result?;
-        snapshot?;
-        Ok(rendered)
+        Ok(result?)
     })?;
     job.save(&state)?;
     let mut names: Vec<String> = job

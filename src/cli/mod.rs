@@ -10,7 +10,7 @@ mod render_cmd;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 
 use crate::bench;
@@ -66,6 +66,7 @@ pub enum Command {
 
 pub fn run(cli: Cli) -> Result<Outcome> {
     let done = |r: Result<()>| r.map(|()| Outcome::Done);
+    catch_file_size_limit()?;
     match cli.command {
         Command::Render(args) => render_cmd::render(&args),
         Command::Resume(args) => render_cmd::resume(&args),
@@ -74,6 +75,20 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Devices => done(info::devices()),
         Command::Bench(args) => done(bench::run(&args)),
     }
+}
+
+/// Makes a write beyond the file-size limit (`ulimit -f`) fail with EFBIG instead of killing
+/// the process: SIGXFSZ's default action ends it mid-write, so no error is printed and the
+/// temporary file of an atomic write is left behind. With a handler installed the write
+/// returns an error, which names the file and removes the temporary one like any other.
+fn catch_file_size_limit() -> Result<()> {
+    #[cfg(unix)]
+    {
+        let seen = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        signal_hook::flag::register(signal_hook::consts::SIGXFSZ, seen)
+            .context("installing the SIGXFSZ handler")?;
+    }
+    Ok(())
 }
 
 /// The one-line summary of a render.

@@ -81,6 +81,15 @@ impl ProgressDisplay {
         }
     }
 
+    /// Prints a warning line, above the bar on a terminal; also with `--quiet`, since a
+    /// warning is not progress.
+    pub fn warn(&self, message: &str) {
+        match self {
+            ProgressDisplay::Bar(bar) => bar.suspend(|| eprintln!("warning: {message}")),
+            _ => eprintln!("warning: {message}"),
+        }
+    }
+
     pub fn finish(&self) {
         if let ProgressDisplay::Bar(bar) = self {
             bar.finish_and_clear();

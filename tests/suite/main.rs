@@ -23,3 +23,4 @@ mod sampler;
 mod shader_errors;
 mod specialisation;
 mod textures;
+mod write_failures;

@@ -1,0 +1,135 @@
+//! Writes that fail: a file-size limit (what `ulimit -f` sets, here through `prlimit`) and a
+//! directory removed while a render runs. Each failure must be one line naming the file and
+//! the cause, leave the previous file as it was and no temporary file behind; a failed
+//! snapshot must not stop the render, and a failed final write exits with code 1.
+//!
+//! The file-size limit is tried on `bounce merge`, which writes an EXR without a device:
+//! lavapipe backs device memory with memory files that count against the same limit, so a
+//! limit small enough for a test image stops the driver itself.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bounce::output::read_exr;
+
+use crate::common;
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The names of the files in `dir`, sorted.
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("read the test directory")
+        .map(|e| {
+            e.expect("directory entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+fn lines_with<'a>(text: &'a str, needle: &str) -> Vec<&'a str> {
+    text.lines().filter(|l| l.contains(needle)).collect()
+}
+
+/// Renders samples `range` of the Cornell box at 32 x 32 into `out`.
+fn render_part(out: &Path, range: &str) {
+    let scene = common::scene_path("cornell-box.gltf");
+    let o = common::bounce(&[
+        "render",
+        s(&scene),
+        "-o",
+        s(out),
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--sample-range",
+        range,
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+}
+
+#[test]
+fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
+    let dir = common::temp_dir("write-fail-size");
+    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
+    render_part(&a, "0..2");
+    render_part(&b, "2..4");
+    let merged = dir.join("merged.exr");
+    std::fs::write(&merged, b"the previous image").unwrap();
+    // The merged 32 x 32 EXR is well over 2 KiB. Without a SIGXFSZ handler the signal would
+    // kill bounce part way through the write.
+    let o = Command::new("prlimit")
+        .args(["--fsize=2048", "--", env!("CARGO_BIN_EXE_bounce"), "merge"])
+        .args([s(&a), s(&b), "-o", s(&merged)])
+        .output()
+        .expect("run prlimit (util-linux)");
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(
+        errors[0].contains("merged.exr") && errors[0].contains("File too large"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&merged).unwrap(), b"the previous image");
+    assert_eq!(
+        files_in(&dir),
+        ["a.exr", "b.exr", "merged.exr"],
+        "a temporary file was left"
+    );
+}
+
+#[test]
+fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
+    let dir = common::temp_dir("write-fail-snapshot");
+    let gone = dir.join("removed");
+    std::fs::create_dir(&gone).unwrap();
+    let scene = common::scene_path("cornell-box.gltf");
+    let (out, ck) = (dir.join("out.exr"), gone.join("render.ckpt"));
+    let spp = 1500;
+    let child = Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(["render", s(&scene), "--width", "32", "--height", "32"])
+        .args(["--spp", &spp.to_string(), "--quiet", "-o", s(&out)])
+        .args(["--checkpoint", s(&ck), "--snapshot-every", "100ms"])
+        .env("BOUNCE_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn bounce");
+    // The first snapshot lands; then the checkpoint's directory goes away.
+    let start = Instant::now();
+    while !ck.exists() {
+        assert!(start.elapsed() < Duration::from_secs(60), "no snapshot");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::fs::remove_dir_all(&gone).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = common::stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "the final checkpoint write must fail: {err}"
+    );
+    // Several snapshots failed the same way; one warning says so.
+    let warnings = lines_with(&err, "warning: a snapshot failed, rendering goes on");
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].contains("render.ckpt"), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(errors[0].contains("render.ckpt"), "{err}");
+    // The render went on to its last sample: the image, written before the checkpoint, has
+    // them all.
+    let (_, meta) = read_exr(&out).unwrap();
+    let spp_written = meta.iter().find(|(k, _)| k == "bounce:spp").map(|(_, v)| v);
+    assert_eq!(spp_written.map(String::as_str), Some("1500"), "{meta:?}");
+    assert_eq!(files_in(&dir), ["out.exr"], "a temporary file was left");
+}
