@@ -237,29 +237,33 @@ fn sigint_leaves_a_complete_image_and_a_valid_checkpoint() {
     );
 }
 
+/// Renders samples `range` of `scene` at 32x32 into `out`, with `extra` options.
+pub(crate) fn render_sample_range(scene: &Path, range: &str, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "render",
+        s(scene),
+        "-o",
+        s(out),
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--sample-range",
+        range,
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let o = common::bounce(&args);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+}
+
 #[test]
 fn merged_sample_ranges_equal_one_run() {
     let dir = common::temp_dir("merge");
     let scene = common::scene_path("cornell-box.gltf");
-    // Renders samples `range` of `scene` at 32x32 into dir/name, with `extra` options.
     let render_part = |scene: &Path, range: &str, name: &str, extra: &[&str]| -> PathBuf {
         let out = dir.join(name);
-        let mut args = vec![
-            "render",
-            s(scene),
-            "-o",
-            s(&out),
-            "--width",
-            "32",
-            "--height",
-            "32",
-            "--sample-range",
-            range,
-            "--quiet",
-        ];
-        args.extend_from_slice(extra);
-        let o = common::bounce(&args);
-        assert!(o.status.success(), "{}", common::stderr(&o));
+        render_sample_range(scene, range, &out, extra);
         out
     };
     let part = |range: &str, name: &str| render_part(&scene, range, name, &[]);

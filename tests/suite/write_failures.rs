@@ -41,20 +41,7 @@ fn lines_with<'a>(text: &'a str, needle: &str) -> Vec<&'a str> {
 /// Renders samples `range` of the Cornell box at 32 x 32 into `out`.
 fn render_part(out: &Path, range: &str) {
     let scene = common::scene_path("cornell-box.gltf");
-    let o = common::bounce(&[
-        "render",
-        s(&scene),
-        "-o",
-        s(out),
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--sample-range",
-        range,
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    crate::progressive::render_sample_range(&scene, range, out, &[]);
 }
 
 #[test]
