@@ -33,8 +33,6 @@ pub struct Session<'a> {
     aovs: Option<(Buffer, Buffer)>,
     active: Option<Buffer>,
     counter: Buffer,
-    // Per band: the kernel's pixel queue (see shaders/trace.wgsl `main`).
-    _work_queues: Vec<Buffer>,
     // Bound but never used (binding must be valid) when AOVs or the mask are off.
     _placeholder: Buffer,
     _frame: Buffer,
@@ -180,15 +178,11 @@ impl<'a> Session<'a> {
         };
         let counter = context.zeroed("ray count", 8)?;
         let placeholder = context.zeroed("unused binding", 16)?;
-        let bands = plan_bands(width, height, context.info());
-        let work_queues = bands
-            .iter()
-            .map(|_| context.zeroed("work queue", 8))
-            .collect::<Result<Vec<_>, _>>()?;
+        let [_, group_h, _] = kernel.workgroup_size;
+        let bands = plan_bands(width, height, context.info(), group_h);
         let groups = bands
             .iter()
-            .zip(&work_queues)
-            .map(|(band, work_queue)| {
+            .map(|band| {
                 let banded = |name, buffer| banded(name, buffer, band, width);
                 let mut bindings = scene.bindings().to_vec();
                 bindings.extend(scene.surface_bindings());
@@ -211,7 +205,6 @@ impl<'a> Session<'a> {
                     active.as_ref().unwrap_or(&placeholder),
                 ));
                 bindings.push(BufferBinding::whole("ray_count", &counter));
-                bindings.push(BufferBinding::whole("work_queue", work_queue));
                 pipeline.bind(&bindings)
             })
             .collect::<Result<_, _>>()?;
@@ -227,7 +220,6 @@ impl<'a> Session<'a> {
             aovs,
             active,
             counter,
-            _work_queues: work_queues,
             _placeholder: placeholder,
             _frame: frame_buffer,
         })
@@ -240,22 +232,24 @@ impl<'a> Session<'a> {
     /// Adds samples [sample_start, sample_start + count) to every (active) pixel: per band,
     /// one submission of `count` one-sample dispatches; returns the slowest submission's time.
     pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
-        let [group_size, _, _] = self.kernel.workgroup_size;
-        let max_groups = self.context.info().max_workgroup_count[0];
+        let [group_w, group_h, _] = self.kernel.workgroup_size;
         let mut slowest = Duration::ZERO;
         for (band, group) in self.bands.iter().zip(&self.groups) {
+            let tile_row_stride = Band::tile_row_stride(band.row_count.div_ceil(group_h));
             let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
                 .map(|sample_index| Dispatch {
                     sample_index,
                     row_start: band.row_start,
                     row_count: band.row_count,
+                    tile_row_stride,
                 })
                 .collect();
             let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
-            // The invocations take the band's pixels from a queue, so any number of them
-            // covers it; one per pixel at most, as many as the device can start at once.
-            let pixels = band.row_count * self.width;
-            let grid = [pixels.div_ceil(group_size).min(max_groups), 1, 1];
+            let grid = [
+                self.width.div_ceil(group_w),
+                band.row_count.div_ceil(group_h),
+                1,
+            ];
             let took = self
                 .pipeline
                 .dispatch_batch(self.context, group, &immediates, grid)?;

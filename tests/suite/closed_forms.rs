@@ -159,7 +159,7 @@ fn a_4k_film_is_complete_across_bands() {
         ..RenderSettings::default()
     };
     let context = common::gpu();
-    let bands = render::plan_bands(3840, 2160, context.info());
+    let bands = render::plan_bands(3840, 2160, context.info(), 8);
     assert!(
         bands.len() > 1,
         "4K should need several bands, got {bands:?}"
