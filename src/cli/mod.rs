@@ -82,16 +82,13 @@ pub fn run(cli: Cli) -> Result<Outcome> {
 /// temporary file of an atomic write is left behind. With a handler installed the write
 /// returns an error, which names the file and removes the temporary one like any other.
 fn catch_file_size_limit() -> Result<()> {
+    // Any handler will do; the flag it sets is never read.
     #[cfg(unix)]
-    {
-        let seen = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        signal_hook::flag::register(signal_hook::consts::SIGXFSZ, seen)
-            .context("installing the SIGXFSZ handler")?;
-    }
+    signal_hook::flag::register(signal_hook::consts::SIGXFSZ, std::sync::Arc::default())
+        .context("installing the SIGXFSZ handler")?;
     Ok(())
 }
 
-/// The one-line summary of a render.
 /// The one-line message of an error and its causes, outermost first, joined by ": ". A cause
 /// whose text the message already ends with is left out: several errors spell their cause in
 /// their own message and also name it as their source, and printing it twice says nothing new.
@@ -109,6 +106,7 @@ pub fn error_message(error: &anyhow::Error) -> String {
     message
 }
 
+/// The one-line summary of a render.
 pub fn summary(stats: &RenderStats) -> String {
     format!(
         "{}x{}, {} spp, {}, {} samples/s, {} rays/s",
