@@ -11,7 +11,7 @@ fn main() -> ExitCode {
         Ok(bounce::cli::Outcome::Interrupted) => ExitCode::from(bounce::cli::EXIT_INTERRUPTED),
         Err(e) => {
             eprintln!("error: {}", bounce::cli::error_message(&e));
-            ExitCode::FAILURE
+            ExitCode::from(bounce::cli::exit_code(&e))
         }
     }
 }

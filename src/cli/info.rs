@@ -81,6 +81,11 @@ pub fn devices() -> Result<()> {
             ""
         };
         println!("{}{mark}", d.describe());
+        println!(
+            "   memory: {} {}",
+            gpu::format_bytes(d.memory.bytes),
+            d.memory.source
+        );
     }
     for d in &devices {
         if let Some(warning) = d.slow_driver_warning() {

@@ -200,6 +200,47 @@ impl Job {
         }
     }
 
+    /// Where the film goes when the device is lost: the checkpoint asked for, else beside
+    /// the first output (`out.png` -> `out.ckpt`).
+    fn checkpoint_after_loss(&self) -> PathBuf {
+        let beside = |out: &PathBuf| out.with_extension("ckpt");
+        self.checkpoint.clone().unwrap_or_else(|| {
+            self.outputs
+                .first()
+                .map_or_else(|| PathBuf::from("bounce.ckpt"), beside)
+        })
+    }
+
+    /// Saves the film last read back as a checkpoint and returns the error that says what
+    /// happened and how to go on (exit code `EXIT_DEVICE_LOST`).
+    fn save_after_device_loss(&self, lost: render::DeviceLost) -> anyhow::Error {
+        let path = self.checkpoint_after_loss();
+        let state = &lost.last_good;
+        let what = format!(
+            "{} after {} of {} samples per pixel",
+            lost.error,
+            self.settings.sample_start + lost.samples_rendered,
+            self.settings.sample_start.saturating_add(self.settings.spp)
+        );
+        let message = match checkpoint::write_checkpoint(&path, &self.checkpoint_of(state)) {
+            Ok(()) => format!(
+                "{what}; the film as last read back ({} per pixel) is saved in {}: \
+                 continue with `bounce resume {}`",
+                match state.samples_done {
+                    1 => "1 sample".to_string(),
+                    n => format!("{n} samples"),
+                },
+                path.display(),
+                path.display()
+            ),
+            Err(e) => format!(
+                "{what}; saving the film as last read back failed too: {}",
+                super::error_message(&anyhow::Error::new(e))
+            ),
+        };
+        anyhow::Error::new(super::DeviceLostError(message))
+    }
+
     pub fn save(&self, state: &FilmState) -> Result<()> {
         self.write_outputs(state)?;
         if let Some(path) = &self.checkpoint {
@@ -321,6 +362,7 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
             eprintln!("warning: {warning}");
         }
     }
+    render::check_device_memory(&context, &job.prepared.arrays, &job.settings, job.size)?;
     let gpu_scene = GpuScene::upload(&context, &job.prepared.arrays)?;
     super::render_cmd::print_warnings(&job.scene_path, &gpu_scene.warnings);
     let (state, stats) = std::thread::scope(|scope| -> Result<_> {
@@ -343,7 +385,10 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
         // The last snapshot must land before the final outputs, never after them.
         observer.finish_snapshot();
         observer.display.finish();
-        Ok(result?)
+        match result {
+            Err(RenderError::DeviceLost(lost)) => Err(job.save_after_device_loss(*lost)),
+            result => Ok(result?),
+        }
     })?;
     job.save(&state)?;
     let mut names: Vec<String> = job

@@ -1,6 +1,7 @@
 //! The command line: argument parsing (clap derive) and the wiring of library stages for each
 //! subcommand. Exit codes: 0 success, 1 error (one-line cause chain on stderr), 2 bad usage,
-//! 3 stopped by SIGINT or SIGTERM after writing the outputs and the checkpoint.
+//! 3 stopped by SIGINT or SIGTERM after writing the outputs and the checkpoint, 4 the device
+//! was lost (the film last read back is saved as a checkpoint to resume from).
 
 mod info;
 mod job;
@@ -20,6 +21,24 @@ pub use render_cmd::{RenderArgs, ResumeArgs};
 
 /// Exit code of a render stopped by SIGINT or SIGTERM (outputs and checkpoint written).
 pub const EXIT_INTERRUPTED: u8 = 3;
+
+/// Exit code of a render whose device was lost (see [`DeviceLostError`]).
+pub const EXIT_DEVICE_LOST: u8 = 4;
+
+/// The device was lost mid-render; the message says where the film was saved and how to
+/// resume it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct DeviceLostError(String);
+
+/// The process exit code for a command that failed with `error`.
+pub fn exit_code(error: &anyhow::Error) -> u8 {
+    if error.downcast_ref::<DeviceLostError>().is_some() {
+        EXIT_DEVICE_LOST
+    } else {
+        1
+    }
+}
 
 /// How a command ended, when it did not fail.
 #[derive(Debug, PartialEq, Eq)]

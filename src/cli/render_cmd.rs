@@ -100,6 +100,10 @@ pub struct RenderArgs {
     /// Vulkan device by index or name substring (see `bounce devices`).
     #[arg(long)]
     pub device: Option<String>,
+    /// Longest a single submission of GPU work may run (e.g. 100ms): batches are sized from
+    /// measured times to stay under it, so a desktop GPU's watchdog never resets the device.
+    #[arg(long, value_parser = parse_duration, default_value = "100ms")]
+    pub max_submission: Duration,
     /// Exposure for PNG output, in stops.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
@@ -127,6 +131,10 @@ pub struct ResumeArgs {
     /// Vulkan device by index or name substring.
     #[arg(long)]
     pub device: Option<String>,
+    /// Longest a single submission of GPU work may run (e.g. 100ms): batches are sized from
+    /// measured times to stay under it, so a desktop GPU's watchdog never resets the device.
+    #[arg(long, value_parser = parse_duration, default_value = "100ms")]
+    pub max_submission: Duration,
     /// No progress display.
     #[arg(long, short)]
     pub quiet: bool,
@@ -262,6 +270,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         camera: args.camera.clone(),
         batch: None,
         full_kernel: args.full_kernel,
+        max_submission: args.max_submission,
     };
     let mut prepared = PreparedScene::load(&args.scene)?;
     print_warnings(&args.scene, &prepared.scene.warnings);
@@ -396,6 +405,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),
         batch: None,
         full_kernel: false,
+        max_submission: args.max_submission,
     };
     let mut prepared = PreparedScene::load(&scene_path)
         .with_context(|| format!("resuming {}", args.checkpoint.display()))?;

@@ -12,6 +12,9 @@ use super::GpuError;
 pub struct Buffer {
     pub(crate) raw: vk::Buffer,
     allocation: Option<Allocation>,
+    /// Bytes counted against the device's memory budget (the memory requirement of a
+    /// device-local buffer, 0 for staging).
+    reserved: u64,
     pub size: u64,
     pub name: String,
     shared: Arc<Shared>,
@@ -30,11 +33,30 @@ impl Buffer {
             .size(size)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let out_of_memory = |size| {
+            shared
+                .memory
+                .out_of_memory(name, size, shared.memory.in_use())
+        };
         // SAFETY: valid device and create info; the buffer is destroyed in Drop.
-        let raw = unsafe { device.create_buffer(&info, None) }
-            .map_err(|e| GpuError::vk(&format!("creating buffer {name}"), e))?;
+        let raw = unsafe { device.create_buffer(&info, None) }.map_err(|e| match e {
+            vk::Result::ERROR_OUT_OF_DEVICE_MEMORY => out_of_memory(size),
+            e => GpuError::vk(&format!("creating buffer {name}"), e),
+        })?;
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
+        // The budget is the device-local heap's; staging and readback buffers live in host
+        // memory on a discrete GPU and are freed as soon as their copy is done.
+        let reserved = if location == MemoryLocation::GpuOnly {
+            requirements.size
+        } else {
+            0
+        };
+        if let Err(e) = shared.memory.reserve(name, reserved) {
+            // SAFETY: the buffer has no memory bound and is not in use.
+            unsafe { device.destroy_buffer(raw, None) };
+            return Err(e);
+        }
         let allocation = shared
             .allocator
             .lock()
@@ -60,7 +82,13 @@ impl Buffer {
             Err(e) => {
                 // SAFETY: the buffer has no memory bound and is not in use.
                 unsafe { device.destroy_buffer(raw, None) };
-                return Err(GpuError::Allocation(format!("{name} ({size} bytes): {e}")));
+                shared.memory.release(reserved);
+                return Err(match e {
+                    // The driver refused what the budget allowed (other processes use the
+                    // device too): the same error, with the same sizes.
+                    gpu_allocator::AllocationError::OutOfMemory => out_of_memory(requirements.size),
+                    e => GpuError::Allocation(format!("{name} ({size} bytes): {e}")),
+                });
             }
         };
         // SAFETY: the allocation satisfies the buffer's requirements and outlives it.
@@ -74,12 +102,14 @@ impl Buffer {
                     let _ = a.free(allocation);
                 }
             }
+            shared.memory.release(reserved);
             return Err(GpuError::vk(&format!("binding memory of {name}"), e));
         }
         shared.name_object(raw, name);
         Ok(Buffer {
             raw,
             allocation: Some(allocation),
+            reserved,
             size,
             name: name.to_string(),
             shared: shared.clone(),
@@ -122,5 +152,6 @@ impl Drop for Buffer {
                 let _ = allocator.free(allocation);
             }
         }
+        self.shared.memory.release(self.reserved);
     }
 }

@@ -1,6 +1,7 @@
 //! The logical device: one compute queue, the memory allocator, a command buffer for
 //! one-shot submissions, and the upload / download paths through staging buffers.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -10,6 +11,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
 use super::instance::{choose, DeviceInfo, Instance, Validation};
+use super::memory::MemoryAccount;
 use super::pipeline_cache::PipelineCache;
 use super::GpuError;
 
@@ -21,6 +23,11 @@ pub(crate) struct Shared {
     /// Taken (saved and destroyed) on drop.
     pub pipeline_cache: Mutex<Option<PipelineCache>>,
     pub instance: Instance,
+    /// What the buffers hold, against the device's budget.
+    pub memory: MemoryAccount,
+    /// Set once a submission reported VK_ERROR_DEVICE_LOST: a lost device stays lost, so
+    /// every later submission fails at once with the same error.
+    pub lost: AtomicBool,
 }
 
 impl Shared {
@@ -84,6 +91,7 @@ impl Context {
         let instance = Instance::new(validation)?;
         let devices = instance.devices()?;
         let (physical, info) = choose(&devices, selector)?.clone();
+        let memory = MemoryAccount::new(info.memory.clone().capped_by_env()?, &info.name);
         // SAFETY: plain query on a valid physical device.
         let families = unsafe {
             instance
@@ -130,6 +138,8 @@ impl Context {
             debug_utils,
             pipeline_cache: Mutex::new(Some(pipeline_cache)),
             instance,
+            memory,
+            lost: AtomicBool::new(false),
         });
         let device = &shared.device;
         // SAFETY: valid device and family index.
@@ -180,9 +190,50 @@ impl Context {
         self.shared.instance.check_validation(during)
     }
 
+    /// Refuses, with the sizes, a render whose buffers would need more than the device's
+    /// memory budget, before any of them is allocated.
+    pub fn check_memory(&self, what: &str, size: u64) -> Result<(), GpuError> {
+        let memory = &self.shared.memory;
+        let in_use = memory.in_use();
+        if in_use.saturating_add(size) > memory.budget().bytes {
+            return Err(memory.out_of_memory(what, size, in_use));
+        }
+        Ok(())
+    }
+
+    /// Marks the device lost, as a failed submission would (see `gpu::fault`).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) fn mark_lost(&self, what: &str) -> GpuError {
+        self.note_loss(GpuError::DeviceLost {
+            what: what.to_string(),
+        })
+    }
+
+    /// Marks the device lost (see `Shared::lost`) when `error` says it is.
+    fn note_loss(&self, error: GpuError) -> GpuError {
+        if matches!(error, GpuError::DeviceLost { .. }) {
+            self.shared.lost.store(true, Ordering::SeqCst);
+        }
+        error
+    }
+
     /// Records commands with `record`, submits them and waits; returns the wall time from
     /// submission to completion.
     pub fn submit<F: FnOnce(&ash::Device, vk::CommandBuffer)>(
+        &self,
+        what: &str,
+        record: F,
+    ) -> Result<Duration, GpuError> {
+        if self.shared.lost.load(Ordering::SeqCst) {
+            return Err(GpuError::DeviceLost {
+                what: what.to_string(),
+            });
+        }
+        let result = self.submit_and_wait(what, record);
+        result.map_err(|e| self.note_loss(e))
+    }
+
+    fn submit_and_wait<F: FnOnce(&ash::Device, vk::CommandBuffer)>(
         &self,
         what: &str,
         record: F,

@@ -7,6 +7,7 @@ use std::sync::{Arc, Mutex};
 
 use ash::vk;
 
+use super::memory::MemoryBudget;
 use super::GpuError;
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
@@ -67,6 +68,8 @@ pub struct DeviceInfo {
     pub device_id: u32,
     pub driver_version: u32,
     pub pipeline_cache_uuid: [u8; 16],
+    /// What bounce may allocate on it (before any `BOUNCE_DEVICE_MEMORY_LIMIT` cap).
+    pub memory: MemoryBudget,
 }
 
 impl DeviceInfo {
@@ -270,6 +273,7 @@ impl Instance {
                 .device_name_as_c_str()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|_| "(unnamed)".into());
+            let memory = self.memory_budget(pd);
             let driver_name = driver
                 .driver_info_as_c_str()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -292,10 +296,38 @@ impl Instance {
                     device_id: props.device_id,
                     driver_version: props.driver_version,
                     pipeline_cache_uuid: props.pipeline_cache_uuid,
+                    memory,
                 },
             ));
         }
         Ok(out)
+    }
+
+    /// The device's memory budget: the driver's own figures where it has
+    /// `VK_EXT_memory_budget`, else the size of its largest device-local heap.
+    fn memory_budget(&self, pd: vk::PhysicalDevice) -> MemoryBudget {
+        // SAFETY: plain query on a valid physical device.
+        let has_budget = unsafe { self.raw.enumerate_device_extension_properties(pd) }
+            .unwrap_or_default()
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::memory_budget::NAME));
+        let mut budget = vk::PhysicalDeviceMemoryBudgetPropertiesEXT::default();
+        let mut props2 = vk::PhysicalDeviceMemoryProperties2::default();
+        if has_budget {
+            props2 = props2.push_next(&mut budget);
+        }
+        // SAFETY: valid physical device; the chained struct (the device supports it) outlives
+        // the call.
+        unsafe {
+            self.raw
+                .get_physical_device_memory_properties2(pd, &mut props2)
+        };
+        let props = props2.memory_properties;
+        let heaps = &props.memory_heaps[..props.memory_heap_count as usize];
+        let budgets: Vec<(u64, u64)> = (0..heaps.len())
+            .map(|i| (budget.heap_budget[i], budget.heap_usage[i]))
+            .collect();
+        MemoryBudget::from_heaps(heaps, has_budget.then_some(&budgets[..]))
     }
 
     /// Takes the validation messages reported so far; an error if there were any.
@@ -391,6 +423,10 @@ impl DeviceInfo {
             device_id: 0,
             driver_version: 0,
             pipeline_cache_uuid: [0; 16],
+            memory: MemoryBudget {
+                bytes: 0,
+                source: String::new(),
+            },
         }
     }
 }

@@ -3,13 +3,17 @@
 
 mod buffer;
 mod context;
+#[cfg(feature = "fault-injection")]
+mod fault;
 mod instance;
+mod memory;
 mod pipeline;
 mod pipeline_cache;
 
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
+pub use memory::{format_bytes, parse_bytes, MEMORY_LIMIT_VAR};
 pub use pipeline::{BindGroup, BufferBinding, Pipeline};
 
 use ash::vk;
@@ -28,6 +32,21 @@ pub enum GpuError {
     NoComputeQueue(String),
     #[error("{what}: {result}")]
     Vulkan { what: String, result: vk::Result },
+    /// The device stopped working (a driver reset, or the OS watchdog ending a submission
+    /// that ran too long); nothing on it can be used any more.
+    #[error("the device was lost while {what} (VK_ERROR_DEVICE_LOST)")]
+    DeviceLost { what: String },
+    #[error("{}", memory::out_of_memory_message(what, *.size, *.in_use, *.available, device, limit_source))]
+    OutOfMemory {
+        what: String,
+        size: u64,
+        /// What the device's other buffers already hold.
+        in_use: u64,
+        available: u64,
+        device: String,
+        /// Where the figure comes from: the driver's budget, the heap, or the user's cap.
+        limit_source: String,
+    },
     #[error("GPU memory: {0}")]
     Allocation(String),
     #[error("{what} needs {size} bytes in one storage binding, but {device} allows at most {limit} (maxStorageBufferRange)")]
@@ -45,9 +64,14 @@ pub enum GpuError {
 
 impl GpuError {
     pub(crate) fn vk(what: &str, result: vk::Result) -> GpuError {
-        GpuError::Vulkan {
-            what: what.to_string(),
-            result,
+        match result {
+            vk::Result::ERROR_DEVICE_LOST => GpuError::DeviceLost {
+                what: what.to_string(),
+            },
+            _ => GpuError::Vulkan {
+                what: what.to_string(),
+                result,
+            },
         }
     }
 }

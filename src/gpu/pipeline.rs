@@ -296,15 +296,25 @@ impl Pipeline {
                 self.kernel.name
             )));
         }
-        context.submit(
-            &format!("running the {} kernel", self.kernel.name),
-            |device, cb| {
-                for data in immediates {
-                    // SAFETY: `cb` is recording; `group` outlives the waited-for submission.
-                    unsafe { self.record_dispatch(device, cb, group, data, groups) }
-                }
-            },
-        )
+        // A specialised kernel's name lists its features ("trace-no-textures-…"): messages
+        // name its family.
+        let family = self
+            .kernel
+            .name
+            .split('-')
+            .next()
+            .unwrap_or(self.kernel.name);
+        let what = format!("running the {family} kernel");
+        #[cfg(feature = "fault-injection")]
+        if super::fault::lose_device_now() {
+            return Err(context.mark_lost(&what));
+        }
+        context.submit(&what, |device, cb| {
+            for data in immediates {
+                // SAFETY: `cb` is recording; `group` outlives the waited-for submission.
+                unsafe { self.record_dispatch(device, cb, group, data, groups) }
+            }
+        })
     }
 }
 

@@ -54,6 +54,14 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
+/// The device memory of a film: radiance sums and second moments, the two AOV buffers
+/// when asked for, and the adaptive mask (see `Session::new`).
+pub fn device_bytes(width: u32, height: u32, aovs: bool, adaptive: bool) -> u64 {
+    let pixels = u64::from(width) * u64::from(height);
+    let planes = if aovs { 4 } else { 2 };
+    pixels * PIXEL_BYTES * planes + if adaptive { pixels * 4 } else { 0 }
+}
+
 /// Splits the image into bands that respect the device's binding range, offset alignment
 /// and workgroup-count limits.
 pub fn plan_bands(width: u32, height: u32, device: &DeviceInfo, rows_per_group: u32) -> Vec<Band> {

@@ -36,6 +36,34 @@ pub struct SceneArrays {
     pub environment: Option<(EnvironmentSettings, EnvironmentArrays)>,
 }
 
+impl SceneArrays {
+    /// The device memory the scene's buffers take once uploaded (texel pages hold the same
+    /// texels as `images`), for refusing a scene that cannot fit before uploading any of it.
+    pub fn device_bytes(&self) -> u64 {
+        fn bytes<T>(v: &[T]) -> u64 {
+            std::mem::size_of_val(v) as u64
+        }
+        let env = self
+            .environment
+            .as_ref()
+            .map_or(0, |(_, e)| bytes(&e.texels) + bytes(&e.cdf));
+        let texels: u64 = self.images.iter().map(|i| bytes(&i.texels)).sum();
+        bytes(&self.nodes)
+            + bytes(&self.verts)
+            + bytes(&self.shading)
+            + bytes(&self.materials)
+            + bytes(&self.texture_refs)
+            + bytes(&self.texcoords)
+            + bytes(&self.colors)
+            + bytes(&self.tangents)
+            + texels
+            + bytes(&self.lights.lights)
+            + bytes(&self.lights.alias)
+            + bytes(&self.lights.tri_light_pmf)
+            + env
+    }
+}
+
 fn child(c: &bvh::Child) -> g::BvhChild {
     g::BvhChild {
         lo: c.min,

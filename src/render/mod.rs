@@ -29,7 +29,7 @@ pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats,
 pub use session::kernel_features;
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
-    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
+    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT, DEFAULT_MAX_SUBMISSION,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 pub use surface_query::evaluate_surfaces;
@@ -58,6 +58,20 @@ pub enum RenderError {
     Merge(#[from] merge::MergeError),
     #[error(transparent)]
     Environment(#[from] EnvironmentError),
+    /// The device was lost mid-render; the film last read back survives on the host.
+    #[error("{}", .0.error)]
+    DeviceLost(Box<DeviceLost>),
+}
+
+/// A render whose device was lost: the error, and the film as it was last read back.
+#[derive(Debug)]
+pub struct DeviceLost {
+    pub error: GpuError,
+    /// The state at the last readback (all its sums agree with its sample count).
+    pub last_good: FilmState,
+    /// Samples per pixel the device had finished before it was lost (those after the last
+    /// readback are lost with it).
+    pub samples_rendered: u32,
 }
 
 /// A scene ready to upload: loaded, its BVH built, its arrays laid out for the kernels.
@@ -129,6 +143,27 @@ pub fn render_prepared(
     observer: &mut dyn Observer,
 ) -> Result<(Image, RenderStats), RenderError> {
     let (camera, size) = prepared.camera(settings)?;
+    check_device_memory(context, &prepared.arrays, settings, size)?;
     let gpu_scene = GpuScene::upload(context, &prepared.arrays)?;
     render(context, &gpu_scene, &camera, settings, size, observer)
+}
+
+/// Refuses a render whose scene and film would not fit the device's memory budget, with
+/// both figures, before uploading anything. (Every allocation is checked again as it
+/// happens; this gives the whole figure up front.)
+pub fn check_device_memory(
+    context: &Context,
+    arrays: &SceneArrays,
+    settings: &RenderSettings,
+    (width, height): (u32, u32),
+) -> Result<(), RenderError> {
+    let film = film::device_bytes(
+        width,
+        height,
+        !settings.aovs.is_empty(),
+        settings.noise.is_some(),
+    );
+    let what = format!("the scene and a {width}x{height} film");
+    context.check_memory(&what, arrays.device_bytes() + film)?;
+    Ok(())
 }

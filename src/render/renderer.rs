@@ -14,11 +14,8 @@ use super::gpu_scene::GpuScene;
 use super::session::Session;
 use super::settings::RenderSettings;
 use super::state::{next_milestone, FilmState};
-use super::RenderError;
-
-/// A dispatch should take about this long: short for a GPU watchdog, long enough that
-/// submission overhead stays small.
-const TARGET_DISPATCH: Duration = Duration::from_millis(40);
+use super::{DeviceLost, RenderError};
+use crate::gpu::GpuError;
 
 /// What a render measured.
 #[derive(Clone, Debug)]
@@ -123,6 +120,17 @@ pub fn render_state(
         .as_ref()
         .map(|a| a.iter().filter(|x| **x != 0).count());
     let mut last_snapshot = Instant::now();
+    // Samples per pixel in the sums on the host: what survives if the device is lost.
+    let mut on_host = state.samples_done;
+    // A lost device ends the render with the film last read back (see `lost`).
+    macro_rules! on_device {
+        ($call:expr) => {
+            match $call {
+                Ok(v) => v,
+                Err(e) => return Err(lost(e, state, on_host)),
+            }
+        };
+    }
     let stop = loop {
         if state.samples_done >= settings.spp {
             break StopReason::Samples;
@@ -136,7 +144,7 @@ pub fn render_state(
             // Noise checks happen at fixed counts, so no batch runs past one.
             count = count.min(milestone - state.samples_done);
         }
-        let slowest = session.pass(settings.sample_start + state.samples_done, count)?;
+        let slowest = on_device!(session.pass(settings.sample_start + state.samples_done, count));
         first_sample.get_or_insert_with(|| start.elapsed());
         dispatches += session.band_count() as u32 * count;
         batches += session.band_count() as u32;
@@ -146,14 +154,20 @@ pub fn render_state(
         let mut reached_noise = false;
         if let Some(target) = settings.noise {
             if state.samples_done == milestone {
-                session.download_sums(&mut state)?;
+                // With AOVs, everything comes back, so the host state is one whole film.
+                if state.aovs.is_some() {
+                    on_device!(session.download(&mut state));
+                } else {
+                    on_device!(session.download_sums(&mut state));
+                }
+                on_host = state.samples_done;
                 noise = state.noise();
                 reached_noise = noise.is_some_and(|n| n <= f64::from(target));
                 if let Some(mask) = &state.active {
                     let before = mask.clone();
                     active_pixels = Some(state.update_active(f64::from(target)));
                     if state.active.as_ref() != Some(&before) {
-                        session.upload_mask(state.active.as_deref().unwrap_or(&[]))?;
+                        on_device!(session.upload_mask(state.active.as_deref().unwrap_or(&[])));
                     }
                 }
             }
@@ -180,35 +194,34 @@ pub fn render_state(
             .is_some_and(|every| last_snapshot.elapsed() >= every)
             && state.samples_done < settings.spp
         {
-            session.download(&mut state)?;
+            on_device!(session.download(&mut state));
+            on_host = state.samples_done;
             observer.snapshot(&state)?;
             last_snapshot = Instant::now();
         }
         if settings.batch.is_none() {
-            // Aim the next batch at the target time, growing at most twofold per step so
-            // one fast measurement cannot overshoot a real GPU's watchdog; near a time
-            // budget, keep the batch within what is left.
-            let per_sample = slowest.as_secs_f64() / f64::from(count);
-            let mut fit = TARGET_DISPATCH.as_secs_f64() / per_sample.max(1e-9);
-            if let Some(t) = settings.time {
-                let left = t.saturating_sub(start.elapsed()).as_secs_f64();
-                let passes_left = left / (per_sample * session.band_count() as f64).max(1e-9);
-                fit = fit.min(passes_left.max(1.0));
-            }
-            batch = (fit.floor() as u32).clamp(1, count.saturating_mul(2));
+            let time_left = settings.time.map(|t| t.saturating_sub(start.elapsed()));
+            batch = next_batch(
+                count,
+                slowest,
+                settings.max_submission,
+                time_left.map(|left| (left, session.band_count())),
+            );
         }
     };
-    session.download(&mut state)?;
+    on_device!(session.download(&mut state));
+    on_host = state.samples_done;
     if settings.noise.is_some() || noise.is_some() {
         noise = state.noise();
     }
+    let rays = on_device!(session.rays());
     let stats = RenderStats {
         width: state.width,
         height: state.height,
         spp: state.samples_done,
         wall: start.elapsed(),
         first_sample: first_sample.unwrap_or_default(),
-        rays: session.rays()?,
+        rays,
         samples,
         dispatches,
         batches,
@@ -216,6 +229,44 @@ pub fn render_state(
         stop,
     };
     Ok((state, stats))
+}
+
+/// Samples per pixel in the next batch, from the last one: `count` samples whose slowest
+/// submission took `slowest`. It aims at half of `max_submission` and grows at most twofold
+/// per step, so a batch that turns out up to twice as slow per sample as the last one
+/// measured still stays under the bound. With `time_left` (and the number of bands, one
+/// submission each), it keeps within what is left of a time budget.
+fn next_batch(
+    count: u32,
+    slowest: Duration,
+    max_submission: Duration,
+    time_left: Option<(Duration, usize)>,
+) -> u32 {
+    let per_sample = slowest.as_secs_f64() / f64::from(count.max(1));
+    let target = max_submission.as_secs_f64() / 2.0;
+    let mut fit = target / per_sample.max(1e-9);
+    if let Some((left, bands)) = time_left {
+        let passes_left = left.as_secs_f64() / (per_sample * bands as f64).max(1e-9);
+        fit = fit.min(passes_left.max(1.0));
+    }
+    (fit.floor() as u32).clamp(1, count.saturating_mul(2))
+}
+
+/// The error that ends a render: a lost device carries the film as last read back (its
+/// sample count set back to match), so the caller can save it and the render can resume.
+fn lost(error: RenderError, mut state: FilmState, on_host: u32) -> RenderError {
+    match error {
+        RenderError::Gpu(error @ GpuError::DeviceLost { .. }) => {
+            let samples_rendered = state.samples_done;
+            state.samples_done = on_host;
+            RenderError::DeviceLost(Box::new(DeviceLost {
+                error,
+                last_good: state,
+                samples_rendered,
+            }))
+        }
+        other => other,
+    }
 }
 
 /// Renders `settings.spp` samples per pixel of a `width`×`height` image from scratch.
@@ -235,4 +286,51 @@ pub fn render(
     );
     let (state, stats) = render_state(context, scene, camera, settings, state, observer)?;
     Ok((state.image(), stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_batch;
+    use std::time::Duration;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    #[test]
+    fn batches_aim_at_half_the_submission_bound_and_at_most_double() {
+        // 2 ms per sample under a 100 ms bound: 25 samples, reached by doubling.
+        let mut count = 1;
+        let mut counts = Vec::new();
+        for _ in 0..8 {
+            count = next_batch(count, MS * 2 * count, MS * 100, None);
+            counts.push(count);
+        }
+        assert_eq!(counts, [2, 4, 8, 16, 25, 25, 25, 25]);
+        // Whatever the device's speed, the next batch at the speed just measured takes at
+        // most half the bound, so even at half that speed it stays under it.
+        for per_sample_us in [1u64, 37, 900, 20_000, 49_000] {
+            let per_sample = Duration::from_micros(per_sample_us);
+            for count in [1u32, 3, 64, 1000] {
+                let next = next_batch(count, per_sample * count, MS * 100, None);
+                assert!(per_sample * next <= MS * 50, "{per_sample:?} x {next}");
+                assert!(next <= count * 2);
+            }
+        }
+        // A tighter bound gives smaller batches.
+        assert_eq!(next_batch(16, MS * 32, MS * 10, None), 2);
+    }
+
+    #[test]
+    fn a_sample_slower_than_the_bound_still_makes_progress() {
+        assert_eq!(next_batch(4, MS * 1000, MS * 100, None), 1);
+    }
+
+    #[test]
+    fn near_a_time_budget_the_batch_fits_what_is_left() {
+        // 1 ms per sample per band, 2 bands, 10 ms left: 5 passes.
+        assert_eq!(next_batch(40, MS * 40, MS * 1000, Some((MS * 10, 2))), 5);
+        assert_eq!(
+            next_batch(40, MS * 40, MS * 1000, Some((Duration::ZERO, 2))),
+            1
+        );
+    }
 }

@@ -258,30 +258,39 @@ impl<'a> Session<'a> {
         Ok(slowest)
     }
 
-    fn read(&self, buffer: &Buffer, into: &mut Vec<[f32; 4]>) -> Result<(), RenderError> {
+    fn read(&self, buffer: &Buffer, pixels: usize) -> Result<Vec<[f32; 4]>, RenderError> {
         let bytes = self.context.download(buffer)?;
-        let len = into.len() * PIXEL_BYTES as usize;
-        *into = bytemuck::pod_collect_to_vec(&bytes[..len]);
-        Ok(())
+        Ok(bytemuck::pod_collect_to_vec(
+            &bytes[..pixels * PIXEL_BYTES as usize],
+        ))
     }
 
     /// Copies the radiance sums and second moments into `state`: all a noise estimate needs.
+    /// Both are read before either is replaced, so a failed readback leaves `state` whole.
     pub fn download_sums(&self, state: &mut FilmState) -> Result<(), RenderError> {
-        self.read(&self.film, &mut state.film)?;
-        self.read(&self.moments, &mut state.moments)
+        let film = self.read(&self.film, state.film.len())?;
+        let moments = self.read(&self.moments, state.moments.len())?;
+        state.film = film;
+        state.moments = moments;
+        Ok(())
     }
 
     /// Copies every device sum, AOVs included, into `state` (its sample count is the
-    /// caller's to set).
+    /// caller's to set). Everything is read before anything is replaced, as above.
     pub fn download(&self, state: &mut FilmState) -> Result<(), RenderError> {
+        let aovs = match (&self.aovs, &state.aovs) {
+            (Some((albedo_depth, normal)), Some(sums)) => Some((
+                self.read(albedo_depth, sums.albedo_depth.len())?,
+                self.read(normal, sums.normal.len())?,
+            )),
+            _ => None,
+        };
         self.download_sums(state)?;
-        if let (Some((albedo_depth, normal)), Some(sums)) = (&self.aovs, &mut state.aovs) {
-            let AovSums {
-                albedo_depth: a,
-                normal: n,
-            } = sums;
-            self.read(albedo_depth, a)?;
-            self.read(normal, n)?;
+        if let (Some((albedo_depth, normal)), Some(sums)) = (aovs, &mut state.aovs) {
+            *sums = AovSums {
+                albedo_depth,
+                normal,
+            };
         }
         Ok(())
     }

@@ -48,7 +48,14 @@ pub struct RenderSettings {
     /// the scene and these settings. The image is the same (tests compare the two); this is
     /// for checking that, not for speed.
     pub full_kernel: bool,
+    /// The longest one submission of kernel work should run. Desktop GPUs reset a device
+    /// whose submission runs past the OS watchdog (about 2 s on Windows, less under some
+    /// compositors), so batches are sized from measured dispatch times to stay under this.
+    pub max_submission: Duration,
 }
+
+/// `RenderSettings::max_submission` unless the user sets one.
+pub const DEFAULT_MAX_SUBMISSION: Duration = Duration::from_millis(100);
 
 impl Default for RenderSettings {
     fn default() -> Self {
@@ -71,6 +78,7 @@ impl Default for RenderSettings {
             camera: None,
             batch: None,
             full_kernel: false,
+            max_submission: DEFAULT_MAX_SUBMISSION,
         }
     }
 }
