@@ -11,6 +11,7 @@ mod bvh_gpu;
 mod cli_errors;
 mod closed_forms;
 mod cornell;
+mod corrupt_state;
 mod determinism;
 mod device_faults;
 mod environment;
