@@ -16,6 +16,7 @@ mod determinism;
 mod device_faults;
 mod environment;
 mod furnace;
+mod fuzz;
 mod layouts;
 mod lights;
 mod materials;
