@@ -7,6 +7,7 @@
 
 pub mod bench;
 pub mod bvh;
+pub mod bytes;
 pub mod cli;
 pub mod ggx_albedo;
 pub mod gpu;

@@ -5,6 +5,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::{format_duration, si};
+use crate::bytes;
 use crate::gpu;
 use crate::render::PreparedScene;
 
@@ -83,7 +84,7 @@ pub fn devices() -> Result<()> {
         println!("{}{mark}", d.describe());
         println!(
             "   memory: {} {}",
-            gpu::format_bytes(d.memory.bytes),
+            bytes::format_bytes(d.memory.bytes),
             d.memory.source
         );
     }

@@ -13,7 +13,7 @@ mod pipeline_cache;
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
-pub use memory::{format_bytes, parse_bytes, MEMORY_LIMIT_VAR};
+pub use memory::MEMORY_LIMIT_VAR;
 pub use pipeline::{BindGroup, BufferBinding, Pipeline};
 
 use ash::vk;

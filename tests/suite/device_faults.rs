@@ -117,7 +117,7 @@ fn a_render_larger_than_the_device_memory_cap_is_refused_with_both_sizes() {
     );
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    let needed = bounce::gpu::format_bytes(cornell_estimate());
+    let needed = bounce::bytes::format_bytes(cornell_estimate());
     for expect in [
         "error: not enough device memory for the scene and a 32x32 film",
         &format!("it needs {needed}"),
