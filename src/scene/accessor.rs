@@ -6,6 +6,7 @@
 //! (allowed attribute and index types), §3.11 (normalised integer decoding), and
 //! KHR_mesh_quantization (extra integer types for POSITION, NORMAL, TANGENT and TEXCOORD_n).
 
+use super::budget::HostBudget;
 use glam::{Vec2, Vec3, Vec4};
 use gltf::json;
 use gltf::json::accessor::{ComponentType, Type};
@@ -114,6 +115,8 @@ pub enum AccessorFault {
     OffsetWithoutView(u64),
     #[error("has {count} elements without a buffer view, more than bounce materialises ({MAX_VIEWLESS_COUNT})")]
     TooLarge { count: u64 },
+    #[error("{0}")]
+    OverBudget(String),
     #[error("refers to buffer view {0}, which does not exist")]
     MissingView(usize),
     #[error("uses buffer view {view}, which refers to buffer {buffer}, which does not exist")]
@@ -226,6 +229,8 @@ pub(crate) struct AccessorReader<'a> {
     buffers: &'a [Result<Vec<u8>, String>],
     /// Whether KHR_mesh_quantization is declared, allowing integer positions and normals.
     quantization: bool,
+    /// What accessors without a buffer view (all zeros, so free in the file) may allocate.
+    budget: Option<&'a HostBudget>,
 }
 
 impl<'a> AccessorReader<'a> {
@@ -238,6 +243,15 @@ impl<'a> AccessorReader<'a> {
             root,
             buffers,
             quantization,
+            budget: None,
+        }
+    }
+
+    /// Charges the elements of accessors without a buffer view to `budget`.
+    pub(crate) fn with_budget(self, budget: &'a HostBudget) -> Self {
+        Self {
+            budget: Some(budget),
+            ..self
         }
     }
 
@@ -326,6 +340,14 @@ impl<'a> AccessorReader<'a> {
                 }
                 if count > MAX_VIEWLESS_COUNT {
                     return Err(AccessorFault::TooLarge { count });
+                }
+                if let Some(budget) = self.budget {
+                    let bytes = count * (N * std::mem::size_of::<T>()) as u64;
+                    budget.charge(bytes).map_err(|why| {
+                        AccessorFault::OverBudget(format!(
+                            "has {count} elements without a buffer view, which {why}"
+                        ))
+                    })?;
                 }
                 // glTF 2.0 §3.6.2.3: without a buffer view the elements are zeros.
                 vec![[T::default(); N]; count as usize]

@@ -8,6 +8,7 @@ use gltf::json;
 
 use super::accessor::AccessorReader;
 use super::attributes::{self, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
+use super::budget::HostBudget;
 use super::camera::{self, Converted};
 use super::container;
 use super::document;
@@ -17,6 +18,7 @@ use super::material::{self, Material, TextureSlot};
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
 use super::tangents;
 use super::texture;
+use super::uri;
 use super::{Bounds, MeshInstance, Scene, TriangleAttributes};
 
 /// Node chains deeper than this are treated as malformed rather than walked.
@@ -26,6 +28,41 @@ const MAX_DEPTH: usize = 1024;
 const MAX_TRIANGLES: usize = 1 << 25;
 
 /// Loads a `.gltf` (external or data-URI buffers) or `.glb` file into a flat scene.
+/// Host memory the flat scene holds per triangle, at least (corner positions and normals,
+/// material, texture coordinates): what an instanced mesh costs each time it is placed.
+const SCENE_BYTES_PER_TRIANGLE: u64 = 128;
+
+/// The size of what the scene is read from: the file, the buffers it names by URI (a GLB's
+/// own chunk is in the file) and the image files it names.
+fn input_bytes(
+    path: &Path,
+    file_bytes: usize,
+    root: &json::Root,
+    buffers: &[Result<Vec<u8>, String>],
+) -> u64 {
+    let external = |uri: &Option<String>| uri.as_deref().is_some_and(|u| !u.starts_with("data:"));
+    let buffer_bytes: u64 = root
+        .buffers
+        .iter()
+        .zip(buffers)
+        .filter(|(b, _)| external(&b.uri))
+        .filter_map(|(_, loaded)| loaded.as_ref().ok())
+        .map(|b| b.len() as u64)
+        .sum();
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let image_bytes: u64 = root
+        .images
+        .iter()
+        .filter(|i| external(&i.uri))
+        .filter_map(|i| match uri::parse(i.uri.as_deref()?) {
+            Ok(uri::UriTarget::Relative(relative)) => std::fs::metadata(dir.join(relative)).ok(),
+            _ => None,
+        })
+        .map(|m| m.len())
+        .sum();
+    file_bytes as u64 + buffer_bytes + image_bytes
+}
+
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
     load_with(path, NoScene::Error)
 }
@@ -57,17 +94,25 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
     }
     let root = document::parse(&file, container.json, &mut warnings)?;
     let buffers = container::load_buffers(path, &root, container.bin);
+    let budget = HostBudget::for_input(input_bytes(path, bytes.len(), &root, &buffers));
     let quantization = root
         .extensions_used
         .iter()
         .chain(&root.extensions_required)
         .any(|e| e == "KHR_mesh_quantization");
-    let reader = AccessorReader::new(&root, &buffers, quantization);
+    let reader = AccessorReader::new(&root, &buffers, quantization).with_budget(&budget);
     let mut materials = material::convert_all(&file, &root, &mut warnings)?;
-    let (textures, images) =
-        texture::resolve_all(&file, &root, &buffers, &mut materials, &mut warnings)?;
+    let (textures, images) = texture::resolve_all(
+        &file,
+        &root,
+        &buffers,
+        &budget,
+        &mut materials,
+        &mut warnings,
+    )?;
     let mut builder = Builder {
         file,
+        budget: &budget,
         root: &root,
         reader,
         default_material: (materials.len() - 1) as u32,
@@ -140,6 +185,8 @@ struct Frame {
 
 struct Builder<'a> {
     file: PathBuf,
+    /// What the triangles emitted may allocate (see `budget`).
+    budget: &'a HostBudget,
     root: &'a json::Root,
     reader: AccessorReader<'a>,
     default_material: u32,
@@ -378,6 +425,11 @@ impl Builder<'_> {
                     object,
                     format!("the scene would exceed {MAX_TRIANGLES} triangles"),
                 ));
+            }
+            let bytes = geometry.triangles.len() as u64 * SCENE_BYTES_PER_TRIANGLE;
+            if let Err(why) = self.budget.charge(bytes) {
+                let cause = format!("adds {} triangles, which {why}", geometry.triangles.len());
+                return Err(self.object_error(object, cause));
             }
             let first_triangle = self.scene.positions.len() as u32;
             emit(

@@ -6,6 +6,7 @@
 
 mod accessor;
 mod attributes;
+mod budget;
 mod camera;
 mod container;
 mod document;

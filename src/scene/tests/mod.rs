@@ -1,6 +1,7 @@
 //! Tests of `scene::load` on small generated files and on the shared glTF corpora.
 
 mod attributes;
+mod bounds;
 mod corpus;
 mod errors;
 mod fixture;

@@ -8,6 +8,7 @@ use std::path::Path;
 use gltf::json;
 
 use super::TextureImage;
+use crate::scene::budget::HostBudget;
 use crate::scene::uri::{self, UriTarget};
 
 /// Decoding refuses images larger than this on either side (16384 is the largest texture
@@ -86,6 +87,7 @@ pub(crate) fn decode(
     buffers: &[Result<Vec<u8>, String>],
     index: usize,
     name: String,
+    budget: &HostBudget,
 ) -> Result<TextureImage, DecodeError> {
     let image = root
         .images
@@ -105,6 +107,16 @@ pub(crate) fn decode(
             "is neither PNG nor JPEG{declared}"
         )));
     };
+    // The size from the header, charged before the texels are allocated: images can share
+    // one small, highly compressed file, so the file's size says little about theirs.
+    let header = image::ImageReader::with_format(Cursor::new(&bytes), format);
+    if let Ok((width, height)) = header.into_dimensions() {
+        budget
+            .charge(u64::from(width) * u64::from(height) * 4)
+            .map_err(|why| {
+                DecodeError::Invalid(format!("decodes to {width}x{height} texels, which {why}"))
+            })?;
+    }
     let mut reader = image::ImageReader::with_format(Cursor::new(bytes), format);
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(MAX_SIDE);

@@ -9,6 +9,7 @@ use gltf::json::validation::Checked;
 
 use super::decode::{decode, DecodeError};
 use super::{Filter, Sampler, Texture, TextureImage, Wrap};
+use crate::scene::budget::HostBudget;
 use crate::scene::error::SceneError;
 use crate::scene::load::label;
 use crate::scene::Material;
@@ -21,6 +22,7 @@ struct Resolver<'a> {
     file: &'a Path,
     root: &'a json::Root,
     buffers: &'a [Result<Vec<u8>, String>],
+    budget: &'a HostBudget,
     warnings: &'a mut Vec<String>,
     /// glTF texture index to `textures` index (`None`: unusable, references dropped).
     texture_map: HashMap<usize, Option<u32>>,
@@ -36,6 +38,7 @@ pub(crate) fn resolve_all(
     file: &Path,
     root: &json::Root,
     buffers: &[Result<Vec<u8>, String>],
+    budget: &HostBudget,
     materials: &mut [Material],
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Texture>, Vec<TextureImage>), SceneError> {
@@ -43,6 +46,7 @@ pub(crate) fn resolve_all(
         file,
         root,
         buffers,
+        budget,
         warnings,
         texture_map: HashMap::new(),
         image_map: HashMap::new(),
@@ -145,7 +149,14 @@ impl Resolver<'_> {
             self.root.images.get(index).and_then(|i| i.name.as_deref()),
         );
         let base = self.file.parent().unwrap_or(Path::new(""));
-        let resolved = match decode(base, self.root, self.buffers, index, name.clone()) {
+        let resolved = match decode(
+            base,
+            self.root,
+            self.buffers,
+            index,
+            name.clone(),
+            self.budget,
+        ) {
             Ok(image) => {
                 self.images.push(image);
                 Some(self.images.len() as u32 - 1)
