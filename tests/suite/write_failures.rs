@@ -3,9 +3,10 @@
 //! the cause, leave the previous file as it was and no temporary file behind; a failed
 //! snapshot must not stop the render, and a failed final write exits with code 1.
 //!
-//! The file-size limit is tried on `bounce merge`, which writes an EXR without a device:
-//! lavapipe backs device memory with memory files that count against the same limit, so a
-//! limit small enough for a test image stops the driver itself.
+//! The file-size limit is tried on `bounce merge`, which writes an EXR without a device, and
+//! on a render after its first snapshot: lavapipe backs device memory with memory files that
+//! count against the same limit, so a limit small enough for a test image, set before the
+//! driver has made them, stops the driver itself.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -119,4 +120,59 @@ fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
     let spp_written = meta.iter().find(|(k, _)| k == "bounce:spp").map(|(_, v)| v);
     assert_eq!(spp_written.map(String::as_str), Some("1500"), "{meta:?}");
     assert_eq!(files_in(&dir), ["out.exr"], "a temporary file was left");
+}
+
+#[test]
+fn a_file_size_limit_set_mid_render_fails_the_snapshots_and_the_final_write() {
+    // The limit is set on the running process after its first snapshot, once lavapipe has
+    // made its memory files (see above), so every later write of the image and the
+    // checkpoint returns EFBIG: the snapshots warn once, the render goes on, the final write
+    // exits 1, and both files stay valid earlier versions.
+    let dir = common::temp_dir("write-fail-fsize-mid");
+    let scene = common::scene_path("cornell-box.gltf");
+    let (out, ck) = (dir.join("out.exr"), dir.join("render.ckpt"));
+    let spp = 1500;
+    let child = Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(["render", s(&scene), "--width", "32", "--height", "32"])
+        .args(["--spp", &spp.to_string(), "--quiet", "-o", s(&out)])
+        .args(["--checkpoint", s(&ck), "--snapshot-every", "100ms"])
+        .env("BOUNCE_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn bounce");
+    let start = Instant::now();
+    while !ck.exists() {
+        assert!(start.elapsed() < Duration::from_secs(60), "no snapshot");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let limited = Command::new("prlimit")
+        .args(["--pid", &child.id().to_string(), "--fsize=1024"])
+        .status()
+        .expect("run prlimit (util-linux)");
+    assert!(limited.success());
+    let o = child.wait_with_output().unwrap();
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "the final write must fail: {err}");
+    let warnings = lines_with(&err, "warning: a snapshot failed, rendering goes on");
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].contains("File too large"), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(
+        errors[0].contains("out.exr") && errors[0].contains("File too large"),
+        "{err}"
+    );
+    // What is on disk is the last snapshot that was written in full.
+    let (_, meta) = read_exr(&out).unwrap();
+    let written = meta.iter().find(|(k, _)| k == "bounce:spp").map(|(_, v)| v);
+    let written: u32 = written.unwrap().parse().unwrap();
+    assert!(written > 0 && written < spp, "{written} spp in the image");
+    let checkpoint = bounce::render::checkpoint::read_checkpoint(&ck).expect("valid");
+    assert!(checkpoint.get("samples_done").is_some());
+    assert_eq!(
+        files_in(&dir),
+        ["out.exr", "render.ckpt"],
+        "a temporary file was left"
+    );
 }
