@@ -1,5 +1,6 @@
-//! Writes that fail: a file-size limit (what `ulimit -f` sets, here through `prlimit`) and a
-//! directory removed while a render runs. Each failure must be one line naming the file and
+//! Writes that fail: a file-size limit (what `ulimit -f` sets, here through `prlimit`), a
+//! full disk (a 64 KiB tmpfs the test mounts, where it may) and a directory removed while a
+//! render runs. Each failure must be one line naming the file and
 //! the cause, leave the previous file as it was and no temporary file behind; a failed
 //! snapshot must not stop the render, and a failed final write exits with code 1.
 //!
@@ -172,6 +173,85 @@ fn a_file_size_limit_set_mid_render_fails_the_snapshots_and_the_final_write() {
     assert!(checkpoint.get("samples_done").is_some());
     assert_eq!(
         files_in(&dir),
+        ["out.exr", "render.ckpt"],
+        "a temporary file was left"
+    );
+}
+
+/// A tmpfs of `size` mounted on a fresh directory, unmounted on drop; `None` (with a note)
+/// where this process may not mount one (it needs root or CAP_SYS_ADMIN).
+struct SmallFilesystem(std::path::PathBuf);
+
+impl SmallFilesystem {
+    fn mount(test: &str, size: &str) -> Option<SmallFilesystem> {
+        let dir = common::temp_dir(test).join("small");
+        std::fs::create_dir(&dir).unwrap();
+        let mounted = Command::new("mount")
+            .args([
+                "-t",
+                "tmpfs",
+                "-o",
+                &format!("size={size}"),
+                "tmpfs",
+                s(&dir),
+            ])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|status| status.success());
+        if !mounted {
+            println!("skipped: cannot mount a small tmpfs here (needs root or CAP_SYS_ADMIN)");
+            return None;
+        }
+        Some(SmallFilesystem(dir))
+    }
+}
+
+impl Drop for SmallFilesystem {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_fails_the_snapshots_and_the_final_write() {
+    // 64 KiB hold the first snapshot (a 32 x 32 EXR of about 17 KiB and a 32 KiB checkpoint)
+    // but not a second copy of either beside it, which an atomic write needs: later writes
+    // fail with ENOSPC.
+    let Some(fs) = SmallFilesystem::mount("write-fail-enospc", "64k") else {
+        return;
+    };
+    let scene = common::scene_path("cornell-box.gltf");
+    let (out, ck) = (fs.0.join("out.exr"), fs.0.join("render.ckpt"));
+    let o = common::bounce(&[
+        "render",
+        s(&scene),
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--spp",
+        "600",
+        "--quiet",
+        "-o",
+        s(&out),
+        "--checkpoint",
+        s(&ck),
+        "--snapshot-every",
+        "100ms",
+    ]);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "the final write must fail: {err}");
+    let warnings = lines_with(&err, "warning: a snapshot failed, rendering goes on");
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].contains("No space left on device"), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(errors[0].contains("No space left on device"), "{err}");
+    // The files are whole earlier versions, and no temporary file is left.
+    read_exr(&out).expect("the image on disk is a complete EXR");
+    bounce::render::checkpoint::read_checkpoint(&ck).expect("the checkpoint is valid");
+    assert_eq!(
+        files_in(&fs.0),
         ["out.exr", "render.ckpt"],
         "a temporary file was left"
     );
