@@ -77,29 +77,36 @@ fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
     );
 }
 
-#[test]
-fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
-    let dir = common::temp_dir("write-fail-snapshot");
-    let gone = dir.join("removed");
-    std::fs::create_dir(&gone).unwrap();
+/// Starts a 32 x 32 Cornell box render of `spp` samples to `out`, with a snapshot of it and
+/// of the checkpoint `ck` every 100 ms, and returns once the first snapshot is on disk.
+fn spawn_snapshotting_render(out: &Path, ck: &Path, spp: u32) -> std::process::Child {
     let scene = common::scene_path("cornell-box.gltf");
-    let (out, ck) = (dir.join("out.exr"), gone.join("render.ckpt"));
-    let spp = 1500;
     let child = Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args(["render", s(&scene), "--width", "32", "--height", "32"])
-        .args(["--spp", &spp.to_string(), "--quiet", "-o", s(&out)])
-        .args(["--checkpoint", s(&ck), "--snapshot-every", "100ms"])
+        .args(["--spp", &spp.to_string(), "--quiet", "-o", s(out)])
+        .args(["--checkpoint", s(ck), "--snapshot-every", "100ms"])
         .env("BOUNCE_VALIDATION", "1")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn bounce");
-    // The first snapshot lands; then the checkpoint's directory goes away.
     let start = Instant::now();
     while !ck.exists() {
         assert!(start.elapsed() < Duration::from_secs(60), "no snapshot");
         std::thread::sleep(Duration::from_millis(20));
     }
+    child
+}
+
+#[test]
+fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
+    let dir = common::temp_dir("write-fail-snapshot");
+    let gone = dir.join("removed");
+    std::fs::create_dir(&gone).unwrap();
+    let (out, ck) = (dir.join("out.exr"), gone.join("render.ckpt"));
+    let spp = 1500;
+    let child = spawn_snapshotting_render(&out, &ck, spp);
+    // The first snapshot lands; then the checkpoint's directory goes away.
     std::fs::remove_dir_all(&gone).unwrap();
     let o = child.wait_with_output().unwrap();
     let err = common::stderr(&o);
@@ -130,23 +137,9 @@ fn a_file_size_limit_set_mid_render_fails_the_snapshots_and_the_final_write() {
     // checkpoint returns EFBIG: the snapshots warn once, the render goes on, the final write
     // exits 1, and both files stay valid earlier versions.
     let dir = common::temp_dir("write-fail-fsize-mid");
-    let scene = common::scene_path("cornell-box.gltf");
     let (out, ck) = (dir.join("out.exr"), dir.join("render.ckpt"));
     let spp = 1500;
-    let child = Command::new(env!("CARGO_BIN_EXE_bounce"))
-        .args(["render", s(&scene), "--width", "32", "--height", "32"])
-        .args(["--spp", &spp.to_string(), "--quiet", "-o", s(&out)])
-        .args(["--checkpoint", s(&ck), "--snapshot-every", "100ms"])
-        .env("BOUNCE_VALIDATION", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn bounce");
-    let start = Instant::now();
-    while !ck.exists() {
-        assert!(start.elapsed() < Duration::from_secs(60), "no snapshot");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let child = spawn_snapshotting_render(&out, &ck, spp);
     let limited = Command::new("prlimit")
         .args(["--pid", &child.id().to_string(), "--fsize=1024"])
         .status()
