@@ -20,6 +20,43 @@ use super::{Image, Metadata, OutputError};
 /// `f32`. A damaged or hostile header could otherwise ask for any allocation.
 pub(super) const MAX_READ_PIXELS: u64 = 1 << 28;
 
+/// How many times its size an OpenEXR file may decode to, with a floor below which any
+/// header is believed. The tightest compressions OpenEXR has, ZIP and RLE on constant
+/// data, stay near deflate's limit of about 1,000 : 1 of the samples' own bytes, so a header
+/// that declares more than this cannot be backed by its file: a few hundred damaged bytes
+/// could otherwise make the reader allocate gigabytes before finding out.
+const MAX_DECODE_RATIO: u64 = 2048;
+const DECODE_FLOOR_BYTES: u64 = 64 << 20;
+
+/// Refuses a header whose `samples` (pixels x channels, read as f32) are far more than the
+/// `file_len` bytes of `path` can hold (see [`MAX_DECODE_RATIO`]).
+pub(super) fn check_plausible_size(
+    path: &Path,
+    file_len: u64,
+    (width, height): (usize, usize),
+    samples: u64,
+) -> Result<(), OutputError> {
+    let decoded = samples.saturating_mul(4);
+    if decoded
+        > file_len
+            .saturating_mul(MAX_DECODE_RATIO)
+            .max(DECODE_FLOOR_BYTES)
+    {
+        return Err(OutputError::ExrDecode {
+            path: path.to_path_buf(),
+            source: exr::error::Error::Invalid(
+                format!(
+                    "its header declares {width}x{height} pixels, {} of samples, far more than \
+                     its {file_len} bytes can hold: the file is damaged",
+                    crate::bytes::format_bytes(decoded)
+                )
+                .into(),
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Writes `image` as a single-layer scan-line OpenEXR file with channels R, G, B, A
 /// in 32-bit float, and `metadata` as string attributes of its header.
 ///
@@ -122,7 +159,8 @@ pub fn read_exr(path: &Path) -> Result<(Image, Metadata), OutputError> {
     // Check the header first, to report a missing RGB layer or an oversized image
     // clearly instead of failing (or allocating) inside the decoder.
     let meta = MetaData::read_from_buffered(&mut reader, false).map_err(decode_error)?;
-    check_readable(path, &meta)?;
+    let file_len = reader.get_ref().metadata().map_or(u64::MAX, |m| m.len());
+    check_readable(path, &meta, file_len)?;
     reader
         .seek(SeekFrom::Start(0))
         .map_err(|source| OutputError::Open {
@@ -168,7 +206,7 @@ pub fn read_exr(path: &Path) -> Result<(Image, Metadata), OutputError> {
 }
 
 /// Refuses files without an RGB layer, or too large to hold, before decoding.
-fn check_readable(path: &Path, meta: &MetaData) -> Result<(), OutputError> {
+fn check_readable(path: &Path, meta: &MetaData, file_len: u64) -> Result<(), OutputError> {
     let has_rgb = |channels: &ChannelList| {
         ["R", "G", "B"]
             .iter()
@@ -201,6 +239,9 @@ fn check_readable(path: &Path, meta: &MetaData) -> Result<(), OutputError> {
         if width as u64 * height as u64 > MAX_READ_PIXELS {
             return Err(too_large(path, width, height));
         }
+        // Read as RGBA f32, whatever the file holds.
+        let samples = width as u64 * height as u64 * 4;
+        check_plausible_size(path, file_len, (width, height), samples)?;
     }
     Ok(())
 }
@@ -411,6 +452,39 @@ mod tests {
             "{cause}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_header_declaring_far_more_pixels_than_the_file_holds_is_refused_before_decoding() {
+        // An 8 x 4 image whose data window is stretched to 67 million pixels wide by its
+        // xMin (as the fuzzer found one): 4 GiB of samples from a file of under a kilobyte.
+        let dir = test_dir("exr-stretched");
+        let path = dir.join("stretched.exr");
+        write_exr(&path, &test_image(8, 4), &Metadata::new()).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let tag = b"dataWindow\0box2i\0";
+        let at = bytes.windows(tag.len()).position(|w| w == tag).unwrap() + tag.len() + 4;
+        bytes[at..at + 4].copy_from_slice(&(-67_108_850i32).to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        // The message with its causes, as the CLI prints it.
+        let chain = |e: &dyn std::error::Error| {
+            let mut text = e.to_string();
+            let mut source = e.source();
+            while let Some(cause) = source {
+                text = format!("{text}: {cause}");
+                source = cause.source();
+            }
+            text
+        };
+        let error = chain(&read_exr(&path).unwrap_err());
+        assert!(
+            error.contains("stretched.exr")
+                && error.contains("declares 67108858x4 pixels, 4.00 GiB of samples")
+                && error.contains("the file is damaged"),
+            "{error}"
+        );
+        let error = chain(&crate::output::read_exr_layers(&path).unwrap_err());
+        assert!(error.contains("declares 67108858x4 pixels"), "{error}");
     }
 
     #[test]

@@ -23,7 +23,8 @@ use exr::prelude::{
 };
 
 use super::exr_io::{
-    decode_text, layer_attributes, too_large, write_exr_atomically, MAX_READ_PIXELS,
+    check_plausible_size, decode_text, layer_attributes, too_large, write_exr_atomically,
+    MAX_READ_PIXELS,
 };
 use super::{Metadata, OutputError};
 
@@ -279,6 +280,13 @@ fn open_and_check(path: &Path) -> Result<(BufReader<File>, MetaData), OutputErro
     let mut reader = BufReader::new(file);
     let meta = MetaData::read_from_buffered(&mut reader, false)
         .map_err(|source| decode_error(path, source))?;
+    let file_len = reader.get_ref().metadata().map_or(u64::MAX, |m| m.len());
+    for header in &meta.headers {
+        let size = (header.layer_size.width(), header.layer_size.height());
+        let samples =
+            (size.0 as u64 * size.1 as u64).saturating_mul(header.channels.list.len() as u64);
+        check_plausible_size(path, file_len, size, samples)?;
+    }
     Ok((reader, meta))
 }
 
