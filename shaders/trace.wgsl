@@ -1,12 +1,14 @@
-//! The path tracing kernel: one invocation per pixel adds one sample to the pixel's running
-//! sums in the film; a batch of k samples is k dispatches. (A loop over samples inside the
-//! invocation made results depend on the batch size: the compiler may generate different code
-//! for different iterations, and path tracing amplifies any rounding difference.) Paths are
-//! iterative (no recursion): at every vertex a light is sampled (next-event estimation) and
-//! combined with a sample of the glTF material (lib/gltf_layers.wgsl: clearcoat and sheen over
-//! the BSDF of lib/gltf_bsdf.wgsl) by multiple importance sampling with the power heuristic
-//! (Veach 1997, ch. 9); inside volumes light is absorbed by Beer-Lambert; the environment (a map, importance sampled as one of the lights, or a constant background) is
-//! added on escape; Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
+//! The path tracing kernel: a dispatch adds one sample to the running sums of every pixel of a
+//! band in the film (the invocations take pixels from a queue, see `main`); a batch of k
+//! samples is k dispatches. (A loop over samples inside the invocation made results depend on
+//! the batch size: the compiler may generate different code for different iterations, and
+//! path tracing amplifies any rounding difference.) Paths are iterative (no recursion): at
+//! every vertex a light is sampled (next-event estimation) and combined with a sample of the
+//! glTF material (lib/gltf_layers.wgsl: clearcoat and sheen over the BSDF of
+//! lib/gltf_bsdf.wgsl) by multiple importance sampling with the power heuristic (Veach 1997,
+//! ch. 9); inside volumes light is absorbed by Beer-Lambert; the environment (a map,
+//! importance sampled as one of the lights, or a constant background) is added on escape;
+//! Russian roulette starts at the third bounce (pbrt-v4 ch. 13).
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth). Materials
 //! are evaluated at each hit by `surface_at` (lib/surface.wgsl) and handed to the BSDF in the
@@ -55,15 +57,14 @@ struct FrameParams {
     env: Environment,
 }
 
-// What changes between dispatches. The per-pixel film bindings start at row `row_start`.
-// Dispatch row r of workgroups shades the band's tile row r * tile_row_stride mod (its tile
-// rows), a bijection that spreads every contiguous range of workgroups over the band (see
-// `main`).
+// What changes between dispatches: the sample every pixel of the band takes, and the band
+// (rows [row_start, row_start + row_count)); the per-pixel film bindings start at row_start.
 struct Dispatch {
     sample_index: u32,
     row_start: u32,
     row_count: u32,
-    tile_row_stride: u32,
+    // The most paths one invocation takes from the queue (see main).
+    paths_per_invocation: u32,
 }
 
 @group(0) @binding(4) var<storage, read> frame: FrameParams;
@@ -79,6 +80,9 @@ struct Dispatch {
 @group(0) @binding(9) var<storage, read> active_mask: array<u32>;
 // Rays traced, as a 64-bit count: [0] low word, [1] high word (for rays/s in the summary).
 @group(0) @binding(10) var<storage, read_write> ray_count: array<atomic<u32>, 2>;
+// Pixels of the band handed out so far, one counter for even and one for odd sample indices
+// (see `main`); zero before the band's first dispatch.
+@group(0) @binding(26) var<storage, read_write> work_queue: array<atomic<u32>, 2>;
 var<immediate> dispatch: Dispatch;
 
 // Russian roulette starts once this many scattering events have happened.
@@ -267,191 +271,300 @@ fn onto_side(wi: vec3f, local_z: f32, n_geo: vec3f) -> vec3f {
     return d;
 }
 
-struct PathSample {
-    radiance: vec3f,
+// One path in flight: everything a bounce reads from the bounces before it.
+struct PathState {
+    pixel: vec2u,
+    rng: PathSampler,
+    ray: Ray,
+    bounce: u32,
+    throughput: vec3f,
+    // Radiance gathered so far.
+    sum: vec3f,
+    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
+    bsdf_pdf: f32,
+    // Absorption coefficient of the volume the ray travels through (KHR_materials_volume;
+    // zero outside every volume). Volumes do not nest: leaving one returns to the outside.
+    absorption: vec3f,
+    // Product of eta^2 over the refractions so far: transmitted radiance is scaled by 1/eta^2,
+    // which Russian roulette must not mistake for lost energy (pbrt-v4's etaScale).
+    eta_scale: f32,
     // First hit: base colour, world-space shading normal facing the camera, distance from
     // the camera. All zero when the camera ray escapes.
     albedo: vec3f,
     normal: vec3f,
     depth: f32,
     rays: u32,
+    // The path has ended; its sample is ready.
+    done: bool,
 }
 
-fn trace_path(pixel: vec2u, sample_index: u32) -> PathSample {
-    var out = PathSample(vec3f(0.0), vec3f(0.0), vec3f(0.0), 0.0, 0u);
-    let size = vec2u(frame.width, frame.height);
+// A path of sample `sample_index` through `pixel`, with its camera ray.
+fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
+    var st: PathState;
+    st.pixel = pixel;
     var rng = path_sampler(pixel.y * frame.width + pixel.x, sample_index);
+    let size = vec2u(frame.width, frame.height);
     let camera = Camera(frame.camera_origin, frame.camera_right, frame.camera_up, frame.camera_forward);
-    var ray = camera_ray(camera, pixel, size, next_2d(&rng));
-    let camera_position = frame.camera_origin.xyz;
-    var throughput = vec3f(1.0);
-    var sum = vec3f(0.0);
-    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
-    var bsdf_pdf = 0.0;
-    // Absorption coefficient of the volume the ray travels through (KHR_materials_volume;
-    // zero outside every volume). Volumes do not nest: leaving one returns to the outside.
-    var absorption = vec3f(0.0);
-    // Product of eta^2 over the refractions so far: transmitted radiance is scaled by 1/eta^2,
-    // which Russian roulette must not mistake for lost energy (pbrt-v4's etaScale).
-    var eta_scale = 1.0;
+    st.ray = camera_ray(camera, pixel, size, next_2d(&rng));
+    st.rng = rng;
+    st.bounce = 0u;
+    st.throughput = vec3f(1.0);
+    st.sum = vec3f(0.0);
+    st.bsdf_pdf = 0.0;
+    st.absorption = vec3f(0.0);
+    st.eta_scale = 1.0;
+    st.albedo = vec3f(0.0);
+    st.normal = vec3f(0.0);
+    st.depth = 0.0;
+    st.rays = 0u;
+    st.done = false;
+    return st;
+}
+
+// The path, ended.
+fn path_ended(state: PathState, rng: PathSampler) -> PathState {
+    var st = state;
+    st.rng = rng;
+    st.done = true;
+    return st;
+}
+
+// Traces the path's ray and scatters at what it hits: light found on the way is added to the
+// sum, and the next ray is set up, or the path ends (`done`). (By value, with the sampler in
+// a local variable: naga 31's SPIR-V writer fails on pointers to struct members.)
+fn path_bounce(state: PathState) -> PathState {
+    var st = state;
+    var rng = st.rng;
+    let ray = st.ray;
+    let bounce = st.bounce;
+    var throughput = st.throughput;
+    let bsdf_pdf = st.bsdf_pdf;
+    let absorption = st.absorption;
     let use_lights = frame.light_count > 0u && frame.sampling != SAMPLING_BSDF;
-    for (var bounce = 0u; ; bounce++) {
-        let hit = trace_closest(ray);
-        out.rays += 1u;
-        if hit.prim == BVH_MISS {
-            // A ray that escapes from inside a volume left a mesh that was not closed: it is
-            // not attenuated (its length is unbounded).
-            sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
-            break;
-        }
-        if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
-            throughput *= exp(-absorption * (hit.t * length(ray.dir)));
-        }
-        let verts = tri_verts[hit.prim];
-        let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
-        let surface = surface_at(hit.prim, hit.u, hit.v, ng);
-        let front = dot(ray.dir, ng) < 0.0;
-        // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
-        // sample, it is weighted against next-event estimation having found it.
-        if FEATURE_AREA_LIGHTS && front && any(surface.emission > vec3f(0.0)) {
-            var weight = 1.0;
-            if bounce > 0u && use_lights {
-                if frame.sampling == SAMPLING_LIGHT {
-                    weight = 0.0;
-                } else {
-                    let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, hit.t);
-                    weight = power_heuristic(bsdf_pdf, light_pdf);
-                }
+    let hit = trace_closest(ray);
+    st.rays += 1u;
+    if hit.prim == BVH_MISS {
+        // A ray that escapes from inside a volume left a mesh that was not closed: it is
+        // not attenuated (its length is unbounded).
+        st.sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
+        return path_ended(st, rng);
+    }
+    if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
+        throughput *= exp(-absorption * (hit.t * length(ray.dir)));
+    }
+    let verts = tri_verts[hit.prim];
+    let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
+    let surface = surface_at(hit.prim, hit.u, hit.v, ng);
+    let front = dot(ray.dir, ng) < 0.0;
+    // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
+    // sample, it is weighted against next-event estimation having found it.
+    if FEATURE_AREA_LIGHTS && front && any(surface.emission > vec3f(0.0)) {
+        var weight = 1.0;
+        if bounce > 0u && use_lights {
+            if frame.sampling == SAMPLING_LIGHT {
+                weight = 0.0;
+            } else {
+                let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, hit.t);
+                weight = power_heuristic(bsdf_pdf, light_pdf);
             }
-            sum += throughput * surface.emission * weight;
         }
-        // Unlit (KHR_materials_unlit): the surface shows its base colour and scatters nothing.
-        if FEATURE_UNLIT && (surface.flags & MATERIAL_UNLIT) != 0u {
-            sum += throughput * surface.base_color;
-            if FEATURE_AOVS && bounce == 0u {
-                out.albedo = surface.base_color;
-                out.normal = select(-ng, ng, front);
-                out.depth = hit.t * length(ray.dir);
-            }
-            break;
-        }
-        // Every surface scatters on both sides: work on the side the ray came from.
-        let side = select(-1.0, 1.0, front);
-        let n_geo = ng * side;
-        let w = 1.0 - hit.u - hit.v;
-        var n_shade = surface.normal * side;
-        if !is_finite3(n_shade) {
-            n_shade = n_geo;
-        }
-        if dot(n_shade, n_geo) < 0.0 {
-            n_shade = -n_shade;
-        }
-        n_shade = facing_shading_normal(n_shade, -ray.dir);
-        let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+        st.sum += throughput * surface.emission * weight;
+    }
+    // Unlit (KHR_materials_unlit): the surface shows its base colour and scatters nothing.
+    if FEATURE_UNLIT && (surface.flags & MATERIAL_UNLIT) != 0u {
+        st.sum += throughput * surface.base_color;
         if FEATURE_AOVS && bounce == 0u {
-            out.albedo = surface.base_color;
-            out.normal = n_shade;
-            out.depth = distance(p, camera_position);
+            st.albedo = surface.base_color;
+            st.normal = select(-ng, ng, front);
+            st.depth = hit.t * length(ray.dir);
         }
-        if bounce >= frame.max_bounces {
-            break;
-        }
-        let to_world = frame_from_normal(n_shade);
-        let wo = -ray.dir * to_world;
-        let material = pbr_params(surface, to_world, side, front);
-        if use_lights {
-            // Next-event estimation: one light, chosen by power, tested with a shadow ray.
-            let choice = next_1d(&rng);
-            let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
-            let wi_local = ls.wi * to_world;
-            let cos_geo = dot(ls.wi, n_geo);
-            // The shading and the geometric normal must agree on the side wi is on.
-            if ls.pdf > 0.0 && wi_local.z * cos_geo > 0.0 {
-                let f = material_eval(material, wo, wi_local);
-                // Stop just short of the light so its own triangle does not shadow it.
-                let shadow_origin = offset_ray_origin(p, select(-n_geo, n_geo, cos_geo > 0.0));
-                let shadow = Ray(shadow_origin, ls.wi, ls.distance * (1.0 - 1e-4));
-                out.rays += 1u;
-                if any(f > vec3f(0.0)) && !trace_any(shadow) {
-                    var weight = 1.0;
-                    if !ls.is_delta && frame.sampling == SAMPLING_MIS {
-                        weight = power_heuristic(ls.pdf, material_pdf(material, wo, wi_local));
-                    }
-                    // Beer-Lambert along the shadow ray when it stays inside a volume.
-                    let transmittance = exp(-absorption * ls.distance);
-                    sum += throughput * transmittance * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
+        return path_ended(st, rng);
+    }
+    // Every surface scatters on both sides: work on the side the ray came from.
+    let side = select(-1.0, 1.0, front);
+    let n_geo = ng * side;
+    let w = 1.0 - hit.u - hit.v;
+    var n_shade = surface.normal * side;
+    if !is_finite3(n_shade) {
+        n_shade = n_geo;
+    }
+    if dot(n_shade, n_geo) < 0.0 {
+        n_shade = -n_shade;
+    }
+    n_shade = facing_shading_normal(n_shade, -ray.dir);
+    let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+    if FEATURE_AOVS && bounce == 0u {
+        st.albedo = surface.base_color;
+        st.normal = n_shade;
+        st.depth = distance(p, frame.camera_origin.xyz);
+    }
+    if bounce >= frame.max_bounces {
+        return path_ended(st, rng);
+    }
+    let to_world = frame_from_normal(n_shade);
+    let wo = -ray.dir * to_world;
+    let material = pbr_params(surface, to_world, side, front);
+    if use_lights {
+        // Next-event estimation: one light, chosen by power, tested with a shadow ray.
+        let choice = next_1d(&rng);
+        let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
+        let wi_local = ls.wi * to_world;
+        let cos_geo = dot(ls.wi, n_geo);
+        // The shading and the geometric normal must agree on the side wi is on.
+        if ls.pdf > 0.0 && wi_local.z * cos_geo > 0.0 {
+            let f = material_eval(material, wo, wi_local);
+            // Stop just short of the light so its own triangle does not shadow it.
+            let shadow_origin = offset_ray_origin(p, select(-n_geo, n_geo, cos_geo > 0.0));
+            let shadow = Ray(shadow_origin, ls.wi, ls.distance * (1.0 - 1e-4));
+            st.rays += 1u;
+            if any(f > vec3f(0.0)) && !trace_any(shadow) {
+                var weight = 1.0;
+                if !ls.is_delta && frame.sampling == SAMPLING_MIS {
+                    weight = power_heuristic(ls.pdf, material_pdf(material, wo, wi_local));
                 }
+                // Beer-Lambert along the shadow ray when it stays inside a volume.
+                let transmittance = exp(-absorption * ls.distance);
+                st.sum += throughput * transmittance * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
             }
         }
-        let u_lobe = next_1d(&rng);
-        let s = material_sample(material, wo, u_lobe, next_2d(&rng));
-        if s.pdf <= 0.0 {
-            break;
+    }
+    let u_lobe = next_1d(&rng);
+    let s = material_sample(material, wo, u_lobe, next_2d(&rng));
+    if s.pdf <= 0.0 {
+        return path_ended(st, rng);
+    }
+    let wi = onto_side(to_world * s.wi, s.wi.z, n_geo);
+    let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
+    throughput *= s.weight;
+    // Crossing the boundary of a volume: entering through its front face, leaving through
+    // its back face (a thin-walled surface bounds none).
+    if FEATURE_TRANSMISSION && s.wi.z < 0.0 && material.thin_walled == 0u {
+        st.absorption = select(vec3f(0.0), volume_absorption(surface), front);
+        st.eta_scale *= material.eta * material.eta;
+    }
+    st.bsdf_pdf = s.pdf;
+    if bounce >= RR_START_BOUNCE {
+        let survive = min(max3(throughput) * st.eta_scale, 1.0);
+        if next_1d(&rng) >= survive {
+            return path_ended(st, rng);
         }
-        let wi = onto_side(to_world * s.wi, s.wi.z, n_geo);
-        let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
-        throughput *= s.weight;
-        // Crossing the boundary of a volume: entering through its front face, leaving through
-        // its back face (a thin-walled surface bounds none).
-        if FEATURE_TRANSMISSION && s.wi.z < 0.0 && material.thin_walled == 0u {
-            absorption = select(vec3f(0.0), volume_absorption(surface), front);
-            eta_scale *= material.eta * material.eta;
+        throughput /= survive;
+    }
+    st.throughput = throughput;
+    st.ray = Ray(origin, wi, 3.0e38);
+    st.bounce = bounce + 1u;
+    st.rng = rng;
+    return st;
+}
+
+// The path's sample radiance: a NaN or infinite sample would poison the pixel for good, so it
+// is dropped; with a clamp, scaled (not clipped, so the sample keeps its colour).
+fn path_radiance(st: PathState) -> vec3f {
+    var radiance = select(vec3f(0.0), st.sum, is_finite3(st.sum));
+    if frame.clamp > 0.0 {
+        radiance *= min(1.0, frame.clamp / max(max3(radiance), 1e-30));
+    }
+    return radiance;
+}
+
+// Adds a finished path's sample to its pixel's sums. Each pixel takes one path per dispatch,
+// and each dispatch adds onto the stored sums, so the sums are the same however the
+// dispatches are grouped into batches.
+fn add_sample(st: PathState) {
+    let index = (st.pixel.y - dispatch.row_start) * frame.width + st.pixel.x;
+    let radiance = path_radiance(st);
+    let before = film[index];
+    film[index] = vec4f(before.xyz + radiance, before.w + 1.0);
+    moments[index] = vec4f(moments[index].xyz + radiance * radiance, 0.0);
+    if FEATURE_AOVS && (frame.flags & FLAG_AOVS) != 0u {
+        aov_albedo_depth[index] += vec4f(st.albedo, st.depth);
+        aov_normal[index] = vec4f(aov_normal[index].xyz + st.normal, 0.0);
+    }
+}
+
+// How often an invocation whose path has ended may start the next one: on every
+// REFILL_EVERY-th turn of the loop in `main`. Starting a path (sampler, camera ray) and adding
+// a finished one to the film are masked code that a CPU device runs for all eight lanes
+// whenever any lane needs it; letting lanes that finished wait for the next such turn runs
+// that code for several lanes at once. Measured on lavapipe against refilling on every turn:
+// within noise on the Cornell box, 3% faster on the sky-lit outdoor scene (short paths).
+const REFILL_EVERY: u32 = 2u;
+
+// The item (pixel of the band, in row order) the band's queue hands out next that takes
+// samples, or `pixels` when every one has been handed out. Dispatch i counts in
+// work_queue[i mod 2] and zeroes the other counter, which dispatch i - 1 used and dispatch
+// i + 1 will (consecutive dispatches of a band have consecutive sample indices, and each is
+// ordered after the one before).
+fn next_item(slot: u32, pixels: u32) -> u32 {
+    var item = pixels;
+    var searching = true;
+    while searching {
+        item = atomicAdd(&work_queue[slot], 1u);
+        if item == 0u {
+            atomicStore(&work_queue[slot ^ 1u], 0u);
         }
-        bsdf_pdf = s.pdf;
-        if bounce >= RR_START_BOUNCE {
-            let survive = min(max3(throughput) * eta_scale, 1.0);
-            if next_1d(&rng) >= survive {
+        if item >= pixels {
+            item = pixels;
+            searching = false;
+        } else {
+            let pixel_index = (dispatch.row_start + item / frame.width) * frame.width + item % frame.width;
+            searching = FEATURE_ADAPTIVE && (frame.flags & FLAG_ADAPTIVE) != 0u && active_mask[pixel_index] == 0u;
+        }
+    }
+    return item;
+}
+
+// Paths are handed out from a queue: an invocation whose path ends takes the band's next
+// pixel and starts its path, until every pixel of the band has had its one sample. A CPU
+// device runs eight invocations in lock step, and a batch of paths that start together lasts
+// as long as its longest; with the queue no lane idles for long while another's path goes on
+// (path regeneration, Novak et al. 2010). Each pixel's path is computed by the same code
+// whichever invocation takes it, so the image does not depend on the order.
+@compute @workgroup_size(64, 1, 1)
+fn main() {
+    let pixels = dispatch.row_count * frame.width;
+    let slot = dispatch.sample_index & 1u;
+    var st: PathState;
+    var live = false;
+    // The path in `st` has ended and is not yet in the film.
+    var finished = false;
+    var rays = 0u;
+    var taken = 0u;
+    for (var turn = 0u; ; turn++) {
+        if !live && turn % REFILL_EVERY == 0u {
+            if finished {
+                add_sample(st);
+                rays += st.rays;
+                finished = false;
+            }
+            // Where the device stops long loops, one path per invocation (the host sets the
+            // limit, see src/render/loop_probe.rs); else as many as the queue holds.
+            if taken == dispatch.paths_per_invocation {
                 break;
             }
-            throughput /= survive;
+            // The next pixel that takes samples, or none left: this invocation is done.
+            let item = next_item(slot, pixels);
+            if item >= pixels {
+                break;
+            }
+            taken += 1u;
+            let pixel = vec2u(item % frame.width, dispatch.row_start + item / frame.width);
+            st = path_start(pixel, dispatch.sample_index);
+            live = true;
         }
-        ray = Ray(origin, wi, 3.0e38);
+        if live {
+            st = path_bounce(st);
+            if st.done {
+                live = false;
+                finished = true;
+            }
+        }
     }
-    // A NaN or infinite sample would poison the pixel for good; drop it.
-    out.radiance = select(vec3f(0.0), sum, is_finite3(sum));
-    if frame.clamp > 0.0 {
-        // Scale, not clip, so the sample keeps its colour.
-        out.radiance *= min(1.0, frame.clamp / max(max3(out.radiance), 1e-30));
-    }
-    return out;
-}
-
-// The workgroup's tile is 8 x 8 pixels.
-const TILE: u32 = 8u;
-
-@compute @workgroup_size(8, 8, 1)
-fn main(@builtin(workgroup_id) group: vec3u, @builtin(local_invocation_id) local: vec3u) {
-    // lavapipe gives each thread one contiguous range of workgroups: in image order one
-    // thread would get the sky and another the ground. Tile rows are visited in a stride
-    // permutation instead (src/render/film.rs `tile_row_stride`); what a pixel computes does
-    // not depend on where it runs, so the image is the same.
-    let tile_rows = (dispatch.row_count + TILE - 1u) / TILE;
-    let tile_row = (group.y * dispatch.tile_row_stride) % tile_rows;
-    let id = vec2u(group.x * TILE + local.x, tile_row * TILE + local.y);
-    let row = dispatch.row_start + id.y;
-    if id.x >= frame.width || id.y >= dispatch.row_count || row >= frame.height {
-        return;
-    }
-    let pixel_index = row * frame.width + id.x;
-    if FEATURE_ADAPTIVE && (frame.flags & FLAG_ADAPTIVE) != 0u && active_mask[pixel_index] == 0u {
-        return;
-    }
-    let with_aovs = FEATURE_AOVS && (frame.flags & FLAG_AOVS) != 0u;
-    let index = id.y * frame.width + id.x;
-    let sample = trace_path(vec2u(id.x, row), dispatch.sample_index);
-    // Each dispatch adds one sample onto the stored sums, so the sums are the same however
-    // the dispatches are grouped into batches.
-    let before = film[index];
-    film[index] = vec4f(before.xyz + sample.radiance, before.w + 1.0);
-    moments[index] = vec4f(moments[index].xyz + sample.radiance * sample.radiance, 0.0);
-    if with_aovs {
-        aov_albedo_depth[index] += vec4f(sample.albedo, sample.depth);
-        aov_normal[index] = vec4f(aov_normal[index].xyz + sample.normal, 0.0);
-    }
-    let rays = sample.rays;
-    // 64-bit add: carry into the high word when the low word wraps.
-    let old = atomicAdd(&ray_count[0], rays);
-    if old > 0xffffffffu - rays {
-        atomicAdd(&ray_count[1], 1u);
+    if rays > 0u {
+        // 64-bit add: carry into the high word when the low word wraps.
+        let old = atomicAdd(&ray_count[0], rays);
+        if old > 0xffffffffu - rays {
+            atomicAdd(&ray_count[1], 1u);
+        }
     }
 }

@@ -259,8 +259,8 @@ pub struct Dispatch {
     pub sample_index: u32,
     pub row_start: u32,
     pub row_count: u32,
-    /// `Band::tile_row_stride` of the band's rows of workgroups.
-    pub tile_row_stride: u32,
+    /// The most paths one invocation takes from the band's queue.
+    pub paths_per_invocation: u32,
 }
 
 /// shaders/bvh_query.wgsl `QueryRay`: xyz origin / direction, origin.w = tmax.

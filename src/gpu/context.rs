@@ -64,6 +64,8 @@ impl Drop for Shared {
 pub struct Context {
     pub(crate) shared: Arc<Shared>,
     info: DeviceInfo,
+    /// Whether the device runs long loops to their end (measured once, by the caller's probe).
+    long_loops: std::sync::OnceLock<bool>,
     queue: vk::Queue,
     command_pool: vk::CommandPool,
     command_buffer: vk::CommandBuffer,
@@ -169,6 +171,7 @@ impl Context {
         let context = Context {
             shared,
             info,
+            long_loops: std::sync::OnceLock::new(),
             queue,
             command_pool,
             command_buffer,
@@ -180,6 +183,16 @@ impl Context {
 
     pub fn info(&self) -> &DeviceInfo {
         &self.info
+    }
+
+    /// Whether the device runs long loops to their end: `probe`'s answer, asked once per
+    /// context (it needs a kernel, which this module does not own).
+    pub fn runs_long_loops<E>(&self, probe: impl FnOnce() -> Result<bool, E>) -> Result<bool, E> {
+        if let Some(known) = self.long_loops.get() {
+            return Ok(*known);
+        }
+        let answer = probe()?;
+        Ok(*self.long_loops.get_or_init(|| answer))
     }
 
     pub fn device(&self) -> &ash::Device {

@@ -306,7 +306,7 @@ impl Pipeline {
             .unwrap_or(self.kernel.name);
         let what = format!("running the {family} kernel");
         #[cfg(feature = "fault-injection")]
-        if super::fault::lose_device_now() {
+        if family == "trace" && super::fault::lose_device_now() {
             return Err(context.mark_lost(&what));
         }
         context.submit(&what, |device, cb| {

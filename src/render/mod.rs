@@ -8,6 +8,7 @@ pub mod environment;
 mod film;
 mod gpu_scene;
 mod lights;
+mod loop_probe;
 pub mod merge;
 mod query;
 mod renderer;
@@ -24,6 +25,7 @@ pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, Envir
 pub use film::{plan_bands, Band};
 pub use gpu_scene::{scene_features, GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
+pub use loop_probe::runs_long_loops;
 pub use query::trace_rays;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;

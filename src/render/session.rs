@@ -33,6 +33,11 @@ pub struct Session<'a> {
     aovs: Option<(Buffer, Buffer)>,
     active: Option<Buffer>,
     counter: Buffer,
+    /// Whether the device runs long loops to their end, so that an invocation may take any
+    /// number of paths (see `loop_probe`).
+    long_loops: bool,
+    // Per band: the kernel's pixel queue (see shaders/trace.wgsl `main`).
+    _work_queues: Vec<Buffer>,
     // Bound but never used (binding must be valid) when AOVs or the mask are off.
     _placeholder: Buffer,
     _frame: Buffer,
@@ -178,11 +183,15 @@ impl<'a> Session<'a> {
         };
         let counter = context.zeroed("ray count", 8)?;
         let placeholder = context.zeroed("unused binding", 16)?;
-        let [_, group_h, _] = kernel.workgroup_size;
-        let bands = plan_bands(width, height, context.info(), group_h);
+        let bands = plan_bands(width, height, context.info());
+        let work_queues = bands
+            .iter()
+            .map(|_| context.zeroed("work queue", 8))
+            .collect::<Result<Vec<_>, _>>()?;
         let groups = bands
             .iter()
-            .map(|band| {
+            .zip(&work_queues)
+            .map(|(band, work_queue)| {
                 let banded = |name, buffer| banded(name, buffer, band, width);
                 let mut bindings = scene.bindings().to_vec();
                 bindings.extend(scene.surface_bindings());
@@ -205,6 +214,7 @@ impl<'a> Session<'a> {
                     active.as_ref().unwrap_or(&placeholder),
                 ));
                 bindings.push(BufferBinding::whole("ray_count", &counter));
+                bindings.push(BufferBinding::whole("work_queue", work_queue));
                 pipeline.bind(&bindings)
             })
             .collect::<Result<_, _>>()?;
@@ -220,6 +230,8 @@ impl<'a> Session<'a> {
             aovs,
             active,
             counter,
+            long_loops: context.runs_long_loops(|| super::loop_probe::runs_long_loops(context))?,
+            _work_queues: work_queues,
             _placeholder: placeholder,
             _frame: frame_buffer,
         })
@@ -232,24 +244,30 @@ impl<'a> Session<'a> {
     /// Adds samples [sample_start, sample_start + count) to every (active) pixel: per band,
     /// one submission of `count` one-sample dispatches; returns the slowest submission's time.
     pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
-        let [group_w, group_h, _] = self.kernel.workgroup_size;
+        let [group_size, _, _] = self.kernel.workgroup_size;
+        let max_groups = self.context.info().max_workgroup_count[0];
         let mut slowest = Duration::ZERO;
         for (band, group) in self.bands.iter().zip(&self.groups) {
-            let tile_row_stride = Band::tile_row_stride(band.row_count.div_ceil(group_h));
+            // The invocations take the band's pixels from a queue, so any number of them
+            // covers it: one per pixel at most, as many as the device can start at once. Where
+            // each may take only a few paths, enough of them to take every pixel.
+            let pixels = band.row_count * self.width;
+            let groups = pixels.div_ceil(group_size).min(max_groups);
+            let paths_per_invocation = if self.long_loops {
+                u32::MAX
+            } else {
+                pixels.div_ceil(groups * group_size)
+            };
             let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
                 .map(|sample_index| Dispatch {
                     sample_index,
                     row_start: band.row_start,
                     row_count: band.row_count,
-                    tile_row_stride,
+                    paths_per_invocation,
                 })
                 .collect();
             let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
-            let grid = [
-                self.width.div_ceil(group_w),
-                band.row_count.div_ceil(group_h),
-                1,
-            ];
+            let grid = [groups, 1, 1];
             let took = self
                 .pipeline
                 .dispatch_batch(self.context, group, &immediates, grid)?;

@@ -146,6 +146,24 @@ fn a_scene_without_a_camera_is_framed() {
 }
 
 #[test]
+fn the_loop_probe_finds_the_loop_limit_of_old_lavapipe() {
+    // llvmpipe in Mesa 22.3 stops an invocation's loops after 65,535 iterations in all; the
+    // Mesa 25 one does not. On the first the trace kernel must take one path per invocation
+    // (the 4K film test below fails otherwise), on the second it may take many.
+    let context = common::gpu();
+    let info = context.info();
+    let expected = match info.mesa_version() {
+        Some(version) if info.name.starts_with("llvmpipe") && version < (23, 0) => false,
+        Some(version) if info.name.starts_with("llvmpipe") && version >= (25, 0) => true,
+        _ => {
+            println!("skipped: no measured expectation for {}", info.describe());
+            return;
+        }
+    };
+    assert_eq!(render::runs_long_loops(&context).unwrap(), expected);
+}
+
+#[test]
 fn a_4k_film_is_complete_across_bands() {
     // A white sphere in a white furnace is 1 everywhere, so any band the dispatch loop
     // missed or misplaced shows up as a pixel that is not exactly 1.
@@ -159,7 +177,7 @@ fn a_4k_film_is_complete_across_bands() {
         ..RenderSettings::default()
     };
     let context = common::gpu();
-    let bands = render::plan_bands(3840, 2160, context.info(), 8);
+    let bands = render::plan_bands(3840, 2160, context.info());
     assert!(
         bands.len() > 1,
         "4K should need several bands, got {bands:?}"

@@ -245,7 +245,7 @@ fn trace_structs_match_wgsl() {
         &TRACE,
         g::Dispatch,
         "Dispatch",
-        [sample_index, row_start, row_count, tile_row_stride]
+        [sample_index, row_start, row_count, paths_per_invocation]
     );
     assert_eq!(TRACE.immediate_size as usize, size_of::<g::Dispatch>());
 }
@@ -307,5 +307,5 @@ fn bindings_are_reflected() {
     assert!(film.writable);
     let nodes = TRACE.binding("bvh_nodes").expect("bvh_nodes binding");
     assert!(!nodes.writable);
-    assert_eq!(TRACE.workgroup_size, [8, 8, 1]);
+    assert_eq!(TRACE.workgroup_size, [64, 1, 1]);
 }
