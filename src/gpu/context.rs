@@ -206,12 +206,7 @@ impl Context {
     /// Refuses, with the sizes, a render whose buffers would need more than the device's
     /// memory budget, before any of them is allocated.
     pub fn check_memory(&self, what: &str, size: u64) -> Result<(), GpuError> {
-        let memory = &self.shared.memory;
-        let in_use = memory.in_use();
-        if in_use.saturating_add(size) > memory.budget().bytes {
-            return Err(memory.out_of_memory(what, size, in_use));
-        }
-        Ok(())
+        self.shared.memory.fits(what, size)
     }
 
     /// Marks the device lost, as a failed submission would (see `gpu::fault`).

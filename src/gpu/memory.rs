@@ -84,14 +84,25 @@ impl MemoryAccount {
         }
     }
 
+    /// Refuses `size` more bytes for `what` if, with `in_use`, they would exceed the budget.
+    fn check(&self, what: &str, size: u64, in_use: u64) -> Result<u64, GpuError> {
+        let total = in_use.saturating_add(size);
+        if total > self.budget.bytes {
+            return Err(self.out_of_memory(what, size, in_use));
+        }
+        Ok(total)
+    }
+
+    /// Whether `size` more bytes for `what` would fit now, without counting them.
+    pub fn fits(&self, what: &str, size: u64) -> Result<(), GpuError> {
+        self.check(what, size, self.in_use()).map(|_| ())
+    }
+
     /// Counts `size` bytes for `what`, or refuses them if they would exceed the budget.
     pub fn reserve(&self, what: &str, size: u64) -> Result<(), GpuError> {
         let mut in_use = self.in_use.load(Ordering::Relaxed);
         loop {
-            let total = in_use.saturating_add(size);
-            if total > self.budget.bytes {
-                return Err(self.out_of_memory(what, size, in_use));
-            }
+            let total = self.check(what, size, in_use)?;
             match self.in_use.compare_exchange_weak(
                 in_use,
                 total,
@@ -123,10 +134,6 @@ impl MemoryAccount {
 
     pub fn in_use(&self) -> u64 {
         self.in_use.load(Ordering::Relaxed)
-    }
-
-    pub fn budget(&self) -> &MemoryBudget {
-        &self.budget
     }
 }
 

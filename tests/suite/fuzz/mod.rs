@@ -32,6 +32,7 @@ use seeds::{Seed, Seeds};
 const CASE_LIMIT: Duration = Duration::from_secs(20);
 
 /// What one case feeds to bounce.
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum Target {
     Scene,
     Environment,
@@ -119,6 +120,7 @@ fn peak_memory_mib() -> Option<u64> {
 fn fuzz_every_reader_with_mutated_inputs() {
     let dir = common::temp_dir("fuzz");
     let findings = common::repo().join("target/fuzz-findings");
+    let _ = std::fs::create_dir_all(&findings);
     let seeds = Seeds::collect(&dir);
     let good_part = seeds.good_part.clone();
     let cases = env_u64("BOUNCE_FUZZ_CASES", 4000);
@@ -132,7 +134,6 @@ fn fuzz_every_reader_with_mutated_inputs() {
     let mut biggest = (0u64, String::new());
     let mut record = |target: &Target, input: &Path, bytes: &[u8], label: &str| {
         // Saved before it runs, so a hang or an abort leaves the input behind.
-        let _ = std::fs::create_dir_all(&findings);
         let keep = findings.join(format!(
             "last-{}",
             input.file_name().unwrap().to_string_lossy()

@@ -21,16 +21,9 @@ pub enum Seed {
     Gltf(Value),
     /// A .glb: its JSON chunk and its BIN chunk, if any.
     Glb(Value, Option<Vec<u8>>),
-    /// Bytes mutated as bytes: a scene that is not valid JSON, or a state file.
-    Raw(Kind, &'static str, Vec<u8>),
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Scene,
-    Environment,
-    Checkpoint,
-    Merge,
+    /// Bytes mutated as bytes, read as `Target` from a file with the extension: a scene that
+    /// is not valid JSON, or a state file.
+    Raw(Target, &'static str, Vec<u8>),
 }
 
 pub struct Seeds {
@@ -103,20 +96,14 @@ impl Seeds {
                 };
                 (Target::Scene, dir.join("case.glb"), bytes)
             }
-            Seed::Raw(kind, ext, bytes) => {
+            Seed::Raw(target, ext, bytes) => {
                 let mut bytes = bytes.clone();
                 mutate::bytes(rng, &mut bytes);
-                if *kind == Kind::Checkpoint && rng.below(2) == 0 {
+                if *target == Target::Checkpoint && rng.below(2) == 0 {
                     // A new checksum over the damage, to reach the checks behind it.
                     reseal(&mut bytes);
                 }
-                let target = match kind {
-                    Kind::Scene => Target::Scene,
-                    Kind::Environment => Target::Environment,
-                    Kind::Checkpoint => Target::Checkpoint,
-                    Kind::Merge => Target::Merge,
-                };
-                (target, dir.join(format!("case.{ext}")), bytes)
+                (*target, dir.join(format!("case.{ext}")), bytes)
             }
         }
     }
@@ -170,11 +157,11 @@ fn scene_seed(path: &Path) -> Option<Seed> {
     if ext == "glb" {
         return Some(match split_glb(&bytes) {
             Some((json, bin)) => Seed::Glb(json, bin),
-            None => Seed::Raw(Kind::Scene, "glb", bytes),
+            None => Seed::Raw(Target::Scene, "glb", bytes),
         });
     }
     let Ok(mut json) = serde_json::from_slice::<Value>(&bytes) else {
-        return Some(Seed::Raw(Kind::Scene, "gltf", bytes));
+        return Some(Seed::Raw(Target::Scene, "gltf", bytes));
     };
     inline_resources(&mut json, path.parent()?)?;
     Some(Seed::Gltf(json))
@@ -291,19 +278,19 @@ fn state_seeds(dir: &Path) -> (Vec<Seed>, PathBuf) {
     let env_exr = dir.join("seed-env.exr");
     write_exr_layers(&env_exr, w, h, std::slice::from_ref(&main), &Vec::new()).unwrap();
     seeds.push(Seed::Raw(
-        Kind::Environment,
+        Target::Environment,
         "exr",
         std::fs::read(&env_exr).unwrap(),
     ));
     let sky = common::repo().join("scenes/sky.exr");
     if std::fs::metadata(&sky).is_ok_and(|m| m.len() <= MAX_SEED_BYTES) {
         seeds.push(Seed::Raw(
-            Kind::Environment,
+            Target::Environment,
             "exr",
             std::fs::read(&sky).unwrap(),
         ));
     }
-    seeds.push(Seed::Raw(Kind::Environment, "hdr", radiance_hdr(w, h)));
+    seeds.push(Seed::Raw(Target::Environment, "hdr", radiance_hdr(w, h)));
 
     let ckpt = dir.join("seed.ckpt");
     let checkpoint = Checkpoint {
@@ -320,7 +307,7 @@ fn state_seeds(dir: &Path) -> (Vec<Seed>, PathBuf) {
     };
     write_checkpoint(&ckpt, &checkpoint).unwrap();
     seeds.push(Seed::Raw(
-        Kind::Checkpoint,
+        Target::Checkpoint,
         "ckpt",
         std::fs::read(&ckpt).unwrap(),
     ));
@@ -339,7 +326,7 @@ fn state_seeds(dir: &Path) -> (Vec<Seed>, PathBuf) {
     let second = dir.join("seed-part-b.exr");
     part("2..4", &second);
     seeds.push(Seed::Raw(
-        Kind::Merge,
+        Target::Merge,
         "exr",
         std::fs::read(&second).unwrap(),
     ));
