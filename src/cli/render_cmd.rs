@@ -76,9 +76,10 @@ pub struct RenderArgs {
     /// Seed of the sample sequence; the same seed gives the same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
-    /// Constant environment radiance, linear RGB.
-    #[arg(long, value_name = "R,G,B", value_parser = parse_rgb, default_value = "0,0,0")]
-    pub background: [f32; 3],
+    /// Constant environment radiance, linear RGB [default: 0,0,0; 1,1,1 for a scene without
+    /// lights of its own, rendered without --env]
+    #[arg(long, value_name = "R,G,B", value_parser = parse_rgb)]
+    pub background: Option<[f32; 3]>,
     /// Environment map: an equirectangular HDR image (.exr or .hdr) around the scene, +Y up.
     #[arg(long, value_name = "FILE", conflicts_with = "background")]
     pub env: Option<PathBuf>,
@@ -246,7 +247,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         (None, None) if budgeted => (0, u32::MAX),
         (None, None) => (0, 64),
     };
-    let settings = RenderSettings {
+    let mut settings = RenderSettings {
         width: args.width,
         height: args.height,
         spp,
@@ -260,7 +261,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         sampler: args.sampler,
         energy_compensation: !args.no_energy_compensation,
         seed: args.seed,
-        background: args.background,
+        background: args.background.unwrap_or([0.0; 3]),
         environment: args.env.as_ref().map(|path| EnvironmentSettings {
             path: path.clone(),
             rotation_degrees: args.env_rotate,
@@ -274,6 +275,14 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
     };
     let mut prepared = PreparedScene::load(&args.scene)?;
     print_warnings(&args.scene, &prepared.scene.warnings);
+    if args.background.is_none() && args.env.is_none() && !prepared.has_lights() {
+        settings.background = render::DEFAULT_LIGHTING;
+        eprintln!(
+            "note: {} has no lights, so it is lit by a uniform white environment of radiance 1; \
+             --background 0,0,0 renders it without",
+            args.scene.display()
+        );
+    }
     load_environment(&mut prepared, &settings)?;
     let (camera, size) = prepared
         .camera(&settings)

@@ -31,7 +31,8 @@ pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats,
 pub use session::kernel_features;
 pub use settings::{
     identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
-    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT, DEFAULT_MAX_SUBMISSION,
+    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT, DEFAULT_LIGHTING,
+    DEFAULT_MAX_SUBMISSION,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 pub use surface_query::evaluate_surfaces;
@@ -105,6 +106,17 @@ impl PreparedScene {
             load_time,
             bvh_time,
         }
+    }
+
+    /// True when the scene has a light of its own that gives light: an emissive triangle or a
+    /// KHR_lights_punctual light (an environment map given on the command line is not the
+    /// scene's).
+    pub fn has_lights(&self) -> bool {
+        self.arrays
+            .lights
+            .lights
+            .iter()
+            .any(|l| l.kind != crate::gpu_types::LIGHT_ENVIRONMENT)
     }
 
     /// Loads the environment map `settings` names (scaled by its intensity) and makes it a

@@ -161,6 +161,13 @@ impl std::fmt::Display for SamplerKind {
     }
 }
 
+/// The background a scene without lights of its own is rendered under when the user names
+/// none: a uniform white environment of radiance 1. Most glTF files carry no light (viewers
+/// light them with an environment), and uniform white is the neutral choice: no colour cast,
+/// no direction a model's orientation would have to match, and a white Lambertian surface in
+/// the open reads exactly 1, so exposure needs no tuning.
+pub const DEFAULT_LIGHTING: [f32; 3] = [1.0; 3];
+
 /// Widest side accepted: beyond this the film would not fit any device's memory budget.
 pub const MAX_DIMENSION: u32 = 32768;
 pub const DEFAULT_WIDTH: u32 = 1280;

@@ -12,6 +12,7 @@ mod cli_errors;
 mod closed_forms;
 mod cornell;
 mod corrupt_state;
+mod defaults;
 mod determinism;
 mod device_faults;
 mod environment;
