@@ -39,16 +39,24 @@ impl PinholeCamera {
         }
     }
 
-    /// Looks down -Z at the bounds' centre from far enough that their bounding sphere fits
-    /// both the vertical and horizontal field of view.
+    /// Looks down -Z (the glTF front view) at the centre of the bounds, from just far enough
+    /// that the face of the bounds nearest the camera fills the frame along its larger extent
+    /// and fits along the other, as glTF viewers frame a model: the model is centred and as
+    /// large as the image allows, where a bounding sphere would leave most of the frame empty.
     pub fn framing(bounds: &Bounds, aspect: f32) -> PinholeCamera {
         let center = (bounds.min + bounds.max) * 0.5;
-        let radius = ((bounds.max - bounds.min).length() * 0.5).max(1e-6);
-        let half_v = AUTO_YFOV * 0.5;
-        let half_h = (half_v.tan() * aspect).atan();
-        let distance = radius / half_v.min(half_h).sin();
+        let half = (bounds.max - bounds.min) * 0.5;
+        let tan_v = (AUTO_YFOV * 0.5).tan();
+        let tan_h = tan_v * aspect;
+        // A model without width or height (a point, a line along z) still gets a camera in
+        // front of it, far enough that the step shows at the coordinates' magnitude.
+        let magnitude = half.length() + center.abs().max_element();
+        let distance = (half.x / tan_h)
+            .max(half.y / tan_v)
+            .max(1e-3 * magnitude)
+            .max(1e-6);
         PinholeCamera {
-            position: center + Vec3::Z * distance,
+            position: Vec3::new(center.x, center.y, bounds.max.z + distance),
             forward: -Vec3::Z,
             right: Vec3::X,
             up: Vec3::Y,
@@ -73,5 +81,77 @@ impl PinholeCamera {
             [u.x, u.y, u.z, 0.0],
             [self.forward.x, self.forward.y, self.forward.z, 0.0],
         ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Where the camera projects `p`, in the kernel's normalised image coordinates: -1..1
+    /// across the width and the height (`camera_ray` inverted).
+    fn project(camera: &PinholeCamera, aspect: f32, p: Vec3) -> (f32, f32) {
+        let [_, r, u, f] = camera.gpu_vectors(aspect);
+        let (r, u, f) = (
+            Vec3::from_slice(&r),
+            Vec3::from_slice(&u),
+            Vec3::from_slice(&f),
+        );
+        let d = p - camera.position;
+        let depth = d.dot(f);
+        assert!(depth > 0.0, "{p} is behind the camera");
+        (
+            d.dot(r) / r.length_squared() / depth,
+            d.dot(u) / u.length_squared() / depth,
+        )
+    }
+
+    #[test]
+    fn framing_fills_the_frame_along_the_larger_extent() {
+        let cases = [
+            (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.0, 1.0), 1.0),
+            (
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(4.0, 1.0, 0.5),
+                16.0 / 9.0,
+            ),
+            (
+                Vec3::new(10.0, -3.0, 2.0),
+                Vec3::new(10.5, 5.0, 9.0),
+                16.0 / 9.0,
+            ),
+            (Vec3::new(-2.0, 0.0, 0.0), Vec3::new(2.0, 0.1, 3.0), 0.5),
+        ];
+        for (min, max, aspect) in cases {
+            let bounds = Bounds { min, max };
+            let camera = PinholeCamera::framing(&bounds, aspect);
+            let mut reach = (0.0f32, 0.0f32);
+            for i in 0..8 {
+                let pick = |bit: usize, lo: f32, hi: f32| if i & bit != 0 { hi } else { lo };
+                let corner = Vec3::new(
+                    pick(1, min.x, max.x),
+                    pick(2, min.y, max.y),
+                    pick(4, min.z, max.z),
+                );
+                let (x, y) = project(&camera, aspect, corner);
+                reach = (reach.0.max(x.abs()), reach.1.max(y.abs()));
+            }
+            // Every corner is in the frame, and the nearest face touches its edge.
+            let largest = reach.0.max(reach.1);
+            assert!(
+                (largest - 1.0).abs() < 1e-4,
+                "{min} {max} at {aspect}: reach {reach:?}"
+            );
+            // Centred: the projection of the centre of the bounds is the image centre.
+            let (cx, cy) = project(&camera, aspect, (min + max) * 0.5);
+            assert!(cx.abs() < 1e-5 && cy.abs() < 1e-5, "centre at {cx}, {cy}");
+        }
+    }
+
+    #[test]
+    fn framing_a_point_still_looks_at_it() {
+        let p = Vec3::new(1.0, 2.0, 3.0);
+        let camera = PinholeCamera::framing(&Bounds { min: p, max: p }, 1.0);
+        assert!(camera.position.z > p.z && camera.position.truncate() == p.truncate());
     }
 }
