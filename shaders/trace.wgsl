@@ -396,7 +396,10 @@ fn path_bounce(state: PathState) -> PathState {
     if FEATURE_AOVS && bounce == 0u {
         st.albedo = surface.base_color;
         st.normal = n_shade;
-        st.depth = distance(p, frame.camera_origin.xyz);
+        // Distance from the pinhole, or from the view plane of an orthographic camera.
+        let orthographic = frame.camera_forward.w > 0.0;
+        let plane_depth = dot(p - frame.camera_origin.xyz, frame.camera_forward.xyz);
+        st.depth = select(distance(p, frame.camera_origin.xyz), plane_depth, orthographic);
     }
     if bounce >= frame.max_bounces {
         return path_ended(st, rng);

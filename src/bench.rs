@@ -10,9 +10,7 @@ use anyhow::{Context as _, Result};
 
 use crate::cli::{format_duration, si};
 use crate::gpu::Context;
-use crate::render::{
-    self, EnvironmentSettings, GpuScene, PinholeCamera, PreparedScene, RenderSettings,
-};
+use crate::render::{self, Camera, EnvironmentSettings, GpuScene, PreparedScene, RenderSettings};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -122,10 +120,10 @@ fn is_selected(name: &str, only: &[String]) -> bool {
     only.is_empty() || only.iter().any(|part| name.contains(&part.to_lowercase()))
 }
 
-fn inside_camera(bounds: &crate::scene::Bounds) -> PinholeCamera {
+fn inside_camera(bounds: &crate::scene::Bounds) -> Camera {
     let extent = bounds.max - bounds.min;
     let centre = (bounds.min + bounds.max) * 0.5;
-    PinholeCamera {
+    Camera {
         position: glam::Vec3::new(
             bounds.min.x + 0.2 * extent.x,
             bounds.min.y + 0.15 * extent.y,
@@ -134,7 +132,9 @@ fn inside_camera(bounds: &crate::scene::Bounds) -> PinholeCamera {
         forward: glam::Vec3::X,
         right: glam::Vec3::Z,
         up: glam::Vec3::Y,
-        yfov: 60f32.to_radians(),
+        projection: crate::scene::Projection::Perspective {
+            yfov: 60f32.to_radians(),
+        },
         znear: 0.0,
     }
 }

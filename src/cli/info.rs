@@ -43,9 +43,16 @@ pub fn info(path: &Path) -> Result<()> {
     );
     match scene.select_camera(None)? {
         Some(c) => println!(
-            "camera     {:?}, yfov {:.2}°, the first of {}",
+            "camera     {:?}, {}, the first of {}",
             c.name,
-            c.yfov.to_degrees(),
+            match c.projection {
+                crate::scene::Projection::Perspective { yfov } => {
+                    format!("yfov {:.2}°", yfov.to_degrees())
+                }
+                crate::scene::Projection::Orthographic { xmag, ymag } => {
+                    format!("orthographic {xmag} x {ymag}")
+                }
+            },
             scene.cameras.len()
         ),
         None => println!("camera     none: an automatic camera frames the bounds"),

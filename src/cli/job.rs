@@ -14,7 +14,7 @@ use crate::gpu::Context;
 use crate::output::{self, Format, Metadata, PngSettings};
 use crate::render::checkpoint::{self, Checkpoint};
 use crate::render::{
-    self, join_identity, AovSums, FilmState, GpuScene, Observer, PinholeCamera, PreparedScene,
+    self, join_identity, AovSums, Camera, FilmState, GpuScene, Observer, PreparedScene,
     RenderError, RenderSettings, StopReason,
 };
 
@@ -23,7 +23,7 @@ pub struct Job {
     pub scene_path: PathBuf,
     pub prepared: PreparedScene,
     pub settings: RenderSettings,
-    pub camera: PinholeCamera,
+    pub camera: Camera,
     pub size: (u32, u32),
     pub outputs: Vec<PathBuf>,
     pub png: PngSettings,

@@ -1,40 +1,41 @@
-//! The pinhole camera the kernel traces from: the glTF camera's node transform, or an
-//! automatic one that frames the scene bounds.
+//! The camera the kernel traces from (perspective or orthographic): the glTF camera's node
+//! transform, or an automatic one that frames the scene bounds.
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 
-use crate::scene::{Bounds, CameraInstance};
+use crate::scene::{Bounds, CameraInstance, Projection};
 
 /// Field of view of the automatic camera.
 const AUTO_YFOV: f32 = 0.7;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PinholeCamera {
+pub struct Camera {
     pub position: Vec3,
     /// Unit vectors; forward is the viewing direction.
     pub forward: Vec3,
     pub right: Vec3,
     pub up: Vec3,
-    pub yfov: f32,
+    pub projection: Projection,
+    /// Rays start this far along forward: the near plane.
     pub znear: f32,
 }
 
-impl PinholeCamera {
+impl Camera {
     /// From a glTF camera node: it looks down its local -Z with +Y up. Scale and shear in the
     /// node matrix are removed by orthonormalising the axes.
-    pub fn from_gltf(camera: &CameraInstance) -> PinholeCamera {
+    pub fn from_gltf(camera: &CameraInstance) -> Camera {
         let m: Mat4 = camera.world_from_camera;
         let position = m.transform_point3(Vec3::ZERO);
         let forward = m.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
         let up_hint = m.transform_vector3(Vec3::Y);
         let right = forward.cross(up_hint).normalize_or(Vec3::X);
         let up = right.cross(forward);
-        PinholeCamera {
+        Camera {
             position,
             forward,
             right,
             up,
-            yfov: camera.yfov,
+            projection: camera.projection,
             znear: camera.znear.max(0.0),
         }
     }
@@ -43,7 +44,7 @@ impl PinholeCamera {
     /// that the face of the bounds nearest the camera fills the frame along its larger extent
     /// and fits along the other, as glTF viewers frame a model: the model is centred and as
     /// large as the image allows, where a bounding sphere would leave most of the frame empty.
-    pub fn framing(bounds: &Bounds, aspect: f32) -> PinholeCamera {
+    pub fn framing(bounds: &Bounds, aspect: f32) -> Camera {
         let center = (bounds.min + bounds.max) * 0.5;
         let half = (bounds.max - bounds.min) * 0.5;
         let tan_v = (AUTO_YFOV * 0.5).tan();
@@ -55,21 +56,27 @@ impl PinholeCamera {
             .max(half.y / tan_v)
             .max(1e-3 * magnitude)
             .max(1e-6);
-        PinholeCamera {
+        Camera {
             position: Vec3::new(center.x, center.y, bounds.max.z + distance),
             forward: -Vec3::Z,
             right: Vec3::X,
             up: Vec3::Y,
-            yfov: AUTO_YFOV,
+            projection: Projection::Perspective { yfov: AUTO_YFOV },
             znear: 0.0,
         }
     }
 
-    /// The kernel's camera vectors for an image of the given aspect ratio (width / height).
+    /// The kernel's camera vectors (shaders/lib/camera.wgsl `Camera`) for an image of the given
+    /// aspect ratio (width / height): the position with the near distance in w; the half extents
+    /// of the image across and up, per unit of distance (perspective) or in world units
+    /// (orthographic); forward, with w = 1 for an orthographic camera.
     pub fn gpu_vectors(&self, aspect: f32) -> [[f32; 4]; 4] {
-        let tan_half = (self.yfov * 0.5).tan();
-        let r = self.right * tan_half * aspect;
-        let u = self.up * tan_half;
+        let (half_up, orthographic) = match self.projection {
+            Projection::Perspective { yfov } => ((yfov * 0.5).tan(), 0.0),
+            Projection::Orthographic { ymag, .. } => (ymag, 1.0),
+        };
+        let r = self.right * half_up * aspect;
+        let u = self.up * half_up;
         [
             [
                 self.position.x,
@@ -79,8 +86,26 @@ impl PinholeCamera {
             ],
             [r.x, r.y, r.z, 0.0],
             [u.x, u.y, u.z, 0.0],
-            [self.forward.x, self.forward.y, self.forward.z, 0.0],
+            [self.forward.x, self.forward.y, self.forward.z, orthographic],
         ]
+    }
+
+    /// The primary ray through the image point `ndc` (-1..1 across and down), as `camera_ray`
+    /// in shaders/lib/camera.wgsl makes it: its origin on the near plane and a unit direction.
+    pub fn ray(&self, ndc: Vec2, aspect: f32) -> (Vec3, Vec3) {
+        let [_, r, u, _] = self.gpu_vectors(aspect);
+        let (r, u) = (Vec3::from_slice(&r[..3]), Vec3::from_slice(&u[..3]));
+        match self.projection {
+            Projection::Perspective { .. } => {
+                let dir = (self.forward + r * ndc.x - u * ndc.y).normalize();
+                let t_near = self.znear / dir.dot(self.forward);
+                (self.position + dir * t_near, dir)
+            }
+            Projection::Orthographic { .. } => (
+                self.position + (r * ndc.x - u * ndc.y) + self.forward * self.znear,
+                self.forward,
+            ),
+        }
     }
 }
 
@@ -90,7 +115,7 @@ mod tests {
 
     /// Where the camera projects `p`, in the kernel's normalised image coordinates: -1..1
     /// across the width and the height (`camera_ray` inverted).
-    fn project(camera: &PinholeCamera, aspect: f32, p: Vec3) -> (f32, f32) {
+    fn project(camera: &Camera, aspect: f32, p: Vec3) -> (f32, f32) {
         let [_, r, u, f] = camera.gpu_vectors(aspect);
         let (r, u, f) = (
             Vec3::from_slice(&r),
@@ -124,7 +149,7 @@ mod tests {
         ];
         for (min, max, aspect) in cases {
             let bounds = Bounds { min, max };
-            let camera = PinholeCamera::framing(&bounds, aspect);
+            let camera = Camera::framing(&bounds, aspect);
             let mut reach = (0.0f32, 0.0f32);
             for i in 0..8 {
                 let pick = |bit: usize, lo: f32, hi: f32| if i & bit != 0 { hi } else { lo };
@@ -149,9 +174,34 @@ mod tests {
     }
 
     #[test]
+    fn orthographic_rays_are_parallel_from_the_view_rectangle() {
+        let camera = Camera {
+            position: Vec3::new(1.0, 2.0, 3.0),
+            forward: -Vec3::Z,
+            right: Vec3::X,
+            up: Vec3::Y,
+            projection: Projection::Orthographic {
+                xmag: 4.0,
+                ymag: 0.5,
+            },
+            znear: 0.25,
+        };
+        // The image keeps ymag; across, the image's aspect ratio (2) decides.
+        for (ndc, offset) in [
+            (Vec2::new(-1.0, -1.0), Vec3::new(-1.0, 0.5, 0.0)),
+            (Vec2::new(1.0, 1.0), Vec3::new(1.0, -0.5, 0.0)),
+            (Vec2::ZERO, Vec3::ZERO),
+        ] {
+            let (origin, dir) = camera.ray(ndc, 2.0);
+            assert_eq!(dir, -Vec3::Z);
+            assert_eq!(origin, camera.position + offset - Vec3::new(0.0, 0.0, 0.25));
+        }
+    }
+
+    #[test]
     fn framing_a_point_still_looks_at_it() {
         let p = Vec3::new(1.0, 2.0, 3.0);
-        let camera = PinholeCamera::framing(&Bounds { min: p, max: p }, 1.0);
+        let camera = Camera::framing(&Bounds { min: p, max: p }, 1.0);
         assert!(camera.position.z > p.z && camera.position.truncate() == p.truncate());
     }
 }

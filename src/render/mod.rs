@@ -19,7 +19,7 @@ mod state;
 mod surface_query;
 pub mod textures;
 
-pub use camera::PinholeCamera;
+pub use camera::Camera;
 pub use emission_mean::emissive_texture_mean;
 pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
@@ -134,16 +134,13 @@ impl PreparedScene {
 
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
     /// with the image size it implies.
-    pub fn camera(
-        &self,
-        settings: &RenderSettings,
-    ) -> Result<(PinholeCamera, (u32, u32)), RenderError> {
+    pub fn camera(&self, settings: &RenderSettings) -> Result<(Camera, (u32, u32)), RenderError> {
         let chosen = self.scene.select_camera(settings.camera.as_deref())?;
         let aspect = chosen.and_then(|c| c.aspect_ratio);
         let size = resolve_size(settings.width, settings.height, aspect)?;
         let camera = match chosen {
-            Some(c) => PinholeCamera::from_gltf(c),
-            None => PinholeCamera::framing(&self.scene.bounds, size.0 as f32 / size.1 as f32),
+            Some(c) => Camera::from_gltf(c),
+            None => Camera::framing(&self.scene.bounds, size.0 as f32 / size.1 as f32),
         };
         Ok((camera, size))
     }

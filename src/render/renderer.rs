@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use crate::gpu::Context;
 use crate::output::Image;
 
-use super::camera::PinholeCamera;
+use super::camera::Camera;
 use super::gpu_scene::GpuScene;
 use super::session::Session;
 use super::settings::RenderSettings;
@@ -98,7 +98,7 @@ impl Observer for Quiet {}
 pub fn render_state(
     context: &Context,
     scene: &GpuScene,
-    camera: &PinholeCamera,
+    camera: &Camera,
     settings: &RenderSettings,
     mut state: FilmState,
     observer: &mut dyn Observer,
@@ -273,7 +273,7 @@ fn lost(error: RenderError, mut state: FilmState, on_host: u32) -> RenderError {
 pub fn render(
     context: &Context,
     scene: &GpuScene,
-    camera: &PinholeCamera,
+    camera: &Camera,
     settings: &RenderSettings,
     (width, height): (u32, u32),
     observer: &mut dyn Observer,

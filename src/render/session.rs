@@ -14,7 +14,7 @@ use crate::kernel_features::{self as f, FeatureSet};
 use crate::kernel_variants;
 use crate::kernels;
 
-use super::camera::PinholeCamera;
+use super::camera::Camera;
 use super::film::{plan_bands, Band, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
 use super::settings::{RenderSettings, SamplerKind};
@@ -115,7 +115,7 @@ impl<'a> Session<'a> {
     pub fn new(
         context: &'a Context,
         scene: &GpuScene,
-        camera: &PinholeCamera,
+        camera: &Camera,
         settings: &RenderSettings,
         state: &FilmState,
     ) -> Result<Session<'a>, RenderError> {

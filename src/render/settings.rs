@@ -209,11 +209,7 @@ impl RenderSettings {
     /// Every setting that decides what the samples are, as `key=value` pairs. Two renders can
     /// be resumed into or merged with each other only when these agree (the sample range and
     /// budgets may differ). `size` and `camera` are the resolved ones.
-    pub fn identity(
-        &self,
-        size: (u32, u32),
-        camera: &super::PinholeCamera,
-    ) -> Vec<(String, String)> {
+    pub fn identity(&self, size: (u32, u32), camera: &super::Camera) -> Vec<(String, String)> {
         let v = |x: glam::Vec3| format!("{},{},{}", x.x, x.y, x.z);
         let [r, g, b] = self.background;
         let aovs: Vec<String> = self.aovs.iter().map(|a| a.to_string()).collect();
@@ -242,11 +238,17 @@ impl RenderSettings {
             (
                 "camera".into(),
                 format!(
-                    "{};{};{};yfov={};znear={}",
+                    "{};{};{};{};znear={}",
                     v(camera.position),
                     v(camera.forward),
                     v(camera.up),
-                    camera.yfov,
+                    match camera.projection {
+                        crate::scene::Projection::Perspective { yfov } => format!("yfov={yfov}"),
+                        // The image keeps ymag; xmag only decides the default aspect ratio.
+                        crate::scene::Projection::Orthographic { ymag, .. } => {
+                            format!("ymag={ymag}")
+                        }
+                    },
                     camera.znear
                 ),
             ),

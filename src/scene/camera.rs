@@ -1,18 +1,12 @@
-//! glTF cameras to bounce camera instances, and choosing one by index or name.
+//! glTF cameras (perspective and orthographic) to bounce camera instances, and choosing one
+//! by index or name.
 
 use glam::Mat4;
 use gltf::json;
 use gltf::json::validation::Checked;
 
 use super::error::SceneError;
-use super::{CameraInstance, Scene};
-
-/// The outcome of converting the camera attached to a node.
-pub(crate) enum Converted {
-    Perspective(CameraInstance),
-    /// Not a perspective camera; the string says why it was skipped.
-    Skipped(String),
-}
+use super::{CameraInstance, Projection, Scene};
 
 /// Converts camera `index` seen through a node with world matrix `world`.
 /// `ordinal` is the position the camera will have in `Scene::cameras` (for its fallback name).
@@ -23,7 +17,7 @@ pub(crate) fn convert(
     node_name: Option<&str>,
     world: Mat4,
     ordinal: usize,
-) -> Result<Converted, String> {
+) -> Result<CameraInstance, String> {
     let camera = root
         .cameras
         .get(index)
@@ -33,39 +27,25 @@ pub(crate) fn convert(
         .as_deref()
         .or(node_name)
         .map_or_else(|| format!("camera {ordinal}"), str::to_string);
-    let perspective = match (&camera.type_, &camera.perspective) {
-        (Checked::Valid(json::camera::Type::Perspective), Some(p)) => p,
-        (Checked::Valid(json::camera::Type::Orthographic), _) => {
-            return Ok(Converted::Skipped(format!(
-                "camera {index} '{name}' is orthographic, which bounce does not render; skipped"
-            )))
-        }
-        _ => {
-            return Err(format!(
-                "camera {index} '{name}' has no valid perspective projection"
-            ))
-        }
-    };
-    // glTF 2.0 §3.10.3 (perspective): yfov in radians, znear > 0, aspectRatio > 0 when present.
-    let yfov = perspective.yfov;
-    if !(yfov > 0.0 && yfov < std::f32::consts::PI) {
-        return Err(format!(
-            "camera {index} '{name}': yfov {yfov} is not in (0, pi)"
-        ));
-    }
-    let znear = perspective.znear;
-    if !(znear > 0.0 && znear.is_finite()) {
-        return Err(format!(
-            "camera {index} '{name}': znear {znear} is not positive"
-        ));
-    }
-    if let Some(aspect) = perspective.aspect_ratio {
-        if !(aspect > 0.0 && aspect.is_finite()) {
-            return Err(format!(
-                "camera {index} '{name}': aspectRatio {aspect} is not positive"
-            ));
-        }
-    }
+    let (projection, aspect_ratio, znear) =
+        match (&camera.type_, &camera.perspective, &camera.orthographic) {
+            (Checked::Valid(json::camera::Type::Perspective), Some(p), _) => {
+                perspective(p).map_err(|e| format!("camera {index} '{name}': {e}"))?
+            }
+            (Checked::Valid(json::camera::Type::Orthographic), _, Some(o)) => {
+                orthographic(o).map_err(|e| format!("camera {index} '{name}': {e}"))?
+            }
+            (Checked::Valid(json::camera::Type::Perspective), None, _) => {
+                return Err(format!(
+                    "camera {index} '{name}' has no valid perspective projection"
+                ))
+            }
+            _ => {
+                return Err(format!(
+                    "camera {index} '{name}' has no valid orthographic projection"
+                ))
+            }
+        };
     // The renderer orthonormalises the frame; a singular one has no viewing direction at all.
     let det = world.determinant();
     if !world.is_finite() || det == 0.0 || !det.is_finite() {
@@ -73,13 +53,55 @@ pub(crate) fn convert(
             "camera {index} '{name}': its node's world matrix is singular or not finite"
         ));
     }
-    Ok(Converted::Perspective(CameraInstance {
+    Ok(CameraInstance {
         name,
         world_from_camera: world,
-        yfov,
-        aspect_ratio: perspective.aspect_ratio,
+        projection,
+        aspect_ratio,
         znear,
-    }))
+    })
+}
+
+/// glTF 2.0 §3.10.3: yfov in radians, znear > 0, aspectRatio > 0 when present.
+fn perspective(p: &json::camera::Perspective) -> Result<(Projection, Option<f32>, f32), String> {
+    let yfov = p.yfov;
+    if !(yfov > 0.0 && yfov < std::f32::consts::PI) {
+        return Err(format!("yfov {yfov} is not in (0, pi)"));
+    }
+    let znear = p.znear;
+    if !(znear > 0.0 && znear.is_finite()) {
+        return Err(format!("znear {znear} is not positive"));
+    }
+    if let Some(aspect) = p.aspect_ratio {
+        if !(aspect > 0.0 && aspect.is_finite()) {
+            return Err(format!("aspectRatio {aspect} is not positive"));
+        }
+    }
+    Ok((Projection::Perspective { yfov }, p.aspect_ratio, znear))
+}
+
+/// glTF 2.0 §3.10.2: xmag and ymag must not be zero (and should not be negative: a negative one
+/// would mirror the image, so its magnitude is used), znear >= 0 and zfar > znear.
+fn orthographic(o: &json::camera::Orthographic) -> Result<(Projection, Option<f32>, f32), String> {
+    for (what, value) in [("xmag", o.xmag), ("ymag", o.ymag)] {
+        if !(value != 0.0 && value.is_finite()) {
+            return Err(format!("{what} {value} is not a non-zero number"));
+        }
+    }
+    let znear = o.znear;
+    if !(znear >= 0.0 && znear.is_finite()) {
+        return Err(format!("znear {znear} is negative"));
+    }
+    // zfar is NaN-checked by the comparison failing either way.
+    if o.zfar.is_nan() || o.zfar <= znear {
+        return Err(format!("zfar {} is not beyond znear {znear}", o.zfar));
+    }
+    let (xmag, ymag) = (o.xmag.abs(), o.ymag.abs());
+    Ok((
+        Projection::Orthographic { xmag, ymag },
+        Some(xmag / ymag),
+        znear,
+    ))
 }
 
 impl Scene {
@@ -122,28 +144,45 @@ mod tests {
     fn perspective_orthographic_and_names() {
         let r = root(
             r#"[{"type":"perspective","perspective":{"yfov":0.5,"znear":0.1,"aspectRatio":1.5}},
-                {"type":"orthographic","name":"top","orthographic":{"xmag":1,"ymag":1,"znear":0,"zfar":1}},
+                {"type":"orthographic","name":"top","orthographic":{"xmag":2,"ymag":-1,"znear":0,"zfar":1}},
                 {"type":"perspective","name":"cam","perspective":{"yfov":1.0,"znear":0.01}}]"#,
         );
         let world = Mat4::from_translation(glam::Vec3::new(1.0, 2.0, 3.0));
-        let Ok(Converted::Perspective(c)) = convert(&r, 0, Some("node"), world, 4) else {
-            panic!("camera 0 should convert");
-        };
+        let c = convert(&r, 0, Some("node"), world, 4).unwrap();
         assert_eq!(c.name, "node");
         assert_eq!(c.world_from_camera, world);
-        assert_eq!((c.yfov, c.aspect_ratio, c.znear), (0.5, Some(1.5), 0.1));
-        let Ok(Converted::Perspective(c)) = convert(&r, 0, None, world, 4) else {
-            panic!("camera 0 should convert");
-        };
+        assert_eq!(c.projection, Projection::Perspective { yfov: 0.5 });
+        assert_eq!((c.aspect_ratio, c.znear), (Some(1.5), 0.1));
+        let c = convert(&r, 0, None, world, 4).unwrap();
         assert_eq!(c.name, "camera 4");
-        let Ok(Converted::Perspective(c)) = convert(&r, 2, Some("node"), world, 0) else {
-            panic!("camera 2 should convert");
-        };
+        let c = convert(&r, 2, Some("node"), world, 0).unwrap();
         assert_eq!((c.name.as_str(), c.aspect_ratio), ("cam", None));
-        match convert(&r, 1, None, world, 0) {
-            Ok(Converted::Skipped(why)) => assert!(why.contains("orthographic"), "{why}"),
-            _ => panic!("orthographic camera should be skipped"),
-        }
+        // Orthographic: the magnitudes, and their ratio as the aspect ratio.
+        let c = convert(&r, 1, None, world, 0).unwrap();
+        assert_eq!(c.name, "top");
+        assert_eq!(
+            c.projection,
+            Projection::Orthographic {
+                xmag: 2.0,
+                ymag: 1.0
+            }
+        );
+        assert_eq!((c.aspect_ratio, c.znear), (Some(2.0), 0.0));
+    }
+
+    #[test]
+    fn bad_orthographic_projections_are_errors() {
+        let r = root(
+            r#"[{"type":"orthographic","orthographic":{"xmag":0,"ymag":1,"znear":0,"zfar":1}},
+                {"type":"orthographic","orthographic":{"xmag":1,"ymag":1,"znear":-1,"zfar":1}},
+                {"type":"orthographic","orthographic":{"xmag":1,"ymag":1,"znear":2,"zfar":1}},
+                {"type":"orthographic"}]"#,
+        );
+        let cause = |i| cause_with(&r, i, Mat4::IDENTITY);
+        assert!(cause(0).contains("xmag 0"), "{}", cause(0));
+        assert!(cause(1).contains("znear"), "{}", cause(1));
+        assert!(cause(2).contains("zfar"), "{}", cause(2));
+        assert!(cause(3).contains("orthographic projection"), "{}", cause(3));
     }
 
     fn cause_with(r: &json::Root, i: usize, world: Mat4) -> String {

@@ -9,7 +9,7 @@ use gltf::json;
 use super::accessor::AccessorReader;
 use super::attributes::{self, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
 use super::budget::HostBudget;
-use super::camera::{self, Converted};
+use super::camera;
 use super::container;
 use super::document;
 use super::error::SceneError;
@@ -314,8 +314,7 @@ impl Builder<'_> {
         if let Some(cam) = node.camera {
             let ordinal = self.scene.cameras.len();
             match camera::convert(root, cam.value(), node.name.as_deref(), world, ordinal) {
-                Ok(Converted::Perspective(c)) => self.scene.cameras.push(c),
-                Ok(Converted::Skipped(why)) => self.scene.warnings.push(format!("{name}: {why}")),
+                Ok(c) => self.scene.cameras.push(c),
                 Err(cause) => return Err(self.object_error(name, cause)),
             }
         }

@@ -78,7 +78,7 @@ pub struct MeshInstance {
     pub triangle_count: u32,
 }
 
-/// A perspective camera placed in the world.
+/// A camera placed in the world.
 #[derive(Clone, Debug)]
 pub struct CameraInstance {
     /// The camera's name, else its node's name, else "camera N" (N = index in `Scene::cameras`).
@@ -86,10 +86,20 @@ pub struct CameraInstance {
     /// The node's world matrix; the camera looks down -Z with +Y up. It may contain scale:
     /// the renderer orthonormalises it.
     pub world_from_camera: Mat4,
-    /// Vertical field of view in radians.
-    pub yfov: f32,
+    pub projection: Projection,
+    /// Width over height: the perspective camera's `aspectRatio`, or xmag / ymag.
     pub aspect_ratio: Option<f32>,
     pub znear: f32,
+}
+
+/// How a camera maps the image onto rays (glTF 2.0 §3.10).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// Rays from the camera's position; the vertical field of view in radians.
+    Perspective { yfov: f32 },
+    /// Parallel rays along the view direction from a rectangle of half extents (xmag, ymag)
+    /// in world units. The image keeps ymag; its width follows the image's aspect ratio.
+    Orthographic { xmag: f32, ymag: f32 },
 }
 
 /// The kind of a KHR_lights_punctual light.

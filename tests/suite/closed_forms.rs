@@ -1,6 +1,7 @@
 //! Scenes whose image is known exactly: an emissive quad seen from its front and its back
-//! (emission is one-sided by winding, also under a mirroring node transform), the automatic
-//! camera framing a scene that has none, and a 4K render whose film spans many bands.
+//! (emission is one-sided by winding, also under a mirroring node transform) and through an
+//! orthographic camera at two distances, the automatic camera framing a scene that has none,
+//! and a 4K render whose film spans many bands.
 
 use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
@@ -111,6 +112,71 @@ fn a_mirroring_transform_keeps_the_front_face() {
         json!({"scale": [-1.0, 1.0, 1.0]}),
     ));
     assert_eq!(&back[..3], &[0.0, 0.0, 0.0]);
+}
+
+/// A 16x16 render of the emissive quad (2x2, emitting (2, 3, 4)) seen from `distance` along +z
+/// through `camera` (a glTF camera object), emission only.
+fn quad_through(test: &str, camera: serde_json::Value, distance: f32) -> bounce::output::Image {
+    let dir = common::temp_dir(test);
+    let path = write_quad(&dir, false, json!({}));
+    let mut gltf: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    gltf["cameras"] = json!([camera]);
+    gltf["nodes"][1]["translation"] = json!([0.0, 0.0, distance]);
+    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let prepared = PreparedScene::load(&path).unwrap();
+    let settings = RenderSettings {
+        width: Some(16),
+        height: Some(16),
+        spp: 16,
+        max_bounces: 0,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0
+}
+
+#[test]
+fn an_orthographic_image_of_a_plane_does_not_change_with_distance() {
+    // A view rectangle of 2.5 x 2.5 over 16 pixels: pixel i spans x in
+    // [-1.25 + i / 6.4, -1.25 + (i + 1) / 6.4], so pixels 2..=13 lie wholly on the quad
+    // ([-1, 1]), pixels 0 and 15 wholly off it, and 1 and 14 cross its edge with 0.4 of
+    // their width on it.
+    let ortho = json!({"type": "orthographic",
+                       "orthographic": {"xmag": 1.25, "ymag": 1.25, "znear": 0.01, "zfar": 100.0}});
+    let near = quad_through("ortho-near", ortho.clone(), 3.0);
+    let far = quad_through("ortho-far", ortho, 30.0);
+    for y in 0..16 {
+        for x in 0..16 {
+            let p = near.get(x, y);
+            let inside = |i: u32| (2..=13).contains(&i);
+            let outside = |i: u32| i == 0 || i == 15;
+            if inside(x) && inside(y) {
+                assert_eq!(&p[..3], &[2.0, 3.0, 4.0], "pixel ({x}, {y}) is on the quad");
+            } else if outside(x) || outside(y) {
+                assert_eq!(&p[..3], &[0.0; 3], "pixel ({x}, {y}) is off the quad");
+            } else {
+                // A pixel the edge crosses: 0.4 of it lies on the quad across that edge (0.16
+                // at a corner), estimated from 16 stratified samples.
+                let fraction = |i: u32| if inside(i) { 1.0 } else { 0.4 };
+                let expected = fraction(x) * fraction(y);
+                let covered = p[0] / 2.0;
+                assert!(
+                    (covered - expected).abs() <= 0.15,
+                    "pixel ({x}, {y}) is {covered} covered, not {expected}"
+                );
+            }
+            assert_eq!(p, far.get(x, y), "pixel ({x}, {y}) moved with the distance");
+        }
+    }
+    // Through a perspective camera the same move shrinks the quad: the test can tell.
+    let persp = json!({"type": "perspective",
+                       "perspective": {"yfov": 0.8, "aspectRatio": 1.0, "znear": 0.01}});
+    let near = quad_through("persp-near", persp.clone(), 3.0);
+    let far = quad_through("persp-far", persp, 30.0);
+    assert_ne!(near.pixels, far.pixels);
 }
 
 #[test]

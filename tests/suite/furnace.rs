@@ -6,7 +6,6 @@
 use bounce::bvh::Ray;
 use bounce::output::Image;
 use bounce::render::{self, PreparedScene, RenderSettings};
-use glam::Vec3;
 
 use crate::common;
 
@@ -48,13 +47,11 @@ pub(crate) fn pixel_ray(prepared: &PreparedScene, size: u32, px: f32, py: f32) -
         ..RenderSettings::default()
     };
     let (camera, _) = prepared.camera(&settings).unwrap();
-    let tan_half = (camera.yfov * 0.5).tan();
-    let ndc_x = px / size as f32 * 2.0 - 1.0;
-    let ndc_y = py / size as f32 * 2.0 - 1.0;
-    let dir: Vec3 = camera.forward + camera.right * ndc_x * tan_half - camera.up * ndc_y * tan_half;
+    let ndc = glam::Vec2::new(px, py) / size as f32 * 2.0 - 1.0;
+    let (origin, dir) = camera.ray(ndc, 1.0);
     Ray {
-        origin: camera.position,
-        dir: dir.normalize(),
+        origin,
+        dir,
         tmax: f32::MAX,
     }
 }

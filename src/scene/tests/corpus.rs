@@ -179,8 +179,12 @@ fn sample_model_specifics() {
     // Cameras.gltf: one perspective and one orthographic camera over a two-triangle square.
     let cameras = load(&dir.join("Cameras/Cameras.gltf")).unwrap();
     assert_eq!(cameras.positions.len(), 2);
-    assert_eq!(cameras.cameras.len(), 1);
-    assert!(cameras.warnings.iter().any(|w| w.contains("orthographic")));
+    assert_eq!(cameras.cameras.len(), 2);
+    assert!(cameras.warnings.is_empty(), "{:?}", cameras.warnings);
+    assert!(cameras
+        .cameras
+        .iter()
+        .any(|c| matches!(c.projection, crate::scene::Projection::Orthographic { .. })));
     // EmissiveStrengthTest: emissiveFactor (0.1, 0.5, 0.9) at strengths 1 (no extension) to 16.
     let emissive = load(&dir.join("EmissiveStrengthTest/EmissiveStrengthTest.glb")).unwrap();
     let factor = glam::Vec3::new(0.1, 0.5, 0.9);

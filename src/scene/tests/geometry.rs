@@ -3,7 +3,7 @@
 use glam::{Mat4, Vec3};
 
 use super::fixture::{self, Container, Doc, FLOAT, UNSIGNED_BYTE, UNSIGNED_INT, UNSIGNED_SHORT};
-use crate::scene::{load, Scene, SceneError};
+use crate::scene::{load, Projection, Scene, SceneError};
 
 /// One mesh (one primitive given as JSON members) on one node in one scene.
 fn single_mesh(primitive: &str, node_extra: &str) -> String {
@@ -283,11 +283,8 @@ fn camera_selection_by_default_index_and_name() {
            "scenes":[{{"nodes":[0]}}]"#
     );
     let scene = load(&fixture::write(&dir, "c", &doc, &rest, Container::DataUri)).unwrap();
-    assert_eq!(scene.cameras.len(), 2);
-    assert!(scene
-        .warnings
-        .iter()
-        .any(|w| w.contains("'top'") && w.contains("orthographic")));
+    assert_eq!(scene.cameras.len(), 3);
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
     let first = scene.select_camera(None).unwrap().unwrap();
     assert_eq!(first.name, "main");
     assert_eq!(
@@ -295,24 +292,32 @@ fn camera_selection_by_default_index_and_name() {
         Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0))
     );
     assert_eq!(
-        (first.yfov, first.aspect_ratio, first.znear),
-        (0.8, Some(1.5), 0.1)
+        (first.projection, first.aspect_ratio, first.znear),
+        (Projection::Perspective { yfov: 0.8 }, Some(1.5), 0.1)
     );
     assert_eq!(
         scene.select_camera(Some("1")).unwrap().unwrap().name,
         "side"
     );
     let side = scene.select_camera(Some("side")).unwrap().unwrap();
-    assert_eq!(side.yfov, 0.5);
+    assert_eq!(side.projection, Projection::Perspective { yfov: 0.5 });
+    let top = scene.select_camera(Some("top")).unwrap().unwrap();
+    assert_eq!(
+        top.projection,
+        Projection::Orthographic {
+            xmag: 1.0,
+            ymag: 1.0
+        }
+    );
     // The side camera looks down its -Z, which the +90 degree turn about Y maps to world -X.
     let forward = side.world_from_camera.transform_vector3(Vec3::NEG_Z);
     assert!((forward - Vec3::NEG_X).length() < 1e-6, "{forward}");
-    for bad in ["2", "nope"] {
+    for bad in ["3", "nope"] {
         let err = scene.select_camera(Some(bad)).unwrap_err();
         assert!(matches!(err, SceneError::NoSuchCamera { .. }));
         let msg = err.to_string();
         assert!(
-            msg.contains(bad) && msg.contains("0 'main'") && msg.contains("1 'side'"),
+            msg.contains(bad) && msg.contains("0 'main'") && msg.contains("2 'top'"),
             "{msg}"
         );
     }
