@@ -105,7 +105,8 @@ fn is_finite3(v: vec3f) -> bool {
 }
 
 // The random numbers of one path sample: Owen-scrambled Sobol (FLAG_SOBOL) or the PCG stream.
-// Dimension layout (one dimension per call): 2D pixel jitter; then at every vertex that
+// Dimension layout (one dimension per call): 2D pixel jitter; 2D lens sample (only with a
+// thin lens); then at every vertex that
 // scatters: 1D light choice and 2D light sample (when lights are sampled), 1D BSDF lobe
 // choice and 2D BSDF sample, and from the third bounce on 1D Russian roulette.
 struct PathSampler {
@@ -305,7 +306,14 @@ fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
     var rng = path_sampler(pixel.y * frame.width + pixel.x, sample_index);
     let size = vec2u(frame.width, frame.height);
     let camera = Camera(frame.camera_origin, frame.camera_right, frame.camera_up, frame.camera_forward);
-    st.ray = camera_ray(camera, pixel, size, next_2d(&rng));
+    let jitter = next_2d(&rng);
+    // The lens takes the next dimension only where there is one, so pinhole renders keep
+    // their sample sequence.
+    var lens = vec2f(0.0);
+    if camera_has_lens(camera) {
+        lens = next_2d(&rng);
+    }
+    st.ray = camera_ray(camera, pixel, size, jitter, lens);
     st.rng = rng;
     st.bounce = 0u;
     st.throughput = vec3f(1.0);

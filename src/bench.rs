@@ -136,6 +136,8 @@ fn inside_camera(bounds: &crate::scene::Bounds) -> Camera {
             yfov: 60f32.to_radians(),
         },
         znear: 0.0,
+        aperture: 0.0,
+        focus_distance: 0.0,
     }
 }
 

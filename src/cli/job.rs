@@ -138,6 +138,7 @@ impl Job {
                 format!("{r},{g},{b}")
             }),
             ("camera".into(), s.camera.clone().unwrap_or_default()),
+            ("camera_overrides".into(), s.camera_overrides.to_header()),
             (
                 "env".into(),
                 s.environment

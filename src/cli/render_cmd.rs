@@ -98,6 +98,28 @@ pub struct RenderArgs {
     /// glTF camera by name or index (default: the first; none: frame the scene).
     #[arg(long)]
     pub camera: Option<String>,
+    /// Place the camera here instead of the scene's (with --look-at).
+    #[arg(long, value_name = "X,Y,Z", value_parser = render::parse_vec3, requires = "look_at",
+          conflicts_with = "camera", allow_hyphen_values = true)]
+    pub look_from: Option<glam::Vec3>,
+    /// The point the camera placed by --look-from looks at.
+    #[arg(long, value_name = "X,Y,Z", value_parser = render::parse_vec3, requires = "look_from",
+          allow_hyphen_values = true)]
+    pub look_at: Option<glam::Vec3>,
+    /// Up direction of the camera placed by --look-from.
+    #[arg(long, value_name = "X,Y,Z", value_parser = render::parse_vec3, requires = "look_from",
+          default_value = "0,1,0", allow_hyphen_values = true)]
+    pub up: glam::Vec3,
+    /// Vertical field of view in degrees of a perspective camera [default: the scene camera's;
+    /// 40 for one placed by --look-from]
+    #[arg(long, value_name = "DEGREES", value_parser = parse_fov)]
+    pub fov: Option<f32>,
+    /// Depth of field: the radius of a thin lens, in scene units (0: a pinhole).
+    #[arg(long, value_name = "RADIUS", value_parser = parse_intensity, default_value_t = 0.0)]
+    pub aperture: f32,
+    /// Distance along the view direction that is sharp [default: to --look-at]
+    #[arg(long, value_name = "DISTANCE", value_parser = parse_positive, requires = "aperture")]
+    pub focus_distance: Option<f32>,
     /// Vulkan device by index or name substring (see `bounce devices`).
     #[arg(long)]
     pub device: Option<String>,
@@ -168,6 +190,22 @@ fn parse_finite(s: &str) -> Result<f32, String> {
     match s.trim().parse::<f32>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(format!("{s:?} is not a finite number")),
+    }
+}
+
+fn parse_fov(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v > 0.0 && v < 180.0 => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not a field of view between 0 and 180 degrees"
+        )),
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a positive number")),
     }
 }
 
@@ -269,6 +307,19 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
             visible: args.env_visible,
         }),
         camera: args.camera.clone(),
+        camera_overrides: render::CameraOverrides {
+            look: args
+                .look_from
+                .zip(args.look_at)
+                .map(|(from, at)| render::LookAt {
+                    from,
+                    at,
+                    up: args.up,
+                }),
+            yfov: args.fov.map(f32::to_radians),
+            aperture: args.aperture,
+            focus_distance: args.focus_distance,
+        },
         batch: None,
         full_kernel: args.full_kernel,
         max_submission: args.max_submission,
@@ -412,6 +463,9 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
             }),
         },
         camera: Some(ck("camera")).filter(|s| !s.is_empty()),
+        camera_overrides: render::CameraOverrides::parse(&ck("camera_overrides"))
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("the checkpoint {}", args.checkpoint.display()))?,
         batch: None,
         full_kernel: false,
         max_submission: args.max_submission,

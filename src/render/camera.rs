@@ -5,8 +5,8 @@ use glam::{Mat4, Vec2, Vec3};
 
 use crate::scene::{Bounds, CameraInstance, Projection};
 
-/// Field of view of the automatic camera.
-const AUTO_YFOV: f32 = 0.7;
+/// Field of view of the automatic camera (and of one placed with `--look-at`): about 40°.
+pub(crate) const AUTO_YFOV: f32 = 0.7;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -18,6 +18,10 @@ pub struct Camera {
     pub projection: Projection,
     /// Rays start this far along forward: the near plane.
     pub znear: f32,
+    /// Radius of a thin lens in scene units (0: a pinhole, everything sharp).
+    pub aperture: f32,
+    /// With a lens: the distance along forward that is in focus.
+    pub focus_distance: f32,
 }
 
 impl Camera {
@@ -37,6 +41,8 @@ impl Camera {
             up,
             projection: camera.projection,
             znear: camera.znear.max(0.0),
+            aperture: 0.0,
+            focus_distance: 0.0,
         }
     }
 
@@ -63,13 +69,16 @@ impl Camera {
             up: Vec3::Y,
             projection: Projection::Perspective { yfov: AUTO_YFOV },
             znear: 0.0,
+            aperture: 0.0,
+            focus_distance: 0.0,
         }
     }
 
     /// The kernel's camera vectors (shaders/lib/camera.wgsl `Camera`) for an image of the given
     /// aspect ratio (width / height): the position with the near distance in w; the half extents
     /// of the image across and up, per unit of distance (perspective) or in world units
-    /// (orthographic); forward, with w = 1 for an orthographic camera.
+    /// (orthographic), with the lens radius and the focus distance in w; forward, with w = 1
+    /// for an orthographic camera.
     pub fn gpu_vectors(&self, aspect: f32) -> [[f32; 4]; 4] {
         let (half_up, orthographic) = match self.projection {
             Projection::Perspective { yfov } => ((yfov * 0.5).tan(), 0.0),
@@ -84,22 +93,32 @@ impl Camera {
                 self.position.z,
                 self.znear,
             ],
-            [r.x, r.y, r.z, 0.0],
-            [u.x, u.y, u.z, 0.0],
+            [r.x, r.y, r.z, self.aperture],
+            [u.x, u.y, u.z, self.focus_distance],
             [self.forward.x, self.forward.y, self.forward.z, orthographic],
         ]
     }
 
-    /// The primary ray through the image point `ndc` (-1..1 across and down), as `camera_ray`
-    /// in shaders/lib/camera.wgsl makes it: its origin on the near plane and a unit direction.
-    pub fn ray(&self, ndc: Vec2, aspect: f32) -> (Vec3, Vec3) {
+    /// The primary ray through the image point `ndc` (-1..1 across and down) and, with a lens,
+    /// the lens sample `lens` (in [0, 1)^2), as `camera_ray` in shaders/lib/camera.wgsl makes
+    /// it: its origin on the near plane and a unit direction.
+    pub fn ray(&self, ndc: Vec2, lens: Vec2, aspect: f32) -> (Vec3, Vec3) {
         let [_, r, u, _] = self.gpu_vectors(aspect);
         let (r, u) = (Vec3::from_slice(&r[..3]), Vec3::from_slice(&u[..3]));
         match self.projection {
             Projection::Perspective { .. } => {
-                let dir = (self.forward + r * ndc.x - u * ndc.y).normalize();
+                let pinhole = (self.forward + r * ndc.x - u * ndc.y).normalize();
+                let (start, dir) = if self.aperture > 0.0 {
+                    let focus =
+                        self.position + pinhole * (self.focus_distance / pinhole.dot(self.forward));
+                    let disk = disk_concentric(lens) * self.aperture;
+                    let start = self.position + self.right * disk.x + self.up * disk.y;
+                    (start, (focus - start).normalize())
+                } else {
+                    (self.position, pinhole)
+                };
                 let t_near = self.znear / dir.dot(self.forward);
-                (self.position + dir * t_near, dir)
+                (start + dir * t_near, dir)
             }
             Projection::Orthographic { .. } => (
                 self.position + (r * ndc.x - u * ndc.y) + self.forward * self.znear,
@@ -107,6 +126,22 @@ impl Camera {
             ),
         }
     }
+}
+
+/// Shirley & Chiu's concentric map of the unit square onto the unit disk (as
+/// `sample_disk_concentric` in shaders/lib/sampling.wgsl).
+fn disk_concentric(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o == Vec2::ZERO {
+        return Vec2::ZERO;
+    }
+    let quarter = std::f32::consts::FRAC_PI_4;
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, quarter * (o.y / o.x))
+    } else {
+        (o.y, 2.0 * quarter - quarter * (o.x / o.y))
+    };
+    r * Vec2::new(theta.cos(), theta.sin())
 }
 
 #[cfg(test)]
@@ -185,6 +220,8 @@ mod tests {
                 ymag: 0.5,
             },
             znear: 0.25,
+            aperture: 0.0,
+            focus_distance: 0.0,
         };
         // The image keeps ymag; across, the image's aspect ratio (2) decides.
         for (ndc, offset) in [
@@ -192,7 +229,7 @@ mod tests {
             (Vec2::new(1.0, 1.0), Vec3::new(1.0, -0.5, 0.0)),
             (Vec2::ZERO, Vec3::ZERO),
         ] {
-            let (origin, dir) = camera.ray(ndc, 2.0);
+            let (origin, dir) = camera.ray(ndc, Vec2::ZERO, 2.0);
             assert_eq!(dir, -Vec3::Z);
             assert_eq!(origin, camera.position + offset - Vec3::new(0.0, 0.0, 0.25));
         }

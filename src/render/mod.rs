@@ -2,6 +2,7 @@
 //! harness. `prepare` does the CPU work (load, BVH, arrays), `render_prepared` the GPU work.
 
 mod camera;
+mod camera_overrides;
 pub mod checkpoint;
 mod emission_mean;
 pub mod environment;
@@ -20,6 +21,7 @@ mod surface_query;
 pub mod textures;
 
 pub use camera::Camera;
+pub use camera_overrides::{parse_vec3, CameraOverrides, LookAt};
 pub use emission_mean::emissive_texture_mean;
 pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
@@ -133,7 +135,7 @@ impl PreparedScene {
     }
 
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
-    /// with the image size it implies.
+    /// with the image size it implies, and the command line's overrides applied.
     pub fn camera(&self, settings: &RenderSettings) -> Result<(Camera, (u32, u32)), RenderError> {
         let chosen = self.scene.select_camera(settings.camera.as_deref())?;
         let aspect = chosen.and_then(|c| c.aspect_ratio);
@@ -142,7 +144,7 @@ impl PreparedScene {
             Some(c) => Camera::from_gltf(c),
             None => Camera::framing(&self.scene.bounds, size.0 as f32 / size.1 as f32),
         };
-        Ok((camera, size))
+        Ok((settings.camera_overrides.apply(camera)?, size))
     }
 }
 

@@ -41,6 +41,8 @@ pub struct RenderSettings {
     pub energy_compensation: bool,
     /// Camera name or index; `None` picks the first camera, or frames the scene.
     pub camera: Option<String>,
+    /// What the command line changes about that camera: placement, field of view, lens.
+    pub camera_overrides: super::CameraOverrides,
     /// Samples per pixel in each dispatch; `None` adapts the batch to the device's speed.
     /// Either way the image is the same: only the number of dispatches changes.
     pub batch: Option<u32>,
@@ -76,6 +78,7 @@ impl Default for RenderSettings {
             environment: None,
             energy_compensation: true,
             camera: None,
+            camera_overrides: super::CameraOverrides::default(),
             batch: None,
             full_kernel: false,
             max_submission: DEFAULT_MAX_SUBMISSION,
@@ -238,7 +241,7 @@ impl RenderSettings {
             (
                 "camera".into(),
                 format!(
-                    "{};{};{};{};znear={}",
+                    "{};{};{};{};znear={}{}",
                     v(camera.position),
                     v(camera.forward),
                     v(camera.up),
@@ -249,7 +252,15 @@ impl RenderSettings {
                             format!("ymag={ymag}")
                         }
                     },
-                    camera.znear
+                    camera.znear,
+                    if camera.aperture > 0.0 {
+                        format!(
+                            ";aperture={};focus={}",
+                            camera.aperture, camera.focus_distance
+                        )
+                    } else {
+                        String::new()
+                    }
                 ),
             ),
             ("aovs".into(), aovs.join(",")),

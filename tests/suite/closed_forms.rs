@@ -1,7 +1,7 @@
 //! Scenes whose image is known exactly: an emissive quad seen from its front and its back
-//! (emission is one-sided by winding, also under a mirroring node transform) and through an
-//! orthographic camera at two distances, the automatic camera framing a scene that has none,
-//! and a 4K render whose film spans many bands.
+//! (emission is one-sided by winding, also under a mirroring node transform), through an
+//! orthographic camera at two distances, and out of focus through a thin lens; the automatic
+//! camera framing a scene that has none, and a 4K render whose film spans many bands.
 
 use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
@@ -177,6 +177,109 @@ fn an_orthographic_image_of_a_plane_does_not_change_with_distance() {
     let near = quad_through("persp-near", persp.clone(), 3.0);
     let far = quad_through("persp-far", persp, 30.0);
     assert_ne!(near.pixels, far.pixels);
+}
+
+/// A 64x16 image of the emissive quad stretched into the half-plane x > 0 (x in [0, 10],
+/// y in [-10, 10]), seen head on from 2 units through a thin lens of radius `aperture` focused
+/// at `focus`; the image spans x in [-0.3, 0.3] on the quad's plane. Returns the coverage of
+/// each column (emission 2 in red, averaged over the rows).
+fn edge_through_lens(test: &str, aperture: f32, focus: f32) -> Vec<f64> {
+    let dir = common::temp_dir(test);
+    let path = write_quad(
+        &dir,
+        false,
+        json!({"translation": [5.0, 0.0, 0.0], "scale": [5.0, 10.0, 1.0]}),
+    );
+    let prepared = PreparedScene::load(&path).unwrap();
+    let (width, height) = (64u32, 16u32);
+    let settings = RenderSettings {
+        width: Some(width),
+        height: Some(height),
+        spp: 64,
+        max_bounces: 0,
+        camera_overrides: render::CameraOverrides {
+            look: Some(render::LookAt {
+                from: glam::Vec3::new(0.0, 0.0, 2.0),
+                at: glam::Vec3::ZERO,
+                up: glam::Vec3::Y,
+            }),
+            // Half the image height at the quad is 2 * tan(yfov / 2) = 0.075, so its half
+            // width (aspect 4) is 0.3.
+            yfov: Some(2.0 * 0.0375f32.atan()),
+            aperture,
+            focus_distance: Some(focus),
+        },
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let (image, _) =
+        render::render_prepared(&context, &prepared, &settings, &mut render::Quiet).unwrap();
+    (0..width)
+        .map(|x| {
+            (0..height)
+                .map(|y| f64::from(image.get(x, y)[0]) / 2.0)
+                .sum::<f64>()
+                / f64::from(height)
+        })
+        .collect()
+}
+
+/// The fraction of a disk of unit radius centred at `s` that lies in x > 0.
+fn disk_edge_fraction(s: f64) -> f64 {
+    let s = s.clamp(-1.0, 1.0);
+    0.5 + (s * (1.0 - s * s).sqrt() + s.asin()) / std::f64::consts::PI
+}
+
+#[test]
+fn a_thin_lens_blurs_a_point_into_its_circle_of_confusion() {
+    // Rays from a lens of radius A through the point of the plane of focus (distance f) meet
+    // a plane at distance d in a uniform disk of radius R = A |f - d| / f around where the
+    // pinhole ray meets it: each column sees that fraction of its disk on the emitting side.
+    let (aperture, focus, depth) = (0.1f64, 1.0f64, 2.0f64);
+    let radius = aperture * (focus - depth).abs() / focus;
+    let columns = edge_through_lens("lens-blur", aperture as f32, focus as f32);
+    let dx = 0.6 / columns.len() as f64;
+    let centre = |i: usize| -0.3 + (i as f64 + 0.5) * dx;
+    for (i, covered) in columns.iter().enumerate() {
+        // The column's mean over its width (the pixel filter), by the midpoint rule.
+        let expected = (0..100)
+            .map(|k| {
+                disk_edge_fraction((centre(i) + ((k as f64 + 0.5) / 100.0 - 0.5) * dx) / radius)
+            })
+            .sum::<f64>()
+            / 100.0;
+        assert!(
+            (covered - expected).abs() < 0.06,
+            "column {i} at x = {:.4}: {covered:.3} covered, the circle of confusion gives {expected:.3}",
+            centre(i)
+        );
+    }
+    // The blur's width from the whole image: the edge's line spread has variance R^2 / 4 for
+    // a disk, plus dx^2 / 12 from the pixel filter, and that variance is the integral of
+    // 2 |x| times the shortfall from a sharp step.
+    let blur_radius = |columns: &[f64]| {
+        let m2: f64 = columns
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let x = centre(i);
+                2.0 * x.abs() * if x > 0.0 { 1.0 - v } else { v } * dx
+            })
+            .sum();
+        (4.0 * (m2 - dx * dx / 12.0)).max(0.0).sqrt()
+    };
+    let measured = blur_radius(&columns);
+    assert!(
+        (measured / radius - 1.0).abs() < 0.05,
+        "circle of confusion of radius {measured:.4}, expected {radius:.4}"
+    );
+    // Focused on the plane, the same lens leaves the edge sharp.
+    let sharp = edge_through_lens("lens-sharp", aperture as f32, depth as f32);
+    assert!(
+        blur_radius(&sharp) < 0.1 * radius,
+        "{}",
+        blur_radius(&sharp)
+    );
 }
 
 #[test]

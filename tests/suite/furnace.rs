@@ -48,7 +48,7 @@ pub(crate) fn pixel_ray(prepared: &PreparedScene, size: u32, px: f32, py: f32) -
     };
     let (camera, _) = prepared.camera(&settings).unwrap();
     let ndc = glam::Vec2::new(px, py) / size as f32 * 2.0 - 1.0;
-    let (origin, dir) = camera.ray(ndc, 1.0);
+    let (origin, dir) = camera.ray(ndc, glam::Vec2::ZERO, 1.0);
     Ray {
         origin,
         dir,

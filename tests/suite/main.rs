@@ -8,6 +8,7 @@ mod anisotropy;
 mod assets;
 mod bsdf;
 mod bvh_gpu;
+mod camera_options;
 mod cli_errors;
 mod closed_forms;
 mod cornell;
