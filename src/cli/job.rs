@@ -99,7 +99,7 @@ impl Job {
         let metadata = self.metadata(state);
         for out in &self.outputs {
             match output::format_for(out)? {
-                Format::Exr => output::write_exr_layers(
+                Format::Exr => output::write_film_exr(
                     out,
                     state.width,
                     state.height,

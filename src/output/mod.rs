@@ -5,6 +5,7 @@
 //! where a previous one was.
 
 mod agx;
+mod aov_names;
 mod atomic;
 mod error;
 mod exr_header;
@@ -18,6 +19,7 @@ mod tonemap;
 
 use std::path::Path;
 
+pub use self::aov_names::{read_film_exr, read_film_exr_info, write_film_exr};
 pub use self::atomic::atomic_write;
 pub use self::error::OutputError;
 pub use self::exr_io::{read_exr, write_exr};

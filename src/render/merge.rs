@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::output::{
-    read_exr_info, read_exr_layers, write_exr_layers, ExrInfo, Layer, Metadata, OutputError,
+    read_film_exr, read_film_exr_info, write_film_exr, ExrInfo, Layer, Metadata, OutputError,
 };
 
 /// The header attribute with the scene fingerprint; must match across inputs.
@@ -167,7 +167,7 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
     metadata.push((SAMPLE_RANGE_KEY.to_owned(), format_sample_ranges(&ranges)));
     metadata.push((SPP_KEY.to_owned(), spp.to_string()));
     let info = &parts[0].info;
-    write_exr_layers(output, info.width, info.height, &merged, &metadata)?;
+    write_film_exr(output, info.width, info.height, &merged, &metadata)?;
     Ok(MergeSummary {
         inputs: parts.len(),
         ranges,
@@ -193,7 +193,7 @@ fn identity(path: &Path) -> PathBuf {
 
 /// Reads an input's header and the merge attributes in it.
 fn read_part(path: &Path) -> Result<Part, MergeError> {
-    let info = read_exr_info(path)?;
+    let info = read_film_exr_info(path)?;
     let get = |key: &'static str| {
         info.metadata
             .iter()
@@ -423,7 +423,7 @@ fn accumulate(parts: &[Part]) -> Result<Vec<Layer>, MergeError> {
     let mut any_samples_layer = false;
 
     for part in parts {
-        let (width, height, layers, _) = read_exr_layers(&part.path)?;
+        let (width, height, layers, _) = read_film_exr(&part.path)?;
         let changed = || MergeError::Changed {
             path: part.path.clone(),
         };
@@ -518,6 +518,7 @@ fn part_weights(part: &Part, layers: &[Layer], pixels: usize) -> Result<Vec<f64>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::output::{read_exr_layers, write_exr_layers};
 
     const W: u32 = 4;
     const H: u32 = 3;
@@ -572,6 +573,25 @@ mod tests {
         ]
     }
 
+    #[test]
+    fn parts_of_either_naming_merge_into_the_names_other_tools_read() {
+        // A part written by an older bounce (albedo.R) and one by this one (Albedo.R).
+        let dir = test_dir("names");
+        let old = write(&dir, "old.exr", &render_layers(1.0), &metadata("0..32", 32));
+        let new = dir.join("new.exr");
+        write_film_exr(&new, W, H, &render_layers(4.0), &metadata("32..96", 64)).unwrap();
+        let raw = |path: &Path| -> Vec<String> {
+            let (_, _, layers, _) = read_exr_layers(path).unwrap();
+            layers.iter().map(|l| l.name.clone()).collect()
+        };
+        assert_eq!(raw(&new), ["", "Albedo"]);
+        let out = dir.join("merged.exr");
+        merge(&[old, new], &out).unwrap();
+        assert_eq!(raw(&out), ["", "Albedo"]);
+        let (_, _, layers, _) = read_film_exr(&out).unwrap();
+        assert_eq!(value(&layers, "", "B"), vec![3.0; N]);
+    }
+
     fn write(dir: &Path, name: &str, layers: &[Layer], metadata: &Metadata) -> PathBuf {
         let path = dir.join(name);
         write_exr_layers(&path, W, H, layers, metadata).unwrap();
@@ -614,7 +634,7 @@ mod tests {
             }
         );
 
-        let (width, height, layers, merged_meta) = read_exr_layers(&out).unwrap();
+        let (width, height, layers, merged_meta) = read_film_exr(&out).unwrap();
         assert_eq!((width, height), (W, H));
         // (32·x + 64·4x) / 96 = 3x: exact where 3x is representable.
         assert_eq!(value(&layers, "", "B"), vec![3.0; N]);
@@ -673,7 +693,7 @@ mod tests {
         );
         let out = dir.join("merged.exr");
         assert_eq!(merge(&[b, a], &out).unwrap().spp, 24);
-        let (_, _, layers, _) = read_exr_layers(&out).unwrap();
+        let (_, _, layers, _) = read_film_exr(&out).unwrap();
 
         let expected_counts: Vec<f32> = (0..N).map(|i| i as f32 + 8.0).collect();
         assert_eq!(
@@ -737,7 +757,7 @@ mod tests {
         let summary = merge(&[a, b, c], &out).unwrap();
         assert_eq!(summary.ranges, [(0, 96), (128, 160)]);
         assert_eq!(summary.spp, 128);
-        let merged_meta = read_exr_layers(&out).unwrap().3;
+        let merged_meta = read_film_exr(&out).unwrap().3;
         assert_eq!(get(&merged_meta, SAMPLE_RANGE_KEY), Some("0..96,128..160"));
         assert_eq!(get(&merged_meta, SPP_KEY), Some("128"));
         std::fs::remove_dir_all(&dir).unwrap();
@@ -775,7 +795,7 @@ mod tests {
             outputs.push(std::fs::read(&out).unwrap());
         }
         assert!(outputs.iter().all(|bytes| *bytes == outputs[0]));
-        let (_, _, layers, _) = read_exr_layers(&dir.join("merged0.exr")).unwrap();
+        let (_, _, layers, _) = read_film_exr(&dir.join("merged0.exr")).unwrap();
         let expected = ((8.0 * 1e20f64 + 8.0 * 1.0) + 8.0 * -1e20) / 24.0;
         assert_eq!(value(&layers, "", "R")[0], expected as f32);
         assert_eq!(expected, 0.0, "the 1 is absorbed in range order");

@@ -355,18 +355,16 @@ fn aovs_of_a_plane_facing_the_camera() {
             .1
             .clone()
     };
+    // The layers carry the names Blender, tev and OIDN tooling read: N, Albedo, and depth as
+    // the main layer's Z.
     // The quad fills the view (yfov 0.5 at distance 3 sees a half height of 0.77 < 1).
-    let (nx, ny, nz) = (
-        channel("normal", "X"),
-        channel("normal", "Y"),
-        channel("normal", "Z"),
-    );
+    let (nx, ny, nz) = (channel("N", "X"), channel("N", "Y"), channel("N", "Z"));
     let (ar, ag, ab) = (
-        channel("albedo", "R"),
-        channel("albedo", "G"),
-        channel("albedo", "B"),
+        channel("Albedo", "R"),
+        channel("Albedo", "G"),
+        channel("Albedo", "B"),
     );
-    let depth = channel("depth", "Z");
+    let depth = channel("", "Z");
     let tan_half = (0.5f64 / 2.0).tan();
     for i in 0..nx.len() {
         assert_eq!((nx[i], ny[i], nz[i]), (0.0, 0.0, 1.0), "normal at {i}");
