@@ -69,6 +69,22 @@ fn validation_env() -> &'static str {
     }
 }
 
+/// Runs `bounce render SCENE -o OUT ARGS... --quiet` and checks that it succeeded; returns
+/// what it printed on stderr.
+pub fn render_ok(scene: &Path, out: &Path, args: &[&str]) -> String {
+    let mut all = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    all.push("--quiet");
+    let o = bounce(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    stderr(&o)
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

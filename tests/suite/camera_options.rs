@@ -23,10 +23,6 @@ fn quad(test: &str) -> (PathBuf, PathBuf) {
 /// `bounce render` of `scene` at 16x16, emission only, with `extra`; the image.
 fn render(scene: &Path, out: &Path, spp: &str, extra: &[&str]) -> Image {
     let mut args = vec![
-        "render",
-        s(scene),
-        "-o",
-        s(out),
         "--width",
         "16",
         "--height",
@@ -35,11 +31,9 @@ fn render(scene: &Path, out: &Path, spp: &str, extra: &[&str]) -> Image {
         spp,
         "--max-bounces",
         "0",
-        "--quiet",
     ];
     args.extend_from_slice(extra);
-    let o = common::bounce(&args);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::render_ok(scene, out, &args);
     read_exr(out).unwrap().0
 }
 

@@ -15,23 +15,10 @@ fn s(p: &Path) -> &str {
 /// Renders `scene` into `out` at 32x32 with `spp` samples and the extra arguments; returns
 /// stderr and the image.
 fn render(scene: &Path, out: &Path, spp: &str, extra: &[&str]) -> (String, Image) {
-    let mut args = vec![
-        "render",
-        s(scene),
-        "-o",
-        s(out),
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--spp",
-        spp,
-        "--quiet",
-    ];
+    let mut args = vec!["--width", "32", "--height", "32", "--spp", spp];
     args.extend_from_slice(extra);
-    let o = common::bounce(&args);
-    assert!(o.status.success(), "{}", common::stderr(&o));
-    (common::stderr(&o), read_exr(out).unwrap().0)
+    let stderr = common::render_ok(scene, out, &args);
+    (stderr, read_exr(out).unwrap().0)
 }
 
 #[test]

@@ -239,22 +239,9 @@ fn sigint_leaves_a_complete_image_and_a_valid_checkpoint() {
 
 /// Renders samples `range` of `scene` at 32x32 into `out`, with `extra` options.
 pub(crate) fn render_sample_range(scene: &Path, range: &str, out: &Path, extra: &[&str]) {
-    let mut args = vec![
-        "render",
-        s(scene),
-        "-o",
-        s(out),
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--sample-range",
-        range,
-        "--quiet",
-    ];
+    let mut args = vec!["--width", "32", "--height", "32", "--sample-range", range];
     args.extend_from_slice(extra);
-    let o = common::bounce(&args);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::render_ok(scene, out, &args);
 }
 
 #[test]
