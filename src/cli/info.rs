@@ -31,8 +31,7 @@ pub fn info(path: &Path) -> Result<()> {
         scene.images.len(),
     );
     println!("attributes {}", list(&scene.attributes.present()));
-    let extensions: Vec<&str> = scene.extensions_used.iter().map(String::as_str).collect();
-    println!("extensions {}", list(&extensions));
+    println!("extensions {}", describe_extensions(&scene.extensions_used));
     println!(
         "emitters   {} emissive triangles",
         scene.emissive_triangle_count()
@@ -104,10 +103,47 @@ pub fn devices() -> Result<()> {
 }
 
 /// Comma-separated, or "none".
+/// The extensions a file uses, each marked when bounce does not render it (the load ignored
+/// it with a warning; a required one would have refused the file).
+fn describe_extensions(used: &[String]) -> String {
+    let marked: Vec<String> = used
+        .iter()
+        .map(|name| {
+            if crate::scene::extension_supported(name) {
+                name.clone()
+            } else {
+                format!("{name} (not supported: ignored)")
+            }
+        })
+        .collect();
+    list(&marked.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
 fn list(items: &[&str]) -> String {
     if items.is_empty() {
         "none".to_string()
     } else {
         items.join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unsupported_extensions_are_marked() {
+        let used = [
+            "KHR_materials_sheen",
+            "KHR_materials_iridescence",
+            "KHR_lights_punctual",
+        ]
+        .map(String::from);
+        assert_eq!(
+            describe_extensions(&used),
+            "KHR_materials_sheen, KHR_materials_iridescence (not supported: ignored), \
+             KHR_lights_punctual"
+        );
+        assert_eq!(describe_extensions(&[]), "none");
     }
 }

@@ -19,8 +19,9 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
 ];
 
-/// Whether bounce imports extension `name`.
-fn is_supported(name: &str) -> bool {
+/// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when
+/// optional, and refuses the file when required).
+pub fn is_supported(name: &str) -> bool {
     MATERIAL_EXTENSIONS.contains(&name) || OTHER_SUPPORTED_EXTENSIONS.contains(&name)
 }
 

@@ -26,6 +26,7 @@ use glam::{Mat4, Vec3};
 
 pub use accessor::{AccessorError, AccessorFault};
 pub use attributes::{TriangleAttributes, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
+pub use document::is_supported as extension_supported;
 pub use error::SceneError;
 pub use load::load;
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
