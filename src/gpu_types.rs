@@ -197,11 +197,15 @@ pub struct SurfaceQuery {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct FrameParams {
-    /// xyz: pinhole position; w: near-plane distance.
+    /// xyz: pinhole position (perspective) or the view rectangle's centre (orthographic);
+    /// w: near-plane distance.
     pub camera_origin: [f32; 4],
-    /// Half extents of the image plane at unit distance, along the image's right and up.
+    /// xyz: half extents of the image along its right and up, at unit distance (perspective)
+    /// or in world units (orthographic); right w: the thin lens's radius (0: a pinhole), up w:
+    /// the focus distance. See shaders/lib/camera.wgsl and `Camera::gpu_vectors`.
     pub camera_right: [f32; 4],
     pub camera_up: [f32; 4],
+    /// xyz: the viewing direction; w: 1 for an orthographic camera.
     pub camera_forward: [f32; 4],
     pub background: [f32; 4],
     pub width: u32,

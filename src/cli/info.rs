@@ -102,7 +102,6 @@ pub fn devices() -> Result<()> {
     Ok(())
 }
 
-/// Comma-separated, or "none".
 /// The extensions a file uses, each marked when bounce does not render it (the load ignored
 /// it with a warning; a required one would have refused the file).
 fn describe_extensions(used: &[String]) -> String {
@@ -119,6 +118,7 @@ fn describe_extensions(used: &[String]) -> String {
     list(&marked.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
+/// Comma-separated, or "none".
 fn list(items: &[&str]) -> String {
     if items.is_empty() {
         "none".to_string()

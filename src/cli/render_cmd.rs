@@ -115,7 +115,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "DEGREES", value_parser = parse_fov)]
     pub fov: Option<f32>,
     /// Depth of field: the radius of a thin lens, in scene units (0: a pinhole).
-    #[arg(long, value_name = "RADIUS", value_parser = parse_intensity, default_value_t = 0.0)]
+    #[arg(long, value_name = "RADIUS", value_parser = parse_radius, default_value_t = 0.0)]
     pub aperture: f32,
     /// Distance along the view direction that is sharp [default: to --look-at]
     #[arg(long, value_name = "DISTANCE", value_parser = parse_positive, requires = "aperture")]
@@ -198,6 +198,15 @@ fn parse_fov(s: &str) -> Result<f32, String> {
         Ok(v) if v > 0.0 && v < 180.0 => Ok(v),
         _ => Err(format!(
             "{s:?} is not a field of view between 0 and 180 degrees"
+        )),
+    }
+}
+
+fn parse_radius(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not a lens radius (a number of at least 0)"
         )),
     }
 }

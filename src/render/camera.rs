@@ -50,10 +50,12 @@ impl Camera {
     /// that the face of the bounds nearest the camera fills the frame along its larger extent
     /// and fits along the other, as glTF viewers frame a model: the model is centred and as
     /// large as the image allows, where a bounding sphere would leave most of the frame empty.
-    pub fn framing(bounds: &Bounds, aspect: f32) -> Camera {
+    /// `yfov` is the vertical field of view it will render with (`AUTO_YFOV` unless the
+    /// command line sets one).
+    pub fn framing(bounds: &Bounds, aspect: f32, yfov: f32) -> Camera {
         let center = (bounds.min + bounds.max) * 0.5;
         let half = (bounds.max - bounds.min) * 0.5;
-        let tan_v = (AUTO_YFOV * 0.5).tan();
+        let tan_v = (yfov * 0.5).tan();
         let tan_h = tan_v * aspect;
         // A model without width or height (a point, a line along z) still gets a camera in
         // front of it, far enough that the step shows at the coordinates' magnitude.
@@ -67,7 +69,7 @@ impl Camera {
             forward: -Vec3::Z,
             right: Vec3::X,
             up: Vec3::Y,
-            projection: Projection::Perspective { yfov: AUTO_YFOV },
+            projection: Projection::Perspective { yfov },
             znear: 0.0,
             aperture: 0.0,
             focus_distance: 0.0,
@@ -182,9 +184,11 @@ mod tests {
             ),
             (Vec3::new(-2.0, 0.0, 0.0), Vec3::new(2.0, 0.1, 3.0), 0.5),
         ];
-        for (min, max, aspect) in cases {
+        // The field of view it renders with decides the distance (--fov on a scene without
+        // a camera).
+        for ((min, max, aspect), yfov) in cases.into_iter().zip([AUTO_YFOV, 0.3, 1.2, AUTO_YFOV]) {
             let bounds = Bounds { min, max };
-            let camera = Camera::framing(&bounds, aspect);
+            let camera = Camera::framing(&bounds, aspect, yfov);
             let mut reach = (0.0f32, 0.0f32);
             for i in 0..8 {
                 let pick = |bit: usize, lo: f32, hi: f32| if i & bit != 0 { hi } else { lo };
@@ -236,9 +240,49 @@ mod tests {
     }
 
     #[test]
+    fn thin_lens_rays_meet_on_the_plane_of_focus() {
+        let mut camera = Camera::framing(
+            &Bounds {
+                min: Vec3::splat(-1.0),
+                max: Vec3::ONE,
+            },
+            1.5,
+            AUTO_YFOV,
+        );
+        camera.aperture = 0.2;
+        camera.focus_distance = 3.0;
+        let pinhole = Camera {
+            aperture: 0.0,
+            ..camera
+        };
+        // Off axis too: the plane of focus is a plane, not a sphere around the lens.
+        for ndc in [Vec2::ZERO, Vec2::new(0.9, -0.8), Vec2::new(-1.0, 1.0)] {
+            let (origin, dir) = pinhole.ray(ndc, Vec2::ZERO, 1.5);
+            let focus = origin + dir * (camera.focus_distance / dir.dot(camera.forward));
+            let mut starts = Vec::new();
+            for lens in [
+                Vec2::new(0.1, 0.2),
+                Vec2::new(0.9, 0.5),
+                Vec2::new(0.5, 0.99),
+            ] {
+                let (start, dir) = camera.ray(ndc, lens, 1.5);
+                // It leaves from the lens disk and passes through the focus point.
+                assert!(
+                    (focus - start).normalize().dot(dir) > 1.0 - 1e-6,
+                    "{ndc} {lens}"
+                );
+                assert!((start - camera.position).dot(camera.forward).abs() < 1e-5);
+                assert!((start - camera.position).length() <= 0.2 + 1e-6);
+                starts.push(start);
+            }
+            assert!(starts[0] != starts[1], "the lens samples moved the start");
+        }
+    }
+
+    #[test]
     fn framing_a_point_still_looks_at_it() {
         let p = Vec3::new(1.0, 2.0, 3.0);
-        let camera = Camera::framing(&Bounds { min: p, max: p }, 1.0);
+        let camera = Camera::framing(&Bounds { min: p, max: p }, 1.0, AUTO_YFOV);
         assert!(camera.position.z > p.z && camera.position.truncate() == p.truncate());
     }
 }

@@ -51,6 +51,11 @@ impl CameraOverrides {
                 )),
             }
         }
+        if self.focus_distance.is_some() && self.aperture <= 0.0 {
+            return Err(settings_error(
+                "--focus-distance needs a lens: give --aperture a positive radius",
+            ));
+        }
         if self.aperture > 0.0 {
             if matches!(camera.projection, Projection::Orthographic { .. }) {
                 return Err(settings_error(
@@ -137,8 +142,11 @@ fn look_at(look: LookAt) -> Result<Camera, RenderError> {
     let forward = (look.at - look.from).normalize_or_zero();
     if forward == Vec3::ZERO {
         return Err(settings_error(
-            "--look-from and --look-at are the same point",
+            "--look-from and --look-at are the same point (or too far apart to compute)",
         ));
+    }
+    if look.up == Vec3::ZERO {
+        return Err(settings_error("--up is the zero vector; give a direction"));
     }
     let right = forward.cross(look.up).normalize_or_zero();
     if right == Vec3::ZERO {
@@ -252,6 +260,20 @@ mod tests {
             ..CameraOverrides::default()
         };
         assert!(err(lens, base()).contains("--focus-distance"));
+        let no_lens = CameraOverrides {
+            focus_distance: Some(2.0),
+            ..CameraOverrides::default()
+        };
+        assert!(err(no_lens, base()).contains("--aperture"));
+        let no_up = CameraOverrides {
+            look: Some(LookAt {
+                from: Vec3::ZERO,
+                at: Vec3::X,
+                up: Vec3::ZERO,
+            }),
+            ..CameraOverrides::default()
+        };
+        assert!(err(no_up, base()).contains("zero vector"));
         let mut ortho = base();
         ortho.projection = Projection::Orthographic {
             xmag: 1.0,

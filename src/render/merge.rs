@@ -5,8 +5,10 @@
 //! attributes naming the scene, the settings and the range. Because every pixel's
 //! estimate is a plain mean, the mean over the union of several disjoint ranges is
 //! the per-pixel average of the parts weighted by their sample counts:
-//! `(Σ nᵢ·xᵢ) / Σ nᵢ`. Counts come from a `samples` layer (channel `Y`) where the
-//! renderer sampled pixels unevenly, and from `bounce:spp` otherwise.
+//! `(Σ nᵢ·xᵢ) / Σ nᵢ`. Counts come from the per-pixel sample counts where the
+//! renderer sampled pixels unevenly (the file's `samples` channel, which this module
+//! calls the `samples` layer, channel `Y`: files are read and written through
+//! `output::aov_names`), and from `bounce:spp` otherwise.
 //!
 //! The sums are taken in `f64`, input by input in increasing sample-range order,
 //! so the result does not depend on the order the inputs were given in.

@@ -137,12 +137,21 @@ impl PreparedScene {
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
     /// with the image size it implies, and the command line's overrides applied.
     pub fn camera(&self, settings: &RenderSettings) -> Result<(Camera, (u32, u32)), RenderError> {
-        let chosen = self.scene.select_camera(settings.camera.as_deref())?;
+        let overrides = &settings.camera_overrides;
+        // A camera placed on the command line replaces the scene's, aspect ratio included.
+        let chosen = match overrides.look {
+            Some(_) => None,
+            None => self.scene.select_camera(settings.camera.as_deref())?,
+        };
         let aspect = chosen.and_then(|c| c.aspect_ratio);
         let size = resolve_size(settings.width, settings.height, aspect)?;
         let camera = match chosen {
             Some(c) => Camera::from_gltf(c),
-            None => Camera::framing(&self.scene.bounds, size.0 as f32 / size.1 as f32),
+            None => Camera::framing(
+                &self.scene.bounds,
+                size.0 as f32 / size.1 as f32,
+                overrides.yfov.unwrap_or(camera::AUTO_YFOV),
+            ),
         };
         Ok((settings.camera_overrides.apply(camera)?, size))
     }

@@ -40,9 +40,14 @@ pub(crate) fn convert(
                     "camera {index} '{name}' has no valid perspective projection"
                 ))
             }
-            _ => {
+            (Checked::Valid(json::camera::Type::Orthographic), _, None) => {
                 return Err(format!(
                     "camera {index} '{name}' has no valid orthographic projection"
+                ))
+            }
+            _ => {
+                return Err(format!(
+                    "camera {index} '{name}' is neither perspective nor orthographic"
                 ))
             }
         };

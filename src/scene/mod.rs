@@ -53,7 +53,7 @@ pub struct Scene {
     pub extensions_used: Vec<String>,
     /// One per (node, primitive) instance, in traversal order.
     pub meshes: Vec<MeshInstance>,
-    /// Perspective cameras in node traversal order.
+    /// Perspective and orthographic cameras in node traversal order.
     pub cameras: Vec<CameraInstance>,
     /// KHR_lights_punctual lights in node traversal order: one entry per node that references a
     /// light, so a light shared by two nodes appears twice.

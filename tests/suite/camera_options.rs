@@ -54,17 +54,13 @@ fn look_from_and_look_at_place_the_camera() {
         "4",
         &["--look-from", "0,0,3", "--look-at", "0,0,0", "--fov", &fov],
     );
-    // Pixels 4..=11 of 16 see the quad, the outer four rings see nothing.
+    // Pixels 4..=11 of 16 see the quad (its edges fall on pixel boundaries), the outer four
+    // rings see nothing: a camera a pixel off, or a field of view a few percent off, fails.
     for y in 0..16 {
         for x in 0..16 {
-            let on = (5..=10).contains(&x) && (5..=10).contains(&y);
-            let off = !(3..=12).contains(&x) || !(3..=12).contains(&y);
-            let p = front.get(x, y);
-            if on {
-                assert_eq!(&p[..3], &[2.0, 3.0, 4.0], "pixel ({x}, {y})");
-            } else if off {
-                assert_eq!(&p[..3], &[0.0; 3], "pixel ({x}, {y})");
-            }
+            let on = (4..=11).contains(&x) && (4..=11).contains(&y);
+            let expected = if on { [2.0, 3.0, 4.0] } else { [0.0; 3] };
+            assert_eq!(front.get(x, y)[..3], expected, "pixel ({x}, {y})");
         }
     }
     // From behind, the quad shows its back, which does not emit; --up turns the image, which
@@ -86,6 +82,28 @@ fn look_from_and_look_at_place_the_camera() {
 }
 
 #[test]
+fn a_placed_camera_does_not_take_the_scene_cameras_aspect_ratio() {
+    // The quad's own camera is square; a camera placed instead gets the default 16:9.
+    let (dir, scene) = quad("look-aspect");
+    let out = dir.join("wide.exr");
+    let placed = [
+        "--width",
+        "32",
+        "--spp",
+        "1",
+        "--look-from",
+        "0,0,3",
+        "--look-at",
+        "0,0,0",
+    ];
+    common::render_ok(&scene, &out, &placed);
+    let image = read_exr(&out).unwrap().0;
+    assert_eq!((image.width, image.height), (32, 18));
+    common::render_ok(&scene, &out, &["--width", "32", "--spp", "1"]);
+    assert_eq!(read_exr(&out).unwrap().0.height, 32);
+}
+
+#[test]
 fn contradicting_camera_flags_are_refused() {
     let (dir, scene) = quad("camera-conflicts");
     let out = dir.join("x.exr");
@@ -103,6 +121,10 @@ fn contradicting_camera_flags_are_refused() {
             "--camera",
         ),
         (vec!["--focus-distance", "2"], "--aperture"),
+        (
+            vec!["--aperture", "0", "--focus-distance", "2"],
+            "--aperture",
+        ),
         (vec!["--aperture", "0.1"], "--focus-distance"),
         (
             vec!["--look-from", "0,0,3", "--look-at", "0,0,3"],
