@@ -579,19 +579,35 @@ mod tests {
     fn parts_of_either_naming_merge_into_the_names_other_tools_read() {
         // A part written by an older bounce (albedo.R) and one by this one (Albedo.R).
         let dir = test_dir("names");
-        let old = write(&dir, "old.exr", &render_layers(1.0), &metadata("0..32", 32));
+        // Both with a depth AOV: `depth.Z` in the old naming, the main layer's `Z` in the new.
+        let with_depth = |scale: f32| {
+            let mut layers = render_layers(scale);
+            layers.push(Layer {
+                name: "depth".into(),
+                channels: vec![channel("Z", |i| scale * i as f32)],
+            });
+            layers
+        };
+        let old = write(&dir, "old.exr", &with_depth(1.0), &metadata("0..32", 32));
         let new = dir.join("new.exr");
-        write_film_exr(&new, W, H, &render_layers(4.0), &metadata("32..96", 64)).unwrap();
+        write_film_exr(&new, W, H, &with_depth(4.0), &metadata("32..96", 64)).unwrap();
         let raw = |path: &Path| -> Vec<String> {
             let (_, _, layers, _) = read_exr_layers(path).unwrap();
-            layers.iter().map(|l| l.name.clone()).collect()
+            layers
+                .iter()
+                .flat_map(|l| l.channels.iter().map(|(c, _)| format!("{}.{c}", l.name)))
+                .collect()
         };
-        assert_eq!(raw(&new), ["", "Albedo"]);
+        let file_names = [".R", ".G", ".B", ".A", ".Z", "Albedo.R"];
+        assert_eq!(raw(&new), file_names);
         let out = dir.join("merged.exr");
         merge(&[old, new], &out).unwrap();
-        assert_eq!(raw(&out), ["", "Albedo"]);
+        assert_eq!(raw(&out), file_names);
         let (_, _, layers, _) = read_film_exr(&out).unwrap();
         assert_eq!(value(&layers, "", "B"), vec![3.0; N]);
+        // (32·x + 64·4x) / 96 = 3x, here for depth.
+        let depth: Vec<f32> = (0..N).map(|i| 3.0 * i as f32).collect();
+        assert_eq!(value(&layers, "depth", "Z"), depth);
     }
 
     fn write(dir: &Path, name: &str, layers: &[Layer], metadata: &Metadata) -> PathBuf {
@@ -686,7 +702,10 @@ mod tests {
             name: SAMPLES_LAYER.into(),
             channels: vec![channel(SAMPLES_CHANNEL, |i| i as f32)],
         });
-        let a = write(&dir, "adaptive.exr", &adaptive, &metadata("0..16", 16));
+        // The adaptive part under the file names (its counts in the main layer's `samples`
+        // channel), the even one under the old names.
+        let a = dir.join("adaptive.exr");
+        write_film_exr(&a, W, H, &adaptive, &metadata("0..16", 16)).unwrap();
         let b = write(
             &dir,
             "even.exr",
@@ -695,6 +714,9 @@ mod tests {
         );
         let out = dir.join("merged.exr");
         assert_eq!(merge(&[b, a], &out).unwrap().spp, 24);
+        let raw = read_exr_layers(&out).unwrap().2;
+        let main: Vec<&str> = raw[0].channels.iter().map(|(c, _)| c.as_str()).collect();
+        assert_eq!(main, ["R", "G", "B", "A", "samples"]);
         let (_, _, layers, _) = read_film_exr(&out).unwrap();
 
         let expected_counts: Vec<f32> = (0..N).map(|i| i as f32 + 8.0).collect();
