@@ -85,6 +85,15 @@ pub fn render_ok(scene: &Path, out: &Path, args: &[&str]) -> String {
     stderr(&o)
 }
 
+/// Runs `bounce resume CHECKPOINT ARGS... --quiet` and checks that it succeeded.
+pub fn resume_ok(checkpoint: &Path, args: &[&str]) {
+    let mut all = vec!["resume", checkpoint.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.push("--quiet");
+    let o = bounce(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

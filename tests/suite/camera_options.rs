@@ -176,8 +176,7 @@ fn a_resumed_render_keeps_the_camera_and_its_lens() {
     let mut first = camera.to_vec();
     first.extend(["--checkpoint", s(&ck)]);
     render(&scene, &part, "2", &first);
-    let o = common::bounce(&["resume", s(&ck), "--spp", "4", "--quiet"]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::resume_ok(&ck, &["--spp", "4"]);
     let whole = render(&scene, &dir.join("whole.exr"), "4", &camera);
     assert_eq!(read_exr(&part).unwrap().0.pixels, whole.pixels);
     // The lens blurs: the edge pixels are neither fully on nor fully off.

@@ -83,8 +83,7 @@ fn a_resumed_render_keeps_the_default_lighting() {
     let ck = dir.join("part.ckpt");
     let part = dir.join("part.exr");
     render(&scene, &part, "2", &["--checkpoint", s(&ck)]);
-    let o = common::bounce(&["resume", s(&ck), "--spp", "4", "--quiet"]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::resume_ok(&ck, &["--spp", "4"]);
     let (_, whole) = render(&scene, &dir.join("whole.exr"), "4", &[]);
     assert_eq!(read_exr(&part).unwrap().0.pixels, whole.pixels);
 }

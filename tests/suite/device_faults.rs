@@ -72,8 +72,7 @@ fn a_lost_device_saves_the_last_film_and_the_render_resumes_to_the_same_image() 
     let saved = render::checkpoint::read_checkpoint(&ckpt).expect("a valid checkpoint");
     assert_eq!(saved.get("samples_done"), Some("1"));
 
-    let o = common::bounce(&["resume", s(&ckpt), "--quiet"]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::resume_ok(&ckpt, &[]);
     assert!(
         common::bytes(&part) == common::bytes(&full),
         "the image resumed after the lost device differs from the uninterrupted one"

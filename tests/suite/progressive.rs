@@ -130,8 +130,7 @@ fn a_run_killed_and_resumed_matches_an_uninterrupted_one_byte_for_byte() {
         "the render finished before it was killed; make it longer"
     );
 
-    let o = common::bounce(&["resume", s(&ck), "--quiet"]);
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::resume_ok(&ck, &[]);
     assert!(
         common::bytes(&part) == common::bytes(&full),
         "the resumed image differs"
