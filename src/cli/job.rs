@@ -103,7 +103,7 @@ impl Job {
                     out,
                     state.width,
                     state.height,
-                    &state.layers(&self.settings.aovs),
+                    state.layers(&self.settings.aovs),
                     &metadata,
                 )?,
                 Format::Png => output::write_png(out, &state.image(), &self.png)?,

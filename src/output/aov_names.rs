@@ -13,9 +13,6 @@ use super::{Metadata, OutputError};
 /// A channel's (layer, channel) name; "" is the main layer, whose channels carry no prefix.
 type ChannelName = (&'static str, &'static str);
 
-/// A channel group: a layer name and its (channel name, data) pairs.
-type Group<T> = (String, Vec<(String, T)>);
-
 /// Bounce's (layer, channel) and the (layer, channel) written to files.
 const RENAMES: [(ChannelName, ChannelName); 8] = [
     (("albedo", "R"), ("Albedo", "R")),
@@ -44,57 +41,38 @@ fn our_name<'a>(layer: &'a str, channel: &'a str) -> (&'a str, &'a str) {
         .map_or((layer, channel), |(ours, _)| *ours)
 }
 
-/// Regroups channels under new (layer, channel) names, keeping the order of first appearance.
-fn regroup<T>(
-    channels: impl IntoIterator<Item = (String, String, T)>,
-    rename: impl Fn(&str, &str) -> (String, String),
-) -> Vec<Group<T>> {
-    let mut layers: Vec<Group<T>> = Vec::new();
-    for (layer, channel, value) in channels {
-        let (layer, channel) = rename(&layer, &channel);
-        match layers.iter_mut().find(|(name, _)| *name == layer) {
-            Some((_, list)) => list.push((channel, value)),
-            None => layers.push((layer, vec![(channel, value)])),
+/// The channels of `layers` regrouped under `rename`d (layer, channel) names, layers in the
+/// order their first channel appears. The channel data moves, it is not copied.
+fn regroup(
+    layers: Vec<Layer>,
+    rename: impl for<'a> Fn(&'a str, &'a str) -> (&'a str, &'a str),
+) -> Vec<Layer> {
+    let mut out: Vec<Layer> = Vec::new();
+    for Layer { name, channels } in layers {
+        for (channel, values) in channels {
+            let (layer, channel) = rename(&name, &channel);
+            let channel = (channel.to_owned(), values);
+            match out.iter_mut().find(|l| l.name == layer) {
+                Some(l) => l.channels.push(channel),
+                None => out.push(Layer {
+                    name: layer.to_owned(),
+                    channels: vec![channel],
+                }),
+            }
         }
     }
-    layers
-}
-
-fn flatten(layers: Vec<Layer>) -> Vec<(String, String, Vec<f32>)> {
-    layers
-        .into_iter()
-        .flat_map(|layer| {
-            let name = layer.name;
-            layer
-                .channels
-                .into_iter()
-                .map(move |(channel, values)| (name.clone(), channel, values))
-        })
-        .collect()
-}
-
-fn layers_of(groups: Vec<Group<Vec<f32>>>) -> Vec<Layer> {
-    groups
-        .into_iter()
-        .map(|(name, channels)| Layer { name, channels })
-        .collect()
+    out
 }
 
 /// Bounce's layers as a file names them.
 pub fn to_file(layers: Vec<Layer>) -> Vec<Layer> {
-    layers_of(regroup(flatten(layers), |l, c| {
-        let (l, c) = file_name(l, c);
-        (l.to_owned(), c.to_owned())
-    }))
+    regroup(layers, file_name)
 }
 
 /// A file's layers (current or old names) as bounce names them, sorted by name as
 /// `read_exr_layers` sorts them, so files of either naming compare equal.
 pub fn from_file(layers: Vec<Layer>) -> Vec<Layer> {
-    let mut layers = layers_of(regroup(flatten(layers), |l, c| {
-        let (l, c) = our_name(l, c);
-        (l.to_owned(), c.to_owned())
-    }));
+    let mut layers = regroup(layers, our_name);
     layers.sort_by(|a, b| a.name.cmp(&b.name));
     layers
 }
@@ -102,29 +80,29 @@ pub fn from_file(layers: Vec<Layer>) -> Vec<Layer> {
 /// A file's layer list (names and channels, from its header) as bounce names it, sorted
 /// like [`from_file`].
 pub fn info_from_file(layers: Vec<(String, Vec<String>)>) -> Vec<(String, Vec<String>)> {
-    let channels = layers
+    let empty = layers
         .into_iter()
-        .flat_map(|(layer, channels)| channels.into_iter().map(move |c| (layer.clone(), c, ())));
-    let mut layers: Vec<(String, Vec<String>)> = regroup(channels, |l, c| {
-        let (l, c) = our_name(l, c);
-        (l.to_owned(), c.to_owned())
-    })
-    .into_iter()
-    .map(|(name, channels)| (name, channels.into_iter().map(|(c, ())| c).collect()))
-    .collect();
-    layers.sort_by(|a, b| a.0.cmp(&b.0));
-    layers
+        .map(|(name, channels)| Layer {
+            name,
+            channels: channels.into_iter().map(|c| (c, Vec::new())).collect(),
+        })
+        .collect();
+    from_file(empty)
+        .into_iter()
+        .map(|l| (l.name, l.channels.into_iter().map(|(c, _)| c).collect()))
+        .collect()
 }
 
-/// Writes bounce's film layers under the file names ([`write_exr_layers`] otherwise).
+/// Writes bounce's film layers under the file names ([`write_exr_layers`] otherwise). Takes
+/// the layers by value: renaming moves their data instead of copying a whole film.
 pub fn write_film_exr(
     path: &Path,
     width: u32,
     height: u32,
-    layers: &[Layer],
+    layers: Vec<Layer>,
     metadata: &Metadata,
 ) -> Result<(), OutputError> {
-    write_exr_layers(path, width, height, &to_file(layers.to_vec()), metadata)
+    write_exr_layers(path, width, height, &to_file(layers), metadata)
 }
 
 /// Reads a film written by [`write_film_exr`], or by an older bounce, under bounce's names.

@@ -30,11 +30,6 @@ pub struct CameraOverrides {
 }
 
 impl CameraOverrides {
-    /// True when nothing is overridden.
-    pub fn is_empty(&self) -> bool {
-        *self == CameraOverrides::default()
-    }
-
     /// The camera `base` (the scene's or the automatic one) with these overrides applied.
     pub fn apply(&self, base: Camera) -> Result<Camera, RenderError> {
         let mut camera = base;
@@ -206,7 +201,6 @@ mod tests {
 
     #[test]
     fn nothing_overridden_keeps_the_camera() {
-        assert!(CameraOverrides::default().is_empty());
         assert_eq!(CameraOverrides::default().apply(base()).unwrap(), base());
     }
 

@@ -169,7 +169,7 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
     metadata.push((SAMPLE_RANGE_KEY.to_owned(), format_sample_ranges(&ranges)));
     metadata.push((SPP_KEY.to_owned(), spp.to_string()));
     let info = &parts[0].info;
-    write_film_exr(output, info.width, info.height, &merged, &metadata)?;
+    write_film_exr(output, info.width, info.height, merged, &metadata)?;
     Ok(MergeSummary {
         inputs: parts.len(),
         ranges,
@@ -590,7 +590,7 @@ mod tests {
         };
         let old = write(&dir, "old.exr", &with_depth(1.0), &metadata("0..32", 32));
         let new = dir.join("new.exr");
-        write_film_exr(&new, W, H, &with_depth(4.0), &metadata("32..96", 64)).unwrap();
+        write_film_exr(&new, W, H, with_depth(4.0), &metadata("32..96", 64)).unwrap();
         let raw = |path: &Path| -> Vec<String> {
             let (_, _, layers, _) = read_exr_layers(path).unwrap();
             layers
@@ -705,7 +705,7 @@ mod tests {
         // The adaptive part under the file names (its counts in the main layer's `samples`
         // channel), the even one under the old names.
         let a = dir.join("adaptive.exr");
-        write_film_exr(&a, W, H, &adaptive, &metadata("0..16", 16)).unwrap();
+        write_film_exr(&a, W, H, adaptive.clone(), &metadata("0..16", 16)).unwrap();
         let b = write(
             &dir,
             "even.exr",
