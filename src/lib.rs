@@ -3,7 +3,8 @@
 //! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
 //! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`] and [`sheen_albedo`]),
-//! and [`output`] writes the image. [`cli`] wires them together for the binary.
+//! and [`output`] writes the image; [`record`] is what a render's files say about it, for
+//! `resume` and `merge`. [`cli`] wires them together for the binary.
 
 pub mod bench;
 pub mod bvh;
@@ -16,6 +17,7 @@ pub mod kernel_features;
 pub mod kernel_variants;
 pub mod kernels;
 pub mod output;
+pub mod record;
 pub mod render;
 pub mod scene;
 // Shared with build.rs, which uses the parts the library does not (assembling from files).

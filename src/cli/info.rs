@@ -11,7 +11,7 @@ use crate::render::PreparedScene;
 
 pub fn info(path: &Path) -> Result<()> {
     let prepared = PreparedScene::load(path)?;
-    super::render_cmd::print_warnings(path, &prepared.scene.warnings);
+    super::print_warnings(path, &prepared.scene.warnings);
     let scene = &prepared.scene;
     let stats = prepared.bvh.stats();
     let b = scene.bounds;

@@ -125,6 +125,13 @@ pub fn error_message(error: &anyhow::Error) -> String {
     message
 }
 
+/// Prints what loading `path` changed or left out, one line each.
+pub fn print_warnings(path: &std::path::Path, warnings: &[String]) {
+    for w in warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+}
+
 /// The one-line summary of a render.
 pub fn summary(stats: &RenderStats) -> String {
     format!(

@@ -1,18 +1,22 @@
 //! `bounce render`, `bounce resume` and `bounce merge`: their arguments, and settings from
-//! those or from a checkpoint (refusing one that does not match). The job itself runs in job.rs.
+//! those or from a checkpoint (the library's `record` reads it and refuses one that does not
+//! match). The job itself runs in job.rs.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{bail, Context as _, Result};
 
-use super::job::{header_value, run_job, scene_fingerprint, state_from_checkpoint, Job};
-use super::Outcome;
+use super::job::{run_job, Job};
+use super::{print_warnings, Outcome};
 use crate::output::{self, Format, PngSettings, Tonemap};
-use crate::render::checkpoint::{self, Checkpoint};
+use crate::record::{
+    film_state, parse_sample_range, scene_fingerprint, RecordError, RenderRecord, StoredRender,
+};
+use crate::render::checkpoint;
 use crate::render::{
-    self, identity_differences, parse_duration, parse_sample_range, Aov, EnvironmentSettings,
-    FilmState, PreparedScene, RenderSettings,
+    self, parse_duration, parse_rgb, Aov, EnvironmentSettings, FilmState, PreparedScene,
+    RenderSettings,
 };
 
 #[derive(clap::Args, Debug)]
@@ -163,29 +167,6 @@ pub struct ResumeArgs {
     pub quiet: bool,
 }
 
-/// Parses "R,G,B" (or a single value for gray) into finite, non-negative radiance.
-pub fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
-    let values: Vec<f32> = s
-        .split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f32>()
-                .map_err(|_| format!("{p:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    let rgb = match values.as_slice() {
-        [v] => [*v; 3],
-        [r, g, b] => [*r, *g, *b],
-        _ => return Err(format!("expected R,G,B (three numbers), got {s:?}")),
-    };
-    if rgb.iter().any(|v| !v.is_finite() || *v < 0.0) {
-        return Err(format!(
-            "radiance must be finite and non-negative, got {s:?}"
-        ));
-    }
-    Ok(rgb)
-}
-
 fn parse_finite(s: &str) -> Result<f32, String> {
     match s.trim().parse::<f32>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -248,12 +229,6 @@ fn parse_noise(s: &str) -> Result<f32, String> {
         _ => Err(format!(
             "{s:?} is not a relative error between 0 and 1 (e.g. 0.02)"
         )),
-    }
-}
-
-pub fn print_warnings(path: &Path, warnings: &[String]) {
-    for w in warnings {
-        eprintln!("warning: {}: {w}", path.display());
     }
 }
 
@@ -348,17 +323,19 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         .camera(&settings)
         .with_context(|| args.scene.display().to_string())?;
     let job = Job {
-        scene_fingerprint: scene_fingerprint(&prepared),
-        scene_path: args.scene.clone(),
-        prepared,
-        settings,
-        camera,
-        size,
-        outputs,
-        png: PngSettings {
-            exposure_ev: args.exposure,
-            tonemap: args.tonemap,
+        record: RenderRecord {
+            scene_path: args.scene.clone(),
+            scene_fingerprint: scene_fingerprint(&prepared.arrays),
+            settings,
+            size,
+            camera,
+            outputs,
+            png: PngSettings {
+                exposure_ev: args.exposure,
+                tonemap: args.tonemap,
+            },
         },
+        prepared,
         checkpoint: args.checkpoint.clone().or_else(|| args.resume.clone()),
         snapshot_every: args.snapshot_every,
         device: args.device.clone(),
@@ -368,160 +345,67 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         None => FilmState::new(
             size.0,
             size.1,
-            !job.settings.aovs.is_empty(),
-            job.settings.noise.is_some(),
+            !job.record.settings.aovs.is_empty(),
+            job.record.settings.noise.is_some(),
         ),
-        Some(path) => {
-            let c = checkpoint::read_checkpoint(path)?;
-            check_resumable(path, &c, &job)?;
-            state_from_checkpoint(
-                &c,
-                !job.settings.aovs.is_empty(),
-                job.settings.noise.is_some(),
-            )?
-        }
+        Some(path) => resumed_state(path, &checkpoint::read_checkpoint(path)?, &job.record)?,
     };
     run_job(&job, state)
 }
 
-/// Refuses to continue a checkpoint with another scene or other settings, saying what differs.
-fn check_resumable(path: &Path, c: &Checkpoint, job: &Job) -> Result<()> {
-    let mut differences = Vec::new();
-    if c.get("bounce_version") != Some(env!("CARGO_PKG_VERSION")) {
-        differences.push(format!(
-            "bounce version: {} vs {}",
-            c.get("bounce_version").unwrap_or("?"),
-            env!("CARGO_PKG_VERSION")
-        ));
+/// The film of checkpoint `c` (read from `path`), when `record` may continue it.
+fn resumed_state(
+    path: &Path,
+    c: &checkpoint::Checkpoint,
+    record: &RenderRecord,
+) -> Result<FilmState> {
+    record.check_resumable(path, c)?;
+    let settings = &record.settings;
+    let state = film_state(c, !settings.aovs.is_empty(), settings.noise.is_some())
+        .with_context(|| path.display().to_string())?;
+    if state.samples_done > settings.spp {
+        return Err(RecordError::PastTarget {
+            path: path.to_path_buf(),
+            done: state.samples_done,
+            target: settings.spp,
+        }
+        .into());
     }
-    if c.get("scene_fingerprint") != Some(job.scene_fingerprint.as_str()) {
-        differences.push(format!(
-            "the scene data changed ({} was rendered from {})",
-            path.display(),
-            c.get("scene").unwrap_or("?")
-        ));
-    }
-    differences.extend(identity_differences(
-        c.get("identity").unwrap_or(""),
-        &job.identity(),
-    ));
-    let stored = |key: &str| c.get(key).unwrap_or("").to_string();
-    let noise = job
-        .settings
-        .noise
-        .map(|n| n.to_string())
-        .unwrap_or_default();
-    if stored("noise") != noise {
-        differences.push(format!("noise: {:?} vs {noise:?}", stored("noise")));
-    }
-    if stored("sample_start") != job.settings.sample_start.to_string() {
-        differences.push(format!(
-            "sample range start: {} vs {}",
-            stored("sample_start"),
-            job.settings.sample_start
-        ));
-    }
-    if !differences.is_empty() {
-        bail!(
-            "cannot resume {}: it was made with different settings: {}",
-            path.display(),
-            differences.join("; ")
-        );
-    }
-    Ok(())
+    Ok(state)
 }
 
 pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
-    let c = checkpoint::read_checkpoint(&args.checkpoint)?;
-    let ck = |key: &str| c.get(key).unwrap_or("").to_string();
-    let scene_path = PathBuf::from(ck("scene"));
-    let aovs: Vec<Aov> = ck("aovs")
-        .split(',')
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse().map_err(anyhow::Error::msg))
-        .collect::<Result<_>>()?;
-    let noise: Option<f32> = match ck("noise").as_str() {
-        "" => None,
-        n => Some(n.parse().context("the checkpoint's noise target")?),
-    };
+    let path = &args.checkpoint;
+    let c = checkpoint::read_checkpoint(path)?;
+    let stored = StoredRender::from_checkpoint(&c).with_context(|| path.display().to_string())?;
     let settings = RenderSettings {
-        width: Some(c.width),
-        height: Some(c.height),
-        spp: args.spp.map_or_else(|| header_value(&c, "spp"), Ok)?,
-        sample_start: header_value(&c, "sample_start")?,
+        spp: args.spp.unwrap_or(stored.settings.spp),
         time: args.time,
-        noise,
-        aovs,
-        max_bounces: header_value(&c, "max_bounces")?,
-        sampling: ck("sampling").parse().map_err(anyhow::Error::msg)?,
-        sampler: ck("sampler").parse().map_err(anyhow::Error::msg)?,
-        energy_compensation: header_value(&c, "energy_compensation")?,
-        clamp: match ck("clamp").as_str() {
-            "" => None,
-            c => Some(c.parse().context("the checkpoint's clamp")?),
-        },
-        seed: header_value(&c, "seed")?,
-        background: parse_rgb(&ck("background")).map_err(anyhow::Error::msg)?,
-        environment: match ck("env").as_str() {
-            "" => None,
-            path => Some(EnvironmentSettings {
-                path: PathBuf::from(path),
-                rotation_degrees: header_value(&c, "env_rotate")?,
-                intensity: header_value(&c, "env_intensity")?,
-                visible: header_value(&c, "env_visible")?,
-            }),
-        },
-        camera: Some(ck("camera")).filter(|s| !s.is_empty()),
-        camera_overrides: render::CameraOverrides::parse(&ck("camera_overrides"))
-            .map_err(anyhow::Error::msg)
-            .with_context(|| format!("the checkpoint {}", args.checkpoint.display()))?,
-        batch: None,
-        full_kernel: false,
         max_submission: args.max_submission,
+        ..stored.settings
     };
-    let mut prepared = PreparedScene::load(&scene_path)
-        .with_context(|| format!("resuming {}", args.checkpoint.display()))?;
-    load_environment(&mut prepared, &settings)
-        .with_context(|| format!("resuming {}", args.checkpoint.display()))?;
+    let resuming = || format!("resuming {}", path.display());
+    let mut prepared = PreparedScene::load(&stored.scene_path).with_context(resuming)?;
+    load_environment(&mut prepared, &settings).with_context(resuming)?;
     let (camera, size) = prepared.camera(&settings)?;
-    let outputs: Vec<PathBuf> = c
-        .header
-        .iter()
-        .filter(|(k, _)| k.starts_with("output."))
-        .map(|(_, v)| PathBuf::from(v))
-        .collect();
-    check_outputs(&outputs)?;
+    check_outputs(&stored.outputs)?;
     let job = Job {
-        scene_fingerprint: scene_fingerprint(&prepared),
-        scene_path,
-        prepared,
-        settings,
-        camera,
-        size,
-        outputs,
-        png: PngSettings {
-            exposure_ev: header_value(&c, "exposure")?,
-            tonemap: ck("tonemap").parse().map_err(|e| anyhow::anyhow!("{e}"))?,
+        record: RenderRecord {
+            scene_fingerprint: scene_fingerprint(&prepared.arrays),
+            scene_path: stored.scene_path,
+            settings,
+            size,
+            camera,
+            outputs: stored.outputs,
+            png: stored.png,
         },
-        checkpoint: Some(args.checkpoint.clone()),
+        prepared,
+        checkpoint: Some(path.clone()),
         snapshot_every: args.snapshot_every,
         device: args.device.clone(),
         quiet: args.quiet,
     };
-    check_resumable(&args.checkpoint, &c, &job)?;
-    let state = state_from_checkpoint(
-        &c,
-        !job.settings.aovs.is_empty(),
-        job.settings.noise.is_some(),
-    )?;
-    if state.samples_done > job.settings.spp {
-        bail!(
-            "{} already has {} spp, more than the target {}",
-            args.checkpoint.display(),
-            state.samples_done,
-            job.settings.spp
-        );
-    }
+    let state = resumed_state(path, &c, &job.record)?;
     run_job(&job, state)
 }
 

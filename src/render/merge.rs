@@ -18,18 +18,10 @@ use std::path::{Path, PathBuf};
 use crate::output::{
     read_film_exr, read_film_exr_info, write_film_exr, ExrInfo, Layer, Metadata, OutputError,
 };
-
-/// The header attribute with the scene fingerprint; must match across inputs.
-pub const SCENE_KEY: &str = "bounce:scene";
-/// The header attribute with the canonical settings string; must match across inputs.
-pub const SETTINGS_KEY: &str = "bounce:settings";
-/// The header attribute with the sample ranges, "START..END[,START..END]...".
-pub const SAMPLE_RANGE_KEY: &str = "bounce:sample_range";
-/// The header attribute with the total sample count per pixel.
-pub const SPP_KEY: &str = "bounce:spp";
-/// The layer of per-pixel sample counts, and its one channel.
-pub const SAMPLES_LAYER: &str = "samples";
-pub const SAMPLES_CHANNEL: &str = "Y";
+use crate::record::keys::{
+    SAMPLES_CHANNEL, SAMPLES_LAYER, SAMPLE_RANGE_KEY, SCENE_KEY, SETTINGS_KEY, SPP_KEY,
+};
+use crate::record::{coalesce, format_sample_ranges, parse_sample_ranges};
 
 /// What a merge combined.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -340,62 +332,6 @@ fn union_of_ranges(parts: &[Part]) -> Result<Vec<(u64, u64)>, MergeError> {
         }
     }
     Ok(coalesce(all.iter().map(|&(s, e, _)| (s, e))))
-}
-
-/// Sorted, disjoint ranges with each run of adjacent ones joined (0..32 + 32..64 = 0..64).
-fn coalesce(sorted: impl Iterator<Item = (u64, u64)>) -> Vec<(u64, u64)> {
-    let mut union: Vec<(u64, u64)> = Vec::new();
-    for (start, end) in sorted {
-        match union.last_mut() {
-            Some(last) if last.1 == start => last.1 = end,
-            _ => union.push((start, end)),
-        }
-    }
-    union
-}
-
-/// Parses "START..END" or several such ranges separated by commas (end exclusive),
-/// as `bounce:sample_range` holds them; returns them sorted and coalesced. Each
-/// range must be non-empty and no two may overlap.
-pub fn parse_sample_ranges(text: &str) -> Result<Vec<(u64, u64)>, String> {
-    let mut ranges = Vec::new();
-    for item in text.split(',') {
-        let item = item.trim();
-        let Some((start, end)) = item.split_once("..") else {
-            return Err(format!("{item:?} is not a range START..END"));
-        };
-        let parse = |n: &str| {
-            n.trim()
-                .parse::<u64>()
-                .map_err(|_| format!("{item:?} is not a range of whole numbers START..END"))
-        };
-        let (start, end) = (parse(start)?, parse(end)?);
-        if start >= end {
-            return Err(format!(
-                "{item:?} is empty (its end must be above its start)"
-            ));
-        }
-        ranges.push((start, end));
-    }
-    ranges.sort_unstable();
-    for pair in ranges.windows(2) {
-        if pair[1].0 < pair[0].1 {
-            return Err(format!(
-                "its ranges {}..{} and {}..{} overlap",
-                pair[0].0, pair[0].1, pair[1].0, pair[1].1
-            ));
-        }
-    }
-    Ok(coalesce(ranges.into_iter()))
-}
-
-/// "0..32,64..96": the form [`parse_sample_ranges`] reads.
-pub fn format_sample_ranges(ranges: &[(u64, u64)]) -> String {
-    ranges
-        .iter()
-        .map(|(start, end)| format!("{start}..{end}"))
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 /// The metadata entries every part has with the same value, except the ones the
@@ -740,28 +676,7 @@ mod tests {
     }
 
     #[test]
-    fn ranges_are_unioned_sorted_and_coalesced() {
-        assert_eq!(parse_sample_ranges("0..32").unwrap(), [(0, 32)]);
-        assert_eq!(
-            parse_sample_ranges("64..96,0..32").unwrap(),
-            [(0, 32), (64, 96)]
-        );
-        assert_eq!(parse_sample_ranges("0..32,32..64").unwrap(), [(0, 64)]);
-        assert_eq!(format_sample_ranges(&[(0, 32), (64, 96)]), "0..32,64..96");
-        for bad in [
-            "",
-            "0..",
-            "..4",
-            "a..b",
-            "8..8",
-            "9..3",
-            "0..4,2..6",
-            "0-4",
-            "-1..4",
-        ] {
-            assert!(parse_sample_ranges(bad).is_err(), "{bad:?}");
-        }
-
+    fn ranges_of_files_are_unioned_sorted_and_coalesced() {
         // An already merged file with a gap, the part that fills it, and one beyond.
         let dir = test_dir("union");
         let a = write(

@@ -32,9 +32,8 @@ pub use query::trace_rays;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;
 pub use settings::{
-    identity_differences, join_identity, parse_duration, parse_sample_range, resolve_size,
-    RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT, DEFAULT_LIGHTING,
-    DEFAULT_MAX_SUBMISSION,
+    parse_duration, parse_rgb, resolve_size, RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
+    DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 pub use surface_query::evaluate_surfaces;

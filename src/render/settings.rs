@@ -208,100 +208,6 @@ pub fn resolve_size(
     Ok((w, h))
 }
 
-impl RenderSettings {
-    /// Every setting that decides what the samples are, as `key=value` pairs. Two renders can
-    /// be resumed into or merged with each other only when these agree (the sample range and
-    /// budgets may differ). `size` and `camera` are the resolved ones.
-    pub fn identity(&self, size: (u32, u32), camera: &super::Camera) -> Vec<(String, String)> {
-        let v = |x: glam::Vec3| format!("{},{},{}", x.x, x.y, x.z);
-        let [r, g, b] = self.background;
-        let aovs: Vec<String> = self.aovs.iter().map(|a| a.to_string()).collect();
-        vec![
-            ("size".into(), format!("{}x{}", size.0, size.1)),
-            ("seed".into(), self.seed.to_string()),
-            ("max_bounces".into(), self.max_bounces.to_string()),
-            ("sampling".into(), self.sampling.to_string()),
-            ("sampler".into(), self.sampler.to_string()),
-            (
-                "clamp".into(),
-                self.clamp.map(|c| c.to_string()).unwrap_or_default(),
-            ),
-            ("background".into(), format!("{r},{g},{b}")),
-            (
-                "energy_compensation".into(),
-                self.energy_compensation.to_string(),
-            ),
-            (
-                "environment".into(),
-                self.environment
-                    .as_ref()
-                    .map(|e| e.identity())
-                    .unwrap_or_else(|| "none".into()),
-            ),
-            (
-                "camera".into(),
-                format!(
-                    "{};{};{};{};znear={}{}",
-                    v(camera.position),
-                    v(camera.forward),
-                    v(camera.up),
-                    match camera.projection {
-                        crate::scene::Projection::Perspective { yfov } => format!("yfov={yfov}"),
-                        // The image keeps ymag; xmag only decides the default aspect ratio.
-                        crate::scene::Projection::Orthographic { ymag, .. } => {
-                            format!("ymag={ymag}")
-                        }
-                    },
-                    camera.znear,
-                    if camera.aperture > 0.0 {
-                        format!(
-                            ";aperture={};focus={}",
-                            camera.aperture, camera.focus_distance
-                        )
-                    } else {
-                        String::new()
-                    }
-                ),
-            ),
-            ("aovs".into(), aovs.join(",")),
-        ]
-    }
-}
-
-/// One line "key=value;key=value" of `identity` pairs, for file headers.
-pub fn join_identity(pairs: &[(String, String)]) -> String {
-    pairs
-        .iter()
-        .map(|(k, v)| format!("{k}={v}"))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-/// Which identity keys differ between two `join_identity` strings, with both values.
-pub fn identity_differences(a: &str, b: &str) -> Vec<String> {
-    let parse = |s: &str| -> Vec<(String, String)> {
-        s.split(' ')
-            .filter_map(|kv| kv.split_once('='))
-            .map(|(k, v)| (k.to_string(), v.to_string()))
-            .collect()
-    };
-    let (a, b) = (parse(a), parse(b));
-    let mut out = Vec::new();
-    for (k, va) in &a {
-        match b.iter().find(|(kb, _)| kb == k) {
-            Some((_, vb)) if vb == va => {}
-            Some((_, vb)) => out.push(format!("{k}: {va} vs {vb}")),
-            None => out.push(format!("{k}: {va} vs (absent)")),
-        }
-    }
-    for (k, vb) in &b {
-        if !a.iter().any(|(ka, _)| ka == k) {
-            out.push(format!("{k}: (absent) vs {vb}"));
-        }
-    }
-    out
-}
-
 /// Parses a duration: "90s", "10m", "1h", "250ms", "1.5h" or plain seconds.
 pub fn parse_duration(s: &str) -> Result<Duration, String> {
     let s = s.trim();
@@ -329,25 +235,28 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
     Ok(Duration::from_secs_f64(seconds))
 }
 
-/// Parses "START..END" (END > START) into (start, count).
-pub fn parse_sample_range(s: &str) -> Result<(u32, u32), String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("{s:?} is not a sample range START..END"))?;
-    let start: u32 = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad range start in {s:?}"))?;
-    let end: u32 = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad range end in {s:?}"))?;
-    if end <= start {
+/// Parses "R,G,B" (or a single value for gray) into finite, non-negative radiance: the
+/// form of `--background` and of its checkpoint value.
+pub fn parse_rgb(s: &str) -> Result<[f32; 3], String> {
+    let values: Vec<f32> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("{p:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let rgb = match values.as_slice() {
+        [v] => [*v; 3],
+        [r, g, b] => [*r, *g, *b],
+        _ => return Err(format!("expected R,G,B (three numbers), got {s:?}")),
+    };
+    if rgb.iter().any(|v| !v.is_finite() || *v < 0.0) {
         return Err(format!(
-            "the sample range {s:?} is empty: END must exceed START"
+            "radiance must be finite and non-negative, got {s:?}"
         ));
     }
-    Ok((start, end - start))
+    Ok(rgb)
 }
 
 #[cfg(test)]
@@ -367,18 +276,11 @@ mod tests {
     }
 
     #[test]
-    fn sample_ranges() {
-        assert_eq!(parse_sample_range("0..32"), Ok((0, 32)));
-        assert_eq!(parse_sample_range("32..64"), Ok((32, 32)));
-        assert!(parse_sample_range("5..5").is_err());
-        assert!(parse_sample_range("7").is_err());
-    }
-
-    #[test]
-    fn identity_differences_name_the_keys() {
-        let a = "size=8x8 seed=1 aovs=";
-        let b = "size=8x8 seed=2 aovs=";
-        assert_eq!(identity_differences(a, b), vec!["seed: 1 vs 2".to_string()]);
-        assert!(identity_differences(a, a).is_empty());
+    fn rgb() {
+        assert_eq!(parse_rgb("0.5"), Ok([0.5; 3]));
+        assert_eq!(parse_rgb("1, 0,2"), Ok([1.0, 0.0, 2.0]));
+        for bad in ["", "1,2", "1,2,3,4", "-1", "inf", "x"] {
+            assert!(parse_rgb(bad).is_err(), "{bad:?}");
+        }
     }
 }
