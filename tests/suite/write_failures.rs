@@ -106,8 +106,12 @@ fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
     let (out, ck) = (dir.join("out.exr"), gone.join("render.ckpt"));
     let spp = 1500;
     let child = spawn_snapshotting_render(&out, &ck, spp);
-    // The first snapshot lands; then the checkpoint's directory goes away.
-    std::fs::remove_dir_all(&gone).unwrap();
+    // The first snapshot lands; then the checkpoint's directory goes away. A snapshot may
+    // create its temporary file there while the directory is being emptied, so try again.
+    let start = Instant::now();
+    while let Err(e) = std::fs::remove_dir_all(&gone) {
+        assert!(start.elapsed() < Duration::from_secs(10), "removing {gone:?}: {e}");
+    }
     let o = child.wait_with_output().unwrap();
     let err = common::stderr(&o);
     assert_eq!(
