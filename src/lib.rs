@@ -4,12 +4,11 @@
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
 //! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`] and [`sheen_albedo`]),
 //! and [`output`] writes the image; [`record`] is what a render's files say about it, for
-//! `resume` and `merge`. [`cli`] wires them together for the binary.
+//! `resume` and `merge`. The binary (`src/main.rs`, `src/cli/`) wires them
+//! together for the command line.
 
-pub mod bench;
 pub mod bvh;
 pub mod bytes;
-pub mod cli;
 pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;

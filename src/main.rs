@@ -1,17 +1,20 @@
-//! The `bounce` binary: parses arguments and hands them to the library (see cli.rs).
+//! The `bounce` binary: the command line (`cli/`: arguments, the wiring of library stages
+//! for each subcommand, progress, the benchmark) over the `bounce` library.
+
+mod cli;
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let cli = bounce::cli::Cli::parse();
-    match bounce::cli::run(cli) {
-        Ok(bounce::cli::Outcome::Done) => ExitCode::SUCCESS,
-        Ok(bounce::cli::Outcome::Interrupted) => ExitCode::from(bounce::cli::EXIT_INTERRUPTED),
+    let cli = cli::Cli::parse();
+    match cli::run(cli) {
+        Ok(cli::Outcome::Done) => ExitCode::SUCCESS,
+        Ok(cli::Outcome::Interrupted) => ExitCode::from(cli::EXIT_INTERRUPTED),
         Err(e) => {
-            eprintln!("error: {}", bounce::cli::error_message(&e));
-            ExitCode::from(bounce::cli::exit_code(&e))
+            eprintln!("error: {}", cli::error_message(&e));
+            ExitCode::from(cli::exit_code(&e))
         }
     }
 }

@@ -8,9 +8,9 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result};
 
-use crate::cli::{format_duration, si};
-use crate::gpu::Context;
-use crate::render::{self, Camera, EnvironmentSettings, GpuScene, PreparedScene, RenderSettings};
+use super::{format_duration, si};
+use bounce::gpu::Context;
+use bounce::render::{self, Camera, EnvironmentSettings, GpuScene, PreparedScene, RenderSettings};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -120,7 +120,7 @@ fn is_selected(name: &str, only: &[String]) -> bool {
     only.is_empty() || only.iter().any(|part| name.contains(&part.to_lowercase()))
 }
 
-fn inside_camera(bounds: &crate::scene::Bounds) -> Camera {
+fn inside_camera(bounds: &bounce::scene::Bounds) -> Camera {
     let extent = bounds.max - bounds.min;
     let centre = (bounds.min + bounds.max) * 0.5;
     Camera {
@@ -132,7 +132,7 @@ fn inside_camera(bounds: &crate::scene::Bounds) -> Camera {
         forward: glam::Vec3::X,
         right: glam::Vec3::Z,
         up: glam::Vec3::Y,
-        projection: crate::scene::Projection::Perspective {
+        projection: bounce::scene::Projection::Perspective {
             yfov: 60f32.to_radians(),
         },
         znear: 0.0,

@@ -5,9 +5,9 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::{format_duration, si};
-use crate::bytes;
-use crate::gpu;
-use crate::render::PreparedScene;
+use bounce::bytes;
+use bounce::gpu;
+use bounce::render::PreparedScene;
 
 pub fn info(path: &Path) -> Result<()> {
     let prepared = PreparedScene::load(path)?;
@@ -45,10 +45,10 @@ pub fn info(path: &Path) -> Result<()> {
             "camera     {:?}, {}, the first of {}",
             c.name,
             match c.projection {
-                crate::scene::Projection::Perspective { yfov } => {
+                bounce::scene::Projection::Perspective { yfov } => {
                     format!("yfov {:.2}°", yfov.to_degrees())
                 }
-                crate::scene::Projection::Orthographic { xmag, ymag } => {
+                bounce::scene::Projection::Orthographic { xmag, ymag } => {
                     format!("orthographic {xmag} x {ymag}")
                 }
             },
@@ -58,7 +58,7 @@ pub fn info(path: &Path) -> Result<()> {
     }
     // What the trace kernel keeps for this scene (the settings may add AOVs, adaptive
     // sampling, the sampler and an environment map).
-    let features: Vec<&str> = crate::render::scene_features(&prepared.arrays)
+    let features: Vec<&str> = bounce::render::scene_features(&prepared.arrays)
         .iter()
         .map(|f| f.name)
         .collect();
@@ -108,7 +108,7 @@ fn describe_extensions(used: &[String]) -> String {
     let marked: Vec<String> = used
         .iter()
         .map(|name| {
-            if crate::scene::extension_supported(name) {
+            if bounce::scene::extension_supported(name) {
                 name.clone()
             } else {
                 format!("{name} (not supported: ignored)")

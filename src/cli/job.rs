@@ -10,11 +10,11 @@ use anyhow::{Context as _, Result};
 
 use super::progress::ProgressDisplay;
 use super::{summary, Outcome};
-use crate::gpu::Context;
-use crate::output::{self, Format};
-use crate::record::RenderRecord;
-use crate::render::checkpoint;
-use crate::render::{
+use bounce::gpu::Context;
+use bounce::output::{self, Format};
+use bounce::record::RenderRecord;
+use bounce::render::checkpoint;
+use bounce::render::{
     self, FilmState, GpuScene, Observer, PreparedScene, RenderError, RenderSettings, StopReason,
 };
 

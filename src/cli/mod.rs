@@ -3,6 +3,7 @@
 //! 3 stopped by SIGINT or SIGTERM after writing the outputs and the checkpoint, 4 the device
 //! was lost (the film last read back is saved as a checkpoint to resume from).
 
+mod bench;
 mod info;
 mod job;
 mod progress;
@@ -14,8 +15,7 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
 
-use crate::bench;
-use crate::render::RenderStats;
+use bounce::render::RenderStats;
 
 pub use render_cmd::{RenderArgs, ResumeArgs};
 

@@ -6,7 +6,7 @@ use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
 use super::{format_duration, si};
-use crate::render::Progress;
+use bounce::render::Progress;
 
 /// How often the plain (non-terminal) display prints a line.
 const PLAIN_INTERVAL: Duration = Duration::from_secs(10);

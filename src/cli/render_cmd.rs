@@ -9,14 +9,14 @@ use anyhow::{bail, Context as _, Result};
 
 use super::job::{run_job, Job};
 use super::{print_warnings, Outcome};
-use crate::output::{self, Format, PngSettings, Tonemap};
-use crate::record::{
+use bounce::output::{self, Format, PngSettings, Tonemap};
+use bounce::record::{
     film_state, parse_sample_range, scene_fingerprint, RecordError, RenderRecord, StoredRender,
 };
-use crate::render::checkpoint;
-use crate::render::{
-    self, parse_duration, parse_rgb, Aov, EnvironmentSettings, FilmState, PreparedScene,
-    RenderSettings,
+use bounce::render::checkpoint;
+use bounce::render::{
+    self, parse_duration, parse_rgb, Aov, Camera, CameraError, EnvironmentSettings, FilmState,
+    PreparedScene, RenderError, RenderSettings, SettingsError,
 };
 
 #[derive(clap::Args, Debug)]
@@ -232,6 +232,30 @@ fn parse_noise(s: &str) -> Result<f32, String> {
     }
 }
 
+/// The camera and image size `settings` give the scene; a camera override that cannot be
+/// applied is named by the options that asked for it.
+fn camera_of(prepared: &PreparedScene, settings: &RenderSettings) -> Result<(Camera, (u32, u32))> {
+    prepared.camera(settings).map_err(|e| match &e {
+        RenderError::Settings(SettingsError::Camera(refused)) => {
+            anyhow::anyhow!("{refused} ({})", camera_flags(refused))
+        }
+        _ => e.into(),
+    })
+}
+
+/// The options behind a refused camera override.
+fn camera_flags(error: &CameraError) -> &'static str {
+    match error {
+        CameraError::FovOnOrthographic => "--fov",
+        CameraError::FocusWithoutLens => "--focus-distance needs --aperture above 0",
+        CameraError::LensOnOrthographic => "--aperture",
+        CameraError::LensWithoutFocus => "--aperture needs --focus-distance or --look-at",
+        CameraError::FocusBehind(_) => "--focus-distance",
+        CameraError::SamePoint => "--look-from, --look-at",
+        CameraError::ZeroUp | CameraError::UpAlongView => "--up",
+    }
+}
+
 /// Refuses outputs that cannot be written before spending time on the render.
 fn check_outputs(outputs: &[PathBuf]) -> Result<()> {
     for out in outputs {
@@ -319,9 +343,8 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         );
     }
     load_environment(&mut prepared, &settings)?;
-    let (camera, size) = prepared
-        .camera(&settings)
-        .with_context(|| args.scene.display().to_string())?;
+    let (camera, size) =
+        camera_of(&prepared, &settings).with_context(|| args.scene.display().to_string())?;
     let job = Job {
         record: RenderRecord {
             scene_path: args.scene.clone(),
@@ -387,7 +410,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
     let resuming = || format!("resuming {}", path.display());
     let mut prepared = PreparedScene::load(&stored.scene_path).with_context(resuming)?;
     load_environment(&mut prepared, &settings).with_context(resuming)?;
-    let (camera, size) = prepared.camera(&settings)?;
+    let (camera, size) = camera_of(&prepared, &settings)?;
     check_outputs(&stored.outputs)?;
     let job = Job {
         record: RenderRecord {

@@ -9,6 +9,7 @@ mod instance;
 mod memory;
 mod pipeline;
 mod pipeline_cache;
+mod shared;
 
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
@@ -26,7 +27,7 @@ pub enum GpuError {
     NoDevice,
     #[error("BOUNCE_VALIDATION is set but the Khronos validation layer is not installed; install it with `apt-get install vulkan-validationlayers`")]
     NoValidationLayer,
-    #[error("no device matches --device {0:?}; the devices are: {1}")]
+    #[error("no device matches {0:?}; the devices are: {1}")]
     UnknownDevice(String, String),
     #[error("device {0} has no compute queue")]
     NoComputeQueue(String),

@@ -7,7 +7,8 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::context::{memory_barrier, Context, Shared};
+use super::context::{memory_barrier, Context};
+use super::shared::Shared;
 use super::GpuError;
 use crate::kernels::Kernel;
 

@@ -56,20 +56,6 @@ pub fn format_for(path: &Path) -> Result<Format, OutputError> {
     }
 }
 
-/// Writes `image` to `path` in the format its extension names: EXR with
-/// `metadata`, or PNG with the `png` settings.
-pub fn write(
-    path: &Path,
-    image: &Image,
-    png: &PngSettings,
-    metadata: &Metadata,
-) -> Result<(), OutputError> {
-    match format_for(path)? {
-        Format::Exr => write_exr(path, image, metadata),
-        Format::Png => write_png(path, image, png),
-    }
-}
-
 /// A fresh, empty directory for one test, unique to the test name and process.
 #[cfg(test)]
 fn test_dir(name: &str) -> std::path::PathBuf {
@@ -107,34 +93,5 @@ mod tests {
             message.contains("noext") && message.contains("no extension"),
             "{message}"
         );
-    }
-
-    #[test]
-    fn write_dispatches_by_extension() {
-        let dir = test_dir("dispatch");
-        let mut image = Image::new(2, 1);
-        image.pixels = vec![[0.5, 0.25, 1.0, 1.0], [2.0, 0.0, 0.1, 0.5]];
-        let metadata = vec![("spp".to_owned(), "16".to_owned())];
-        let exr_path = dir.join("out.EXR");
-        write(&exr_path, &image, &PngSettings::default(), &metadata).unwrap();
-        assert_eq!(
-            read_exr(&exr_path).unwrap(),
-            (image.clone(), metadata.clone())
-        );
-        let png_path = dir.join("out.png");
-        write(&png_path, &image, &PngSettings::default(), &metadata).unwrap();
-        assert_eq!(
-            std::fs::read(&png_path).unwrap()[..8],
-            *b"\x89PNG\r\n\x1a\n"
-        );
-        let jpg = write(
-            &dir.join("out.jpg"),
-            &image,
-            &PngSettings::default(),
-            &metadata,
-        );
-        assert!(matches!(jpg, Err(OutputError::UnsupportedFormat { .. })));
-        assert!(!dir.join("out.jpg").exists());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

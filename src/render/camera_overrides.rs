@@ -1,13 +1,34 @@
-//! What the command line changes about the camera: a placement (`--look-from`, `--look-at`,
-//! `--up`), the field of view, and a thin lens for depth of field (`--aperture`,
-//! `--focus-distance`; glTF has no lens). One value of settings, written to checkpoints as one
-//! header line and read back from it, so `resume` renders through the same camera.
+//! What a user changes about the camera: a placement (from, at, up), the field of view, and a
+//! thin lens for depth of field (aperture radius, focus distance; glTF has no lens). One value
+//! of settings, written to checkpoints as one header line and read back from it, so `resume`
+//! renders through the same camera.
 
 use glam::Vec3;
 
 use super::camera::{Camera, AUTO_YFOV};
-use super::RenderError;
 use crate::scene::Projection;
+
+/// Overrides that cannot be applied to the camera they are given, or that contradict each
+/// other. The messages name the settings; a front end adds the names of its own options.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CameraError {
+    #[error("a field of view applies to a perspective camera, but this camera is orthographic")]
+    FovOnOrthographic,
+    #[error("a focus distance needs a lens: the aperture radius must be positive")]
+    FocusWithoutLens,
+    #[error("a lens needs a perspective camera; this one is orthographic")]
+    LensOnOrthographic,
+    #[error("a lens needs a focus distance, or a point to look at and focus on")]
+    LensWithoutFocus,
+    #[error("the focus distance {0} is not in front of the camera")]
+    FocusBehind(f32),
+    #[error("the camera's position and the point it looks at are the same point (or too far apart to compute)")]
+    SamePoint,
+    #[error("the up direction is the zero vector; give a direction")]
+    ZeroUp,
+    #[error("the up direction is parallel to the view direction; give another up direction")]
+    UpAlongView,
+}
 
 /// A camera placed by the user: at `from`, looking at `at`, with `up` as the up hint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,7 +52,7 @@ pub struct CameraOverrides {
 
 impl CameraOverrides {
     /// The camera `base` (the scene's or the automatic one) with these overrides applied.
-    pub fn apply(&self, base: Camera) -> Result<Camera, RenderError> {
+    pub fn apply(&self, base: Camera) -> Result<Camera, CameraError> {
         let mut camera = base;
         if let Some(look) = self.look {
             camera = look_at(look)?;
@@ -41,35 +62,23 @@ impl CameraOverrides {
                 Projection::Perspective { .. } => {
                     camera.projection = Projection::Perspective { yfov };
                 }
-                Projection::Orthographic { .. } => return Err(settings_error(
-                    "--fov sets a perspective camera's field of view, but this camera is orthographic",
-                )),
+                Projection::Orthographic { .. } => return Err(CameraError::FovOnOrthographic),
             }
         }
         if self.focus_distance.is_some() && self.aperture <= 0.0 {
-            return Err(settings_error(
-                "--focus-distance needs a lens: give --aperture a positive radius",
-            ));
+            return Err(CameraError::FocusWithoutLens);
         }
         if self.aperture > 0.0 {
             if matches!(camera.projection, Projection::Orthographic { .. }) {
-                return Err(settings_error(
-                    "--aperture needs a perspective camera; this one is orthographic",
-                ));
+                return Err(CameraError::LensOnOrthographic);
             }
             let focus = match (self.focus_distance, self.look) {
                 (Some(d), _) => d,
                 (None, Some(look)) => (look.at - look.from).dot(camera.forward),
-                (None, None) => {
-                    return Err(settings_error(
-                        "--aperture needs --focus-distance, or --look-at to focus on",
-                    ))
-                }
+                (None, None) => return Err(CameraError::LensWithoutFocus),
             };
             if !(focus > 0.0 && focus.is_finite()) {
-                return Err(settings_error(&format!(
-                    "the focus distance {focus} is not in front of the camera"
-                )));
+                return Err(CameraError::FocusBehind(focus));
             }
             camera.aperture = self.aperture;
             camera.focus_distance = focus;
@@ -133,21 +142,17 @@ impl CameraOverrides {
 
 /// A perspective camera at `look.from` looking at `look.at`, with the automatic camera's field
 /// of view and no near plane.
-fn look_at(look: LookAt) -> Result<Camera, RenderError> {
+fn look_at(look: LookAt) -> Result<Camera, CameraError> {
     let forward = (look.at - look.from).normalize_or_zero();
     if forward == Vec3::ZERO {
-        return Err(settings_error(
-            "--look-from and --look-at are the same point (or too far apart to compute)",
-        ));
+        return Err(CameraError::SamePoint);
     }
     if look.up == Vec3::ZERO {
-        return Err(settings_error("--up is the zero vector; give a direction"));
+        return Err(CameraError::ZeroUp);
     }
     let right = forward.cross(look.up).normalize_or_zero();
     if right == Vec3::ZERO {
-        return Err(settings_error(
-            "--up is parallel to the view direction; give another up direction",
-        ));
+        return Err(CameraError::UpAlongView);
     }
     Ok(Camera {
         position: look.from,
@@ -159,10 +164,6 @@ fn look_at(look: LookAt) -> Result<Camera, RenderError> {
         aperture: 0.0,
         focus_distance: 0.0,
     })
-}
-
-fn settings_error(message: &str) -> RenderError {
-    RenderError::Settings(message.to_string())
 }
 
 fn parse_f32(s: &str) -> Result<f32, String> {
@@ -248,17 +249,17 @@ mod tests {
 
     #[test]
     fn impossible_overrides_are_errors() {
-        let err = |o: CameraOverrides, camera: Camera| o.apply(camera).unwrap_err().to_string();
+        let err = |o: CameraOverrides, camera: Camera| o.apply(camera).unwrap_err();
         let lens = CameraOverrides {
             aperture: 0.1,
             ..CameraOverrides::default()
         };
-        assert!(err(lens, base()).contains("--focus-distance"));
+        assert_eq!(err(lens, base()), CameraError::LensWithoutFocus);
         let no_lens = CameraOverrides {
             focus_distance: Some(2.0),
             ..CameraOverrides::default()
         };
-        assert!(err(no_lens, base()).contains("--aperture"));
+        assert_eq!(err(no_lens, base()), CameraError::FocusWithoutLens);
         let no_up = CameraOverrides {
             look: Some(LookAt {
                 from: Vec3::ZERO,
@@ -267,7 +268,7 @@ mod tests {
             }),
             ..CameraOverrides::default()
         };
-        assert!(err(no_up, base()).contains("zero vector"));
+        assert_eq!(err(no_up, base()), CameraError::ZeroUp);
         let mut ortho = base();
         ortho.projection = Projection::Orthographic {
             xmag: 1.0,
@@ -277,7 +278,18 @@ mod tests {
             yfov: Some(1.0),
             ..CameraOverrides::default()
         };
-        assert!(err(fov, ortho).contains("orthographic"));
+        assert_eq!(err(fov, ortho), CameraError::FovOnOrthographic);
+        let lens = CameraOverrides {
+            aperture: 0.1,
+            focus_distance: Some(1.0),
+            ..CameraOverrides::default()
+        };
+        assert_eq!(err(lens, ortho), CameraError::LensOnOrthographic);
+        let behind = CameraOverrides {
+            focus_distance: Some(-1.0),
+            ..lens
+        };
+        assert_eq!(err(behind, base()), CameraError::FocusBehind(-1.0));
         let same = CameraOverrides {
             look: Some(LookAt {
                 from: Vec3::ONE,
@@ -286,7 +298,7 @@ mod tests {
             }),
             ..CameraOverrides::default()
         };
-        assert!(err(same, base()).contains("same point"));
+        assert_eq!(err(same, base()), CameraError::SamePoint);
         let parallel = CameraOverrides {
             look: Some(LookAt {
                 from: Vec3::ZERO,
@@ -295,7 +307,7 @@ mod tests {
             }),
             ..CameraOverrides::default()
         };
-        assert!(err(parallel, base()).contains("--up"));
+        assert_eq!(err(parallel, base()), CameraError::UpAlongView);
     }
 
     #[test]

@@ -366,8 +366,7 @@ impl GpuScene {
             &arrays.images,
             &arrays.image_is_srgb,
             page_bytes,
-        )
-        .map_err(RenderError::Settings)?;
+        )?;
         let texture_headers =
             context.upload("texture headers", bytemuck::cast_slice(&packed.headers))?;
         let names = [

@@ -47,7 +47,7 @@ pub enum MergeError {
     #[error(transparent)]
     Image(#[from] OutputError),
 
-    #[error("{path}: has no {key} attribute, so it is not a partial render of `bounce render --sample-range`")]
+    #[error("{path}: has no {key} attribute, so it is not a partial render (a render of one sample range)")]
     MissingKey { path: PathBuf, key: &'static str },
 
     #[error("{path}: {key} is {value:?}: {reason}")]

@@ -1,5 +1,6 @@
 //! Rendering: settings, the scene on the device, the accumulation loop and the ray-query
-//! harness. `prepare` does the CPU work (load, BVH, arrays), `render_prepared` the GPU work.
+//! harness. `PreparedScene::load` does the CPU work (load, BVH, arrays), `render_prepared`
+//! the GPU work.
 
 mod camera;
 mod camera_overrides;
@@ -21,7 +22,7 @@ mod surface_query;
 pub mod textures;
 
 pub use camera::Camera;
-pub use camera_overrides::{parse_vec3, CameraOverrides, LookAt};
+pub use camera_overrides::{parse_vec3, CameraError, CameraOverrides, LookAt};
 pub use emission_mean::emissive_texture_mean;
 pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
 pub use film::{plan_bands, Band};
@@ -32,8 +33,8 @@ pub use query::trace_rays;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;
 pub use settings::{
-    parse_duration, parse_rgb, resolve_size, RenderSettings, SamplerKind, Sampling, DEFAULT_ASPECT,
-    DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,
+    parse_duration, parse_rgb, resolve_size, RenderSettings, SamplerKind, Sampling, SettingsError,
+    DEFAULT_ASPECT, DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 pub use surface_query::evaluate_surfaces;
@@ -54,8 +55,10 @@ pub enum RenderError {
     Gpu(#[from] GpuError),
     #[error(transparent)]
     Output(#[from] OutputError),
-    #[error("{0}")]
-    Settings(String),
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    #[error(transparent)]
+    Textures(#[from] textures::PackError),
     #[error(transparent)]
     Checkpoint(#[from] checkpoint::CheckpointError),
     #[error(transparent)]
@@ -152,7 +155,8 @@ impl PreparedScene {
                 overrides.yfov.unwrap_or(camera::AUTO_YFOV),
             ),
         };
-        Ok((settings.camera_overrides.apply(camera)?, size))
+        let camera = overrides.apply(camera).map_err(SettingsError::from)?;
+        Ok((camera, size))
     }
 }
 

@@ -12,7 +12,7 @@ use crate::output::Image;
 use super::camera::Camera;
 use super::gpu_scene::GpuScene;
 use super::session::Session;
-use super::settings::RenderSettings;
+use super::settings::{RenderSettings, SettingsError};
 use super::state::{next_milestone, FilmState};
 use super::{DeviceLost, RenderError};
 use crate::gpu::GpuError;
@@ -104,7 +104,7 @@ pub fn render_state(
     observer: &mut dyn Observer,
 ) -> Result<(FilmState, RenderStats), RenderError> {
     if settings.spp == 0 {
-        return Err(RenderError::Settings("--spp must be at least 1".into()));
+        return Err(SettingsError::NoSamples.into());
     }
     let start = Instant::now();
     let session = Session::new(context, scene, camera, settings, &state)?;

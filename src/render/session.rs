@@ -17,7 +17,7 @@ use crate::kernels;
 use super::camera::Camera;
 use super::film::{plan_bands, Band, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
-use super::settings::{RenderSettings, SamplerKind};
+use super::settings::{RenderSettings, SamplerKind, SettingsError};
 use super::state::{AovSums, FilmState};
 use super::RenderError;
 
@@ -67,12 +67,11 @@ fn environment_params(
                 ..Environment::default()
             })
         }
-        _ => Err(RenderError::Settings(format!(
-            "the settings ask for environment {:?} but the scene was prepared with {:?} \
-             (use PreparedScene::load_environment)",
-            wanted.map(|w| &w.path),
-            uploaded.map(|u| &u.settings.path)
-        ))),
+        _ => Err(SettingsError::EnvironmentNotLoaded {
+            wanted: wanted.map(|w| w.path.clone()),
+            prepared: uploaded.map(|u| u.settings.path.clone()),
+        }
+        .into()),
     }
 }
 

@@ -177,12 +177,33 @@ pub const DEFAULT_WIDTH: u32 = 1280;
 /// Aspect ratio used when neither the camera nor the user gives one.
 pub const DEFAULT_ASPECT: f32 = 16.0 / 9.0;
 
+/// Settings that cannot be rendered, or that do not fit the scene they are used with.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingsError {
+    #[error("the image size {0}x{1} is empty: width and height must be at least 1")]
+    EmptyImage(u32, u32),
+    #[error("the image size {0}x{1} exceeds the largest supported side of {MAX_DIMENSION}")]
+    ImageTooLarge(u32, u32),
+    #[error("a render must take at least 1 sample per pixel (spp is 0)")]
+    NoSamples,
+    #[error(
+        "the settings ask for environment {wanted:?} but the scene was prepared with \
+         {prepared:?} (use PreparedScene::load_environment)"
+    )]
+    EnvironmentNotLoaded {
+        wanted: Option<std::path::PathBuf>,
+        prepared: Option<std::path::PathBuf>,
+    },
+    #[error(transparent)]
+    Camera(#[from] super::CameraError),
+}
+
 /// The image size for the settings and the camera's aspect ratio (width / height).
 pub fn resolve_size(
     width: Option<u32>,
     height: Option<u32>,
     aspect: Option<f32>,
-) -> Result<(u32, u32), crate::render::RenderError> {
+) -> Result<(u32, u32), SettingsError> {
     let aspect = aspect
         .filter(|a| a.is_finite() && *a > 0.0)
         .unwrap_or(DEFAULT_ASPECT);
@@ -196,14 +217,10 @@ pub fn resolve_size(
         ),
     };
     if w == 0 || h == 0 {
-        return Err(crate::render::RenderError::Settings(format!(
-            "the image size {w}x{h} is empty: width and height must be at least 1"
-        )));
+        return Err(SettingsError::EmptyImage(w, h));
     }
     if w > MAX_DIMENSION || h > MAX_DIMENSION {
-        return Err(crate::render::RenderError::Settings(format!(
-            "the image size {w}x{h} exceeds the largest supported side of {MAX_DIMENSION}"
-        )));
+        return Err(SettingsError::ImageTooLarge(w, h));
     }
     Ok((w, h))
 }

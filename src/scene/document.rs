@@ -6,9 +6,9 @@ use std::path::Path;
 use gltf::json;
 use gltf::json::validation::Validate;
 
+use super::error::label;
 use super::error::SceneError;
 use super::light;
-use super::load::label;
 use super::material::MATERIAL_EXTENSIONS;
 
 /// Extensions bounce imports besides the material ones, so a file may require them.

@@ -1,4 +1,6 @@
 //! The error type of glTF import: every variant names the file, the object and the cause.
+//! A cause that is an error of its own (I/O, JSON, an accessor) is the variant's `source`,
+//! not part of its message, so a printed chain (`{:#}`, the CLI's one line) names it once.
 
 use std::path::PathBuf;
 
@@ -8,7 +10,7 @@ use super::accessor::AccessorError;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file (or a buffer file it references) could not be read.
-    #[error("{}: cannot read: {source}", file.display())]
+    #[error("{}: cannot read", file.display())]
     Read {
         file: PathBuf,
         #[source]
@@ -24,7 +26,7 @@ pub enum SceneError {
     NotAScene { file: PathBuf, kind: &'static str },
 
     /// The JSON could not be parsed into a glTF document.
-    #[error("{}: not valid glTF JSON: {source}", file.display())]
+    #[error("{}: not valid glTF JSON", file.display())]
     Json {
         file: PathBuf,
         #[source]
@@ -54,7 +56,7 @@ pub enum SceneError {
     NoTriangles { file: PathBuf, skipped: usize },
 
     /// An accessor could not be read safely.
-    #[error("{}: {object}: {source}", file.display())]
+    #[error("{}: {object}", file.display())]
     Accessor {
         file: PathBuf,
         object: String,
@@ -79,4 +81,12 @@ pub enum SceneError {
         selector: String,
         available: Vec<String>,
     },
+}
+
+/// "kind 'name'" when the object has a name, else "kind index".
+pub(crate) fn label(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(name) => format!("{kind} '{name}'"),
+        None => format!("{kind} {index}"),
+    }
 }

@@ -12,7 +12,7 @@ use super::budget::HostBudget;
 use super::camera;
 use super::container;
 use super::document;
-use super::error::SceneError;
+use super::error::{label, SceneError};
 use super::light;
 use super::material::{self, Material, TextureSlot};
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
@@ -140,14 +140,6 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
     };
     builder.walk_scene()?;
     builder.finish()
-}
-
-/// "kind 'name'" when the object has a name, else "kind index".
-pub(crate) fn label(kind: &str, index: usize, name: Option<&str>) -> String {
-    match name {
-        Some(name) => format!("{kind} '{name}'"),
-        None => format!("{kind} {index}"),
-    }
 }
 
 /// The node's local transform: `matrix` (column-major) or T * R * S (glTF 2.0 §3.5.3).

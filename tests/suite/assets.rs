@@ -1,7 +1,7 @@
 //! Every real-world sample model under the shared assets directory loads, with its textures
 //! and vertex attributes, and renders (tiny, one sample) on the device without an error or a
-//! validation message. Only the base colour and emission are shaded yet, so this checks
-//! robustness, not appearance. A model that requires an extension bounce lacks is skipped,
+//! validation message. It checks robustness, not appearance (the reference comparisons and
+//! closed forms check that). A model that requires an extension bounce lacks is skipped,
 //! and the test says which and why.
 
 use std::path::PathBuf;

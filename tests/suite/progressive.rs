@@ -10,6 +10,9 @@ use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind, StopReaso
 
 use crate::common;
 
+/// The exit code of a render stopped by SIGINT or SIGTERM (see the README).
+const EXIT_INTERRUPTED: i32 = 3;
+
 fn spawn(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args(args)
@@ -215,7 +218,7 @@ fn sigint_leaves_a_complete_image_and_a_valid_checkpoint() {
     let o = child.wait_with_output().unwrap();
     assert_eq!(
         o.status.code(),
-        Some(bounce::cli::EXIT_INTERRUPTED.into()),
+        Some(EXIT_INTERRUPTED),
         "{}",
         common::stderr(&o)
     );

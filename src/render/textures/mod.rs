@@ -21,6 +21,17 @@ pub struct PackedTextures {
     pub warnings: Vec<String>,
 }
 
+/// The scene's images do not fit the device's texel pages even when every one is halved
+/// down to a single texel.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{images} textures do not fit {TEXEL_PAGES} storage buffers of {page_bytes} bytes even at 1x1"
+)]
+pub struct PackError {
+    pub images: usize,
+    pub page_bytes: u64,
+}
+
 fn wrap_bits(w: Wrap) -> u32 {
     match w {
         Wrap::Repeat => g::WRAP_REPEAT,
@@ -51,7 +62,11 @@ pub fn pack(
     images: &[TextureImage],
     srgb: &[bool],
     page_bytes: u64,
-) -> Result<PackedTextures, String> {
+) -> Result<PackedTextures, PackError> {
+    let too_many = || PackError {
+        images: images.len(),
+        page_bytes,
+    };
     let mut working: Vec<std::borrow::Cow<TextureImage>> =
         images.iter().map(std::borrow::Cow::Borrowed).collect();
     let page_of = loop {
@@ -62,13 +77,10 @@ pub fn pack(
         // Halve the largest image and try again.
         let largest = (0..working.len())
             .max_by_key(|&i| sizes[i])
-            .ok_or("no images yet none fit")?;
+            .ok_or_else(too_many)?;
         let image = &working[largest];
         if image.width == 1 && image.height == 1 {
-            return Err(format!(
-                "{} textures do not fit {TEXEL_PAGES} storage buffers of {page_bytes} bytes even at 1x1",
-                images.len()
-            ));
+            return Err(too_many());
         }
         let half = downscale_half(image, srgb.get(largest).copied().unwrap_or(false));
         working[largest] = std::borrow::Cow::Owned(half);

@@ -8,7 +8,7 @@ use crate::scene::load;
 fn refusal(path: &std::path::Path) -> String {
     match load(path) {
         Ok(_) => panic!("{} loaded but should be refused", path.display()),
-        Err(e) => e.to_string(),
+        Err(e) => fixture::message(&e),
     }
 }
 

@@ -164,7 +164,7 @@ fn sample_models_load() {
                 }
             }
             Err(e @ SceneError::UnsupportedExtension { .. }) => unsupported.push(e.to_string()),
-            Err(e) => failures.push(e.to_string()),
+            Err(e) => failures.push(super::fixture::message(&e)),
         }
     }
     println!("unsupported required extensions: {unsupported:#?}");

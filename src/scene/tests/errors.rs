@@ -5,13 +5,14 @@ use glam::Vec3;
 use super::fixture::{self, Container, Doc, FLOAT, UNSIGNED_BYTE};
 use crate::scene::load;
 
-/// Loads `path`, expects an error, and checks that its message names the file and `causes`.
+/// Loads `path`, expects an error, and checks that its message chain names the file and
+/// `causes`.
 fn expect_error(path: &std::path::Path, causes: &[&str]) -> String {
     let err = match load(path) {
         Ok(_) => panic!("{} loaded but should not", path.display()),
         Err(e) => e,
     };
-    let msg = err.to_string();
+    let msg = fixture::message(&err);
     let name = path.file_name().unwrap().to_string_lossy();
     assert!(
         msg.contains(&*name),
@@ -41,6 +42,37 @@ fn malformed_json() {
     let dir = fixture::temp_dir("json");
     let path = fixture::write_file(&dir, "broken.gltf", br#"{"asset":{"version":"2.0"},"#);
     expect_error(&path, &["not valid glTF JSON"]);
+}
+
+/// A cause that is an error of its own is the error's source and not also in its message, so
+/// the printed chain names it once.
+#[test]
+fn the_error_chain_names_each_cause_once() {
+    let dir = fixture::temp_dir("chain");
+    let broken = fixture::write_file(&dir, "broken.gltf", br#"{"asset":{"version":"2.0"},"#);
+    let mut doc = Doc::default();
+    let view = doc.view(&[0; 36], None);
+    let p = doc.accessor(format!(
+        r#"{{"bufferView":{view},"componentType":{FLOAT},"count":4,"type":"VEC3"}}"#
+    ));
+    let past = fixture::write(
+        &dir,
+        "past",
+        &doc,
+        &one_mesh(&format!(r#""attributes":{{"POSITION":{p}}}"#)),
+        Container::DataUri,
+    );
+    for (path, parts) in [(dir.join("absent.gltf"), 2), (broken, 2), (past, 2)] {
+        let Err(err) = load(&path) else {
+            panic!("{} loaded but should not", path.display());
+        };
+        let texts = fixture::chain(&err);
+        assert_eq!(texts.len(), parts, "{texts:?}");
+        let joined = texts.join(": ");
+        for cause in &texts[1..] {
+            assert_eq!(joined.matches(cause.as_str()).count(), 1, "{joined}");
+        }
+    }
 }
 
 #[test]

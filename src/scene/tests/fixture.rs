@@ -98,6 +98,22 @@ pub enum Container {
 }
 
 /// A fresh, empty directory for one test.
+/// The error and its causes, outermost first (what `{:#}` and the CLI print, joined).
+pub fn chain(error: &dyn std::error::Error) -> Vec<String> {
+    let mut texts = vec![error.to_string()];
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        texts.push(c.to_string());
+        cause = c.source();
+    }
+    texts
+}
+
+/// The one-line message of an error with its causes, as the CLI prints it.
+pub fn message(error: &dyn std::error::Error) -> String {
+    chain(error).join(": ")
+}
+
 pub fn temp_dir(tag: &str) -> PathBuf {
     static COUNTER: AtomicUsize = AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);

@@ -315,7 +315,7 @@ fn camera_selection_by_default_index_and_name() {
     for bad in ["3", "nope"] {
         let err = scene.select_camera(Some(bad)).unwrap_err();
         assert!(matches!(err, SceneError::NoSuchCamera { .. }));
-        let msg = err.to_string();
+        let msg = super::fixture::message(&err);
         assert!(
             msg.contains(bad) && msg.contains("0 'main'") && msg.contains("2 'top'"),
             "{msg}"

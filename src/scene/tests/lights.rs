@@ -59,7 +59,7 @@ fn single(tag: &str, light: &str, extra: &str) -> Scene {
 fn expect_error(path: &std::path::Path, causes: &[&str]) -> String {
     let msg = match load(path) {
         Ok(_) => panic!("{} loaded but should not", path.display()),
-        Err(e) => e.to_string(),
+        Err(e) => super::fixture::message(&e),
     };
     let name = path.file_name().unwrap().to_string_lossy();
     assert!(

@@ -10,8 +10,8 @@ use gltf::json::validation::Checked;
 use super::decode::{decode, DecodeError};
 use super::{Filter, Sampler, Texture, TextureImage, Wrap};
 use crate::scene::budget::HostBudget;
+use crate::scene::error::label;
 use crate::scene::error::SceneError;
-use crate::scene::load::label;
 use crate::scene::Material;
 
 /// Texture extensions whose images bounce cannot decode (a texture using one needs a
