@@ -81,18 +81,13 @@ pub struct Material {
     pub anisotropy: [f32; 4],
 }
 
-/// `Material::texture_mask` bit set when the scene has COLOR_0 (above every texture slot).
-pub const SLOT_VERTEX_COLOR: u32 = 14;
-
-/// `Material::flags`: the back face is rendered like the front (glTF doubleSided).
-pub const MATERIAL_DOUBLE_SIDED: u32 = 1;
-/// `Material::flags`: KHR_materials_unlit.
-pub const MATERIAL_UNLIT: u32 = 2;
-/// `Material::flags`: the alpha mode (ALPHA_*) is stored from this bit.
-pub const MATERIAL_ALPHA_SHIFT: u32 = 2;
-pub const ALPHA_OPAQUE: u32 = 0;
-pub const ALPHA_MASK: u32 = 1;
-pub const ALPHA_BLEND: u32 = 2;
+// `Material::texture_mask` bits (SLOT_* of each texture slot, and SLOT_VERTEX_COLOR above
+// them when the scene has COLOR_0); `Material::flags` bits (double-sided, unlit) and the
+// alpha mode (ALPHA_*) stored from MATERIAL_ALPHA_SHIFT. Defined in shaders/lib/surface.wgsl.
+pub use crate::shader_constants::{
+    ALPHA_BLEND, ALPHA_MASK, ALPHA_OPAQUE, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED,
+    MATERIAL_UNLIT, SLOT_VERTEX_COLOR,
+};
 
 /// shaders/lib/textures.wgsl `TextureRef`: uv' = (transform_u · (uv, 1), transform_v · (uv, 1)).
 #[repr(C)]
@@ -106,10 +101,9 @@ pub struct TextureRef {
     pub flags: u32,
 }
 
-/// `TextureRef::flags`: sample with UV set 1 (TEXCOORD_1) instead of set 0.
-pub const TEXREF_TEXCOORD_1: u32 = 1;
-/// `TextureRef::flags`: decode the texels' rgb from sRGB to linear.
-pub const TEXREF_SRGB: u32 = 2;
+// `TextureRef::flags`: sample with UV set 1 (TEXCOORD_1); decode the texels' rgb from sRGB.
+// Defined in shaders/lib/textures.wgsl.
+pub use crate::shader_constants::{TEXREF_SRGB, TEXREF_TEXCOORD_1};
 
 /// shaders/lib/textures.wgsl `TextureHeader`.
 #[repr(C)]
@@ -123,11 +117,11 @@ pub struct TextureHeader {
     pub flags: u32,
 }
 
-pub const WRAP_REPEAT: u32 = 0;
-pub const WRAP_MIRRORED_REPEAT: u32 = 1;
-pub const WRAP_CLAMP_TO_EDGE: u32 = 2;
-/// `TextureHeader::flags`: nearest filtering instead of bilinear.
-pub const TEXTURE_NEAREST: u32 = 64;
+// `TextureHeader::flags`: the wrap modes, and nearest filtering instead of bilinear.
+// Defined in shaders/lib/textures.wgsl.
+pub use crate::shader_constants::{
+    TEXTURE_NEAREST, WRAP_CLAMP_TO_EDGE, WRAP_MIRRORED_REPEAT, WRAP_REPEAT,
+};
 /// The number of texel page bindings (`texels_0` ..).
 pub const TEXEL_PAGES: usize = 4;
 
@@ -238,23 +232,13 @@ pub struct Environment {
     pub _pad2: u32,
 }
 
-/// `FrameParams::sampling`: next-event estimation and BSDF sampling, combined by MIS.
-pub const SAMPLING_MIS: u32 = 0;
-/// `FrameParams::sampling`: BSDF sampling only (paths find lights by chance).
-pub const SAMPLING_BSDF: u32 = 1;
-/// `FrameParams::sampling`: next-event estimation only for sampled lights.
-pub const SAMPLING_LIGHT: u32 = 2;
-
-/// `FrameParams::flags`: accumulate the first-hit AOVs.
-pub const FLAG_AOVS: u32 = 1;
-/// `FrameParams::flags`: skip pixels whose `active` entry is 0.
-pub const FLAG_ADAPTIVE: u32 = 2;
-/// `FrameParams::flags`: draw random numbers from the Owen-scrambled Sobol sampler.
-pub const FLAG_SOBOL: u32 = 4;
-/// `FrameParams::flags`: camera rays that escape see black, not the environment.
-pub const FLAG_ENV_HIDDEN: u32 = 8;
-/// The glTF specification's single-scattering BSDF, without energy compensation.
-pub const FLAG_NO_ENERGY_COMPENSATION: u32 = 16;
+// `FrameParams::sampling` (MIS, BSDF sampling only, light sampling only) and
+// `FrameParams::flags` (AOVs, adaptive sampling, the Sobol sampler, a hidden environment,
+// no energy compensation). Defined in shaders/trace.wgsl.
+pub use crate::shader_constants::{
+    FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
+    SAMPLING_BSDF, SAMPLING_LIGHT, SAMPLING_MIS,
+};
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.
 #[repr(C)]
@@ -318,12 +302,10 @@ pub struct AliasEntry {
     pub other: u32,
 }
 
-/// `Light::kind` values.
-pub const LIGHT_AREA: u32 = 0;
-pub const LIGHT_POINT: u32 = 1;
-pub const LIGHT_SPOT: u32 = 2;
-pub const LIGHT_DIRECTIONAL: u32 = 3;
-pub const LIGHT_ENVIRONMENT: u32 = 4;
+// `Light::kind` values. Defined in shaders/lib/lights.wgsl.
+pub use crate::shader_constants::{
+    LIGHT_AREA, LIGHT_DIRECTIONAL, LIGHT_ENVIRONMENT, LIGHT_POINT, LIGHT_SPOT,
+};
 
 /// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
 /// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen, _clearcoat and

@@ -19,6 +19,7 @@ pub mod output;
 pub mod record;
 pub mod render;
 pub mod scene;
+pub mod shader_constants;
 // Shared with build.rs, which uses the parts the library does not (assembling from files).
 #[allow(dead_code)]
 mod shader_build;

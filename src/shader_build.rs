@@ -104,6 +104,51 @@ fn append_file(
     Ok(())
 }
 
+/// A WGSL `const` of scalar type, for the host's copy: its name, Rust type, value as Rust
+/// source, and the file it is declared in.
+pub struct ScalarConstant {
+    pub name: String,
+    pub rust_type: &'static str,
+    pub value: String,
+    pub file: PathBuf,
+}
+
+/// Every named `const` of `module` whose value is a scalar literal (u32, i32, f32, bool), in
+/// declaration order.
+pub fn scalar_constants(module: &naga::Module, assembled: &Assembled) -> Vec<ScalarConstant> {
+    let mut out = Vec::new();
+    for (handle, constant) in module.constants.iter() {
+        let Some(name) = &constant.name else { continue };
+        let naga::Expression::Literal(literal) = module.global_expressions[constant.init] else {
+            continue;
+        };
+        let (rust_type, value) = match literal {
+            naga::Literal::U32(v) => ("u32", v.to_string()),
+            naga::Literal::I32(v) => ("i32", v.to_string()),
+            // `{:?}` keeps a decimal point and round-trips the bits.
+            naga::Literal::F32(v) => ("f32", format!("{v:?}")),
+            naga::Literal::Bool(v) => ("bool", v.to_string()),
+            _ => continue,
+        };
+        let line = module
+            .constants
+            .get_span(handle)
+            .location(&assembled.source)
+            .line_number;
+        let file = assembled
+            .origins
+            .get(line.saturating_sub(1) as usize)
+            .map_or_else(PathBuf::new, |(file, _)| file.clone());
+        out.push(ScalarConstant {
+            name: name.clone(),
+            rust_type,
+            value,
+            file,
+        });
+    }
+    out
+}
+
 impl Assembled {
     /// "file:line:column" for a byte offset into `source`.
     fn locate(&self, line_number: u32, column: u32) -> String {

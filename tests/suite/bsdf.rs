@@ -21,26 +21,27 @@ use crate::common;
 use std::mem::{offset_of, size_of};
 
 use crate::layouts::{check, mirror};
+use bounce::shader_constants as k;
 
-/// `BsdfTestCase::lobe` values (LOBE_* in the kernel).
+/// `BsdfTestCase::lobe` values: the kernel's LOBE_* constants.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Lobe {
-    Lambert = 0,
+    Lambert = k::LOBE_LAMBERT,
     /// GGX with Schlick Fresnel from the base colour to 1.
-    Conductor = 1,
+    Conductor = k::LOBE_CONDUCTOR,
     /// The material's dielectric GGX layer alone.
-    Dielectric = 2,
+    Dielectric = k::LOBE_DIELECTRIC,
     /// The full glTF material: pbr_eval / pbr_pdf / pbr_sample.
-    Pbr = 3,
+    Pbr = k::LOBE_PBR,
     /// The rough dielectric interface alone (dielectric_bsdf.wgsl), untinted.
-    DielectricBsdf = 10,
+    DielectricBsdf = k::LOBE_DIELECTRIC_BSDF,
     /// The KHR_materials_sheen lobe alone (gltf_layers.wgsl), cosine sampled.
-    Sheen = 20,
+    Sheen = k::LOBE_SHEEN,
     /// The KHR_materials_clearcoat lobe alone, blend factor included.
-    Clearcoat = 21,
+    Clearcoat = k::LOBE_CLEARCOAT,
     /// The layered material: material_eval / material_pdf / material_sample.
-    Material = 22,
+    Material = k::LOBE_MATERIAL,
 }
 
 /// Mirror of the kernel's `BsdfTestCase`.
@@ -157,12 +158,10 @@ struct Params {
     sphere: u32,
 }
 
-const MODE_SAMPLE: u32 = 0;
-const MODE_SAMPLE_STATS: u32 = 1;
-const MODE_EVAL: u32 = 2;
-const MODE_INTEGRATE: u32 = 3;
-const MODE_FRESNEL: u32 = 4;
-const MODE_MICROFACET: u32 = 5;
+// `BsdfTestCase::mode` values, from the kernel.
+use bounce::shader_constants::{
+    MODE_EVAL, MODE_FRESNEL, MODE_INTEGRATE, MODE_MICROFACET, MODE_SAMPLE, MODE_SAMPLE_STATS,
+};
 
 /// Items per dispatch: within the device's workgroup count limit at 64 per group.
 const ITEMS_PER_DISPATCH: usize = 1 << 20;

@@ -110,7 +110,10 @@ fn a_failed_snapshot_warns_once_and_the_render_goes_on_to_its_end() {
     // create its temporary file there while the directory is being emptied, so try again.
     let start = Instant::now();
     while let Err(e) = std::fs::remove_dir_all(&gone) {
-        assert!(start.elapsed() < Duration::from_secs(10), "removing {gone:?}: {e}");
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "removing {gone:?}: {e}"
+        );
     }
     let o = child.wait_with_output().unwrap();
     let err = common::stderr(&o);

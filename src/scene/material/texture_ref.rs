@@ -4,42 +4,55 @@
 use gltf::json;
 
 use super::fields::{Fields, RawTextureInfo};
+use crate::shader_constants as slot;
 
-/// The texture slots of a material, in the order the device's texture mask uses.
+/// The texture slots of a material, numbered by the kernels' `SLOT_*` constants (their bit
+/// in the device's texture mask).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TextureSlot {
     /// baseColorTexture: sRGB rgb, linear alpha.
-    BaseColor = 0,
+    BaseColor = slot::SLOT_BASE_COLOR as isize,
     /// metallicRoughnessTexture: roughness in G, metallic in B.
-    MetallicRoughness,
+    MetallicRoughness = slot::SLOT_METALLIC_ROUGHNESS as isize,
     /// normalTexture: tangent-space normal in rgb.
-    Normal,
+    Normal = slot::SLOT_NORMAL as isize,
     /// emissiveTexture: sRGB rgb.
-    Emissive,
+    Emissive = slot::SLOT_EMISSIVE as isize,
     /// KHR_materials_transmission transmissionTexture: R.
-    Transmission,
+    Transmission = slot::SLOT_TRANSMISSION as isize,
     /// KHR_materials_volume thicknessTexture: G.
-    Thickness,
+    Thickness = slot::SLOT_THICKNESS as isize,
     /// KHR_materials_specular specularTexture: A.
-    Specular,
+    Specular = slot::SLOT_SPECULAR as isize,
     /// KHR_materials_specular specularColorTexture: sRGB rgb.
-    SpecularColor,
+    SpecularColor = slot::SLOT_SPECULAR_COLOR as isize,
     /// KHR_materials_clearcoat clearcoatTexture: R.
-    Clearcoat,
+    Clearcoat = slot::SLOT_CLEARCOAT as isize,
     /// KHR_materials_clearcoat clearcoatRoughnessTexture: G.
-    ClearcoatRoughness,
+    ClearcoatRoughness = slot::SLOT_CLEARCOAT_ROUGHNESS as isize,
     /// KHR_materials_clearcoat clearcoatNormalTexture: tangent-space normal in rgb.
-    ClearcoatNormal,
+    ClearcoatNormal = slot::SLOT_CLEARCOAT_NORMAL as isize,
     /// KHR_materials_sheen sheenColorTexture: sRGB rgb.
-    SheenColor,
+    SheenColor = slot::SLOT_SHEEN_COLOR as isize,
     /// KHR_materials_sheen sheenRoughnessTexture: A.
-    SheenRoughness,
+    SheenRoughness = slot::SLOT_SHEEN_ROUGHNESS as isize,
     /// KHR_materials_anisotropy anisotropyTexture: direction in RG, strength in B.
-    Anisotropy,
+    Anisotropy = slot::SLOT_ANISOTROPY as isize,
 }
 
-/// How many texture slots a material has.
-pub const TEXTURE_SLOTS: usize = 14;
+/// How many texture slots a material has: the kernels number them from 0 and put the
+/// vertex-colour bit of the texture mask just above them.
+pub const TEXTURE_SLOTS: usize = slot::SLOT_VERTEX_COLOR as usize;
+
+// `Material::textures[slot as usize]` indexes by slot number, so ALL must list every slot in
+// number order: checked when the crate compiles, against the kernels' numbers.
+const _: () = {
+    let mut i = 0;
+    while i < TEXTURE_SLOTS {
+        assert!(TextureSlot::ALL[i] as usize == i);
+        i += 1;
+    }
+};
 
 impl TextureSlot {
     pub const ALL: [TextureSlot; TEXTURE_SLOTS] = [

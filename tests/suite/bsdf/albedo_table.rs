@@ -441,3 +441,10 @@ fn the_wgsl_lobe_integrates_to_the_table() {
         nodes.len()
     );
 }
+
+/// The table is built with the kernel's floor on alpha (kept in f64 here, as the file's
+/// header prints it).
+#[test]
+fn alpha_floor_is_the_kernels() {
+    assert_eq!(ALPHA_MIN as f32, bounce::shader_constants::GGX_ALPHA_MIN);
+}
