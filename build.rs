@@ -22,6 +22,10 @@ use std::path::{Path, PathBuf};
 /// The kernel that is specialised at run time.
 const SPECIALISED: &str = "trace";
 
+/// The kernels a render runs; every other kernel in shaders/ is a test kernel, built into the
+/// library only with the `test-harness` feature.
+const SHIPPED: [&str; 2] = ["trace", "loop_probe"];
+
 fn main() {
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let shader_dir = Path::new("shaders");
@@ -120,6 +124,9 @@ fn constants_source(constants: &BTreeMap<String, shader_build::ScalarConstant>) 
 fn write_kernel(out: &mut String, stem: &str, spv: &Path, r: &shader_build::Reflection) {
     let ident = stem.to_uppercase().replace('-', "_");
     let [x, y, z] = r.workgroup_size;
+    if !SHIPPED.contains(&stem) {
+        let _ = writeln!(out, "#[cfg(feature = \"test-harness\")]");
+    }
     let _ = writeln!(out, "pub static {ident}: Kernel = Kernel {{");
     let _ = writeln!(out, "    name: {stem:?},");
     let _ = writeln!(

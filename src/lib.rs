@@ -12,6 +12,8 @@ pub mod bytes;
 pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;
+#[cfg(feature = "test-harness")]
+pub mod harness;
 pub mod kernel_features;
 pub mod kernel_variants;
 pub mod kernels;

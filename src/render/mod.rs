@@ -12,13 +12,10 @@ mod gpu_scene;
 mod lights;
 mod loop_probe;
 pub mod merge;
-mod query;
 mod renderer;
 mod session;
 mod settings;
-pub mod sobol;
 mod state;
-mod surface_query;
 pub mod textures;
 
 pub use camera::Camera;
@@ -29,7 +26,6 @@ pub use film::{plan_bands, Band};
 pub use gpu_scene::{scene_features, GpuScene, SceneArrays};
 pub use lights::{alias_table, LightArrays};
 pub use loop_probe::runs_long_loops;
-pub use query::trace_rays;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;
 pub use settings::{
@@ -37,7 +33,6 @@ pub use settings::{
     DEFAULT_ASPECT, DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,
 };
 pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
-pub use surface_query::evaluate_surfaces;
 
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -3,7 +3,8 @@
 //! vertices of a closed mesh never pass through it.
 
 use bounce::bvh::{self, Ray};
-use bounce::render::{trace_rays, GpuScene, PreparedScene};
+use bounce::harness::trace_rays;
+use bounce::render::{GpuScene, PreparedScene};
 use glam::Vec3;
 
 use crate::common;

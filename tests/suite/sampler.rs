@@ -4,8 +4,8 @@
 //! numbers at integrating a smooth function.
 
 use bounce::gpu::{BufferBinding, Context, Pipeline};
+use bounce::harness::sobol::{pcg_hash, Sampler};
 use bounce::kernels::SAMPLER_TEST;
-use bounce::render::sobol::{pcg_hash, Sampler};
 
 use crate::common;
 use crate::common::stats::{chi_square_quantile, Z_99};

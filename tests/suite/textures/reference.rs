@@ -5,7 +5,8 @@
 
 use std::path::Path;
 
-use bounce::render::{self, sobol, Aov, FilmState, GpuScene, PreparedScene, RenderSettings};
+use bounce::harness::sobol;
+use bounce::render::{self, Aov, FilmState, GpuScene, PreparedScene, RenderSettings};
 use serde_json::Value;
 
 use super::plane::{Plane, Texels};

@@ -7,7 +7,7 @@
 use bounce::gpu_types::{
     Surface, ALPHA_MASK, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED, MATERIAL_UNLIT,
 };
-use bounce::render::{self, GpuScene, PreparedScene};
+use bounce::render::{GpuScene, PreparedScene};
 use serde_json::json;
 
 use super::plane::{Plane, Texels};
@@ -115,7 +115,7 @@ fn evaluate(test: &str, plane: &Plane, mirror_x: bool) -> Vec<(f64, f64, Surface
     }
     let context = common::gpu();
     let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
-    let results = render::evaluate_surfaces(&context, &gpu_scene, &points).unwrap();
+    let results = bounce::harness::evaluate_surfaces(&context, &gpu_scene, &points).unwrap();
     places
         .into_iter()
         .zip(results)
@@ -249,7 +249,8 @@ fn factors_alone_without_textures_or_attributes() {
     let prepared = PreparedScene::load(&path).unwrap();
     let context = common::gpu();
     let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
-    let results = render::evaluate_surfaces(&context, &gpu_scene, &[(0, 0.25, 0.5)]).unwrap();
+    let results =
+        bounce::harness::evaluate_surfaces(&context, &gpu_scene, &[(0, 0.25, 0.5)]).unwrap();
     let (s, e) = results[0];
     close("base colour", &s.base_color, &[0.5, 0.5, 0.5]);
     close("emission", &s.emission, &[2.0, 3.0, 4.0]);

@@ -6,8 +6,7 @@ use crate::gpu::{BufferBinding, Context, Pipeline};
 use crate::gpu_types::{Surface, SurfaceQuery};
 use crate::kernels;
 
-use super::gpu_scene::GpuScene;
-use super::RenderError;
+use crate::render::{GpuScene, RenderError};
 
 /// Evaluates each (leaf-order triangle, bary_u, bary_v) on the device; returns the surface and
 /// the emitted radiance light sampling sees there.

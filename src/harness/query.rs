@@ -6,8 +6,7 @@ use crate::gpu::{BufferBinding, Context, Pipeline};
 use crate::gpu_types::{QueryHit, QueryParams, QueryRay};
 use crate::kernels;
 
-use super::gpu_scene::GpuScene;
-use super::RenderError;
+use crate::render::{GpuScene, RenderError};
 
 /// Traces `rays` on the device; hit `prim` indices are in BVH leaf order.
 pub fn trace_rays(
