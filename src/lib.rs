@@ -9,6 +9,7 @@
 
 pub mod bvh;
 pub mod bytes;
+pub mod film;
 pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;
@@ -17,6 +18,7 @@ pub mod harness;
 pub mod kernel_features;
 pub mod kernel_variants;
 pub mod kernels;
+pub mod lower;
 pub mod output;
 pub mod record;
 pub mod render;

@@ -2,7 +2,7 @@
 //! looked up bilinearly and importance sampled by a piecewise-constant 2D distribution over
 //! its texels (marginal over rows, conditional over columns; pbrt-v4 A.5), sin(theta)
 //! weighted so that sampling follows the radiance per solid angle. Mirrored on the host by
-//! src/render/environment.rs, which builds the tables.
+//! src/lower/environment.rs, which builds the tables.
 //!
 //! Lat-long convention (three.js, the glTF sample viewer): for a direction d in the map's
 //! frame (+Y up), u = 0.5 + atan2(d.z, d.x) / 2pi, v = acos(d.y) / pi, row 0 at the zenith,

@@ -15,7 +15,7 @@
 //!   3. each coordinate is Owen-scrambled with its own seed, which keeps the net property.
 //! Values are the top 24 bits times 2^-24: exactly representable, in [0, 1). They depend only on
 //! (pixel, sample index, seed, dimension), never on how samples are batched. The CPU twin,
-//! src/render/sobol.rs, computes the same bits.
+//! src/harness/sobol.rs, computes the same bits.
 #include "rng.wgsl"
 
 struct Sampler {
@@ -55,7 +55,7 @@ fn nested_uniform_scramble(value: u32, seed: u32) -> u32 {
 // exactly when the bits of k are a subset of those of j. Digit k + 1 of the result is thus the
 // xor of the index bits j that are supersets of k: a superset transform over the five bits of a
 // bit position, one shift-and-mask step per bit, then the reversal that puts digit 1 on top.
-// Five steps instead of a loop over all 32 bits of the scrambled index (src/render/sobol.rs
+// Five steps instead of a loop over all 32 bits of the scrambled index (src/harness/sobol.rs
 // keeps that loop, and the sampler test checks the two agree bit for bit).
 fn sobol_second_dimension(index: u32) -> u32 {
     var x = index;

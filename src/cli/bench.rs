@@ -10,7 +10,8 @@ use anyhow::{Context as _, Result};
 
 use super::{format_duration, si};
 use bounce::gpu::Context;
-use bounce::render::{self, Camera, EnvironmentSettings, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, Camera, GpuScene, PreparedScene, RenderSettings};
+use bounce::scene::EnvironmentSettings;
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -188,11 +189,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let (mut bvh, mut first, mut sps, mut rps) = (vec![], vec![], vec![], vec![]);
         let mut triangles = 0;
         for _ in 0..args.runs {
-            let mut prepared = PreparedScene::load(&path)
-                .with_context(|| format!("bench scene {}", path.display()))?;
-            if let Some(env) = &settings.environment {
-                prepared.load_environment(env)?;
-            }
+            let prepared =
+                PreparedScene::load_with_environment(&path, settings.environment.as_ref())
+                    .with_context(|| format!("bench scene {}", path.display()))?;
             triangles = prepared.scene.positions.len();
             let (mut camera, size) = prepared.camera(&settings)?;
             if let View::Inside = case.view {

@@ -58,7 +58,7 @@ pub fn info(path: &Path) -> Result<()> {
     }
     // What the trace kernel keeps for this scene (the settings may add AOVs, adaptive
     // sampling, the sampler and an environment map).
-    let features: Vec<&str> = bounce::render::scene_features(&prepared.arrays)
+    let features: Vec<&str> = bounce::lower::scene_features(&prepared.arrays)
         .iter()
         .map(|f| f.name)
         .collect();

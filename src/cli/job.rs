@@ -10,12 +10,13 @@ use anyhow::{Context as _, Result};
 
 use super::progress::ProgressDisplay;
 use super::{summary, Outcome};
+use bounce::film::checkpoint;
+use bounce::film::FilmState;
 use bounce::gpu::Context;
 use bounce::output::{self, Format};
 use bounce::record::RenderRecord;
-use bounce::render::checkpoint;
 use bounce::render::{
-    self, FilmState, GpuScene, Observer, PreparedScene, RenderError, RenderSettings, StopReason,
+    self, GpuScene, Observer, PreparedScene, RenderError, RenderSettings, StopReason,
 };
 
 /// Everything a render job needs besides the device: the record of what to render and where

@@ -9,15 +9,17 @@ use anyhow::{bail, Context as _, Result};
 
 use super::job::{run_job, Job};
 use super::{print_warnings, Outcome};
+use bounce::film::checkpoint;
+use bounce::film::{Aov, FilmState};
 use bounce::output::{self, Format, PngSettings, Tonemap};
 use bounce::record::{
     film_state, parse_sample_range, scene_fingerprint, RecordError, RenderRecord, StoredRender,
 };
-use bounce::render::checkpoint;
 use bounce::render::{
-    self, parse_duration, parse_rgb, Aov, Camera, CameraError, EnvironmentSettings, FilmState,
-    PreparedScene, RenderError, RenderSettings, SettingsError,
+    self, parse_duration, parse_rgb, Camera, CameraError, PreparedScene, RenderError,
+    RenderSettings, SettingsError,
 };
+use bounce::scene::EnvironmentSettings;
 
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
@@ -206,14 +208,15 @@ fn parse_intensity(s: &str) -> Result<f32, String> {
     }
 }
 
-/// Loads the environment map the settings name into the prepared scene, printing what
-/// loading changed.
-fn load_environment(prepared: &mut PreparedScene, settings: &RenderSettings) -> Result<()> {
+/// Loads and lowers the scene at `path` with the environment map the settings name, printing
+/// what loading changed.
+fn prepare(path: &Path, settings: &RenderSettings) -> Result<PreparedScene> {
+    let prepared = PreparedScene::load_with_environment(path, settings.environment.as_ref())?;
+    print_warnings(path, &prepared.scene.warnings);
     if let Some(env) = &settings.environment {
-        let warnings = prepared.load_environment(env)?;
-        print_warnings(&env.path, &warnings);
+        print_warnings(&env.path, &prepared.environment_warnings);
     }
-    Ok(())
+    Ok(prepared)
 }
 
 fn parse_clamp(s: &str) -> Result<f32, String> {
@@ -332,8 +335,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         full_kernel: args.full_kernel,
         max_submission: args.max_submission,
     };
-    let mut prepared = PreparedScene::load(&args.scene)?;
-    print_warnings(&args.scene, &prepared.scene.warnings);
+    let prepared = prepare(&args.scene, &settings)?;
     if args.background.is_none() && args.env.is_none() && !prepared.has_lights() {
         settings.background = render::DEFAULT_LIGHTING;
         eprintln!(
@@ -342,7 +344,6 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
             args.scene.display()
         );
     }
-    load_environment(&mut prepared, &settings)?;
     let (camera, size) =
         camera_of(&prepared, &settings).with_context(|| args.scene.display().to_string())?;
     let job = Job {
@@ -408,8 +409,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         ..stored.settings
     };
     let resuming = || format!("resuming {}", path.display());
-    let mut prepared = PreparedScene::load(&stored.scene_path).with_context(resuming)?;
-    load_environment(&mut prepared, &settings).with_context(resuming)?;
+    let prepared = prepare(&stored.scene_path, &settings).with_context(resuming)?;
     let (camera, size) = camera_of(&prepared, &settings)?;
     check_outputs(&stored.outputs)?;
     let job = Job {
@@ -440,7 +440,7 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<()> {
             output.display()
         );
     }
-    let merged = render::merge::merge(inputs, output)?;
+    let merged = bounce::film::merge::merge(inputs, output)?;
     let ranges: Vec<String> = merged
         .ranges
         .iter()

@@ -2,8 +2,8 @@
 //! output and checkpoint, so that `resume` and `merge` refuse parts of a different scene
 //! even when its file name is the same.
 
-use crate::render::checkpoint::fingerprint_bytes;
-use crate::render::SceneArrays;
+use crate::film::checkpoint::fingerprint_bytes;
+use crate::lower::SceneArrays;
 
 /// The fingerprint of `arrays`, as 16 hex digits.
 pub fn scene_fingerprint(arrays: &SceneArrays) -> String {

@@ -20,9 +20,10 @@ pub use settings_pairs::{settings_from_pairs, settings_pairs};
 
 use std::path::{Path, PathBuf};
 
+use crate::film::checkpoint::Checkpoint;
+use crate::film::{AovSums, FilmState};
 use crate::output::{Metadata, PngSettings};
-use crate::render::checkpoint::Checkpoint;
-use crate::render::{AovSums, Camera, FilmState, RenderSettings};
+use crate::render::{Camera, RenderSettings};
 use keys::checkpoint as ck;
 
 /// Why a checkpoint's record could not be read, or may not be continued.

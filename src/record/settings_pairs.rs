@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use std::str::FromStr;
 
 use super::RecordError;
-use crate::render::{
-    parse_rgb, Aov, CameraOverrides, EnvironmentSettings, RenderSettings, DEFAULT_MAX_SUBMISSION,
-};
+use crate::film::Aov;
+use crate::render::{parse_rgb, CameraOverrides, RenderSettings, DEFAULT_MAX_SUBMISSION};
+use crate::scene::EnvironmentSettings;
 
 /// `settings` as header pairs, with the resolved image `size` standing for width and height.
 pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(String, String)> {

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use super::*;
+use crate::film::checkpoint::{read_checkpoint, write_checkpoint};
+use crate::film::Aov;
 use crate::output::Tonemap;
-use crate::render::checkpoint::{read_checkpoint, write_checkpoint};
-use crate::render::Aov;
 
 fn camera() -> Camera {
     let bounds = crate::scene::Bounds {

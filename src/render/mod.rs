@@ -1,30 +1,20 @@
-//! Rendering: settings, the scene on the device, the accumulation loop and the ray-query
-//! harness. `PreparedScene::load` does the CPU work (load, BVH, arrays), `render_prepared`
-//! the GPU work.
+//! Rendering on the device: the settings and camera of a render, the lowered scene uploaded
+//! (`GpuScene`), the film cut into bands, and the accumulation loop. `PreparedScene::load`
+//! does the CPU work (load, BVH, lowering), `render_prepared` the GPU work.
 
+mod bands;
 mod camera;
 mod camera_overrides;
-pub mod checkpoint;
-mod emission_mean;
-pub mod environment;
-mod film;
 mod gpu_scene;
-mod lights;
 mod loop_probe;
-pub mod merge;
 mod renderer;
 mod session;
 mod settings;
-mod state;
-pub mod textures;
 
+pub use bands::{plan_bands, Band};
 pub use camera::Camera;
 pub use camera_overrides::{parse_vec3, CameraError, CameraOverrides, LookAt};
-pub use emission_mean::emissive_texture_mean;
-pub use environment::{EnvironmentArrays, EnvironmentError, EnvironmentMap, EnvironmentSettings};
-pub use film::{plan_bands, Band};
-pub use gpu_scene::{scene_features, GpuScene, SceneArrays};
-pub use lights::{alias_table, LightArrays};
+pub use gpu_scene::GpuScene;
 pub use loop_probe::runs_long_loops;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;
@@ -32,15 +22,16 @@ pub use settings::{
     parse_duration, parse_rgb, resolve_size, RenderSettings, SamplerKind, Sampling, SettingsError,
     DEFAULT_ASPECT, DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,
 };
-pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use crate::bvh::{self, Bvh};
+use crate::film::FilmState;
 use crate::gpu::{Context, GpuError};
+use crate::lower::{textures, EnvironmentArrays, SceneArrays};
 use crate::output::{Image, OutputError};
-use crate::scene::{Scene, SceneError};
+use crate::scene::{EnvironmentError, EnvironmentMap, EnvironmentSettings, Scene, SceneError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -54,10 +45,6 @@ pub enum RenderError {
     Settings(#[from] SettingsError),
     #[error(transparent)]
     Textures(#[from] textures::PackError),
-    #[error(transparent)]
-    Checkpoint(#[from] checkpoint::CheckpointError),
-    #[error(transparent)]
-    Merge(#[from] merge::MergeError),
     #[error(transparent)]
     Environment(#[from] EnvironmentError),
     /// The device was lost mid-render; the film last read back survives on the host.
@@ -76,32 +63,65 @@ pub struct DeviceLost {
     pub samples_rendered: u32,
 }
 
-/// A scene ready to upload: loaded, its BVH built, its arrays laid out for the kernels.
+/// A scene ready to upload: loaded, its BVH built, lowered (with its environment map, if one
+/// was asked for) into the arrays the kernels read.
 pub struct PreparedScene {
     pub scene: Scene,
     pub bvh: Bvh,
     pub arrays: SceneArrays,
+    /// What loading the environment map changed (clamped texels, downscaling), for the user.
+    pub environment_warnings: Vec<String>,
     pub load_time: Duration,
     pub bvh_time: Duration,
 }
 
 impl PreparedScene {
+    /// Loads and lowers the scene at `path`, without an environment map.
     pub fn load(path: &Path) -> Result<PreparedScene, RenderError> {
-        let start = Instant::now();
-        let scene = crate::scene::load(path)?;
-        let load_time = start.elapsed();
-        Ok(PreparedScene::from_scene(scene, load_time))
+        PreparedScene::load_with_environment(path, None)
     }
 
+    /// Loads the scene at `path` and the environment map `environment` names (scaled by its
+    /// intensity), and lowers them together: the map is one of the scene's lights.
+    pub fn load_with_environment(
+        path: &Path,
+        environment: Option<&EnvironmentSettings>,
+    ) -> Result<PreparedScene, RenderError> {
+        let start = Instant::now();
+        let scene = crate::scene::load(path)?;
+        let environment = match environment {
+            Some(settings) => {
+                let map = EnvironmentMap::load(&settings.path)?.scaled(settings.intensity)?;
+                Some((settings.clone(), map))
+            }
+            None => None,
+        };
+        Ok(PreparedScene::lower(scene, start.elapsed(), environment))
+    }
+
+    /// Lowers a scene already loaded, without an environment map.
     pub fn from_scene(scene: Scene, load_time: Duration) -> PreparedScene {
+        PreparedScene::lower(scene, load_time, None)
+    }
+
+    fn lower(
+        scene: Scene,
+        load_time: Duration,
+        environment: Option<(EnvironmentSettings, EnvironmentMap)>,
+    ) -> PreparedScene {
         let start = Instant::now();
         let bvh = bvh::build(&scene.positions);
         let bvh_time = start.elapsed();
-        let arrays = SceneArrays::new(&scene, &bvh);
+        let (environment, environment_warnings) = match environment {
+            Some((settings, map)) => (Some((settings, EnvironmentArrays::new(&map))), map.warnings),
+            None => (None, Vec::new()),
+        };
+        let arrays = SceneArrays::new(&scene, &bvh, environment);
         PreparedScene {
             scene,
             bvh,
             arrays,
+            environment_warnings,
             load_time,
             bvh_time,
         }
@@ -116,19 +136,6 @@ impl PreparedScene {
             .lights
             .iter()
             .any(|l| l.kind != crate::gpu_types::LIGHT_ENVIRONMENT)
-    }
-
-    /// Loads the environment map `settings` names (scaled by its intensity) and makes it a
-    /// light. Returns what was changed on loading, for the user.
-    pub fn load_environment(
-        &mut self,
-        settings: &EnvironmentSettings,
-    ) -> Result<Vec<String>, RenderError> {
-        let map = EnvironmentMap::load(&settings.path)?.scaled(settings.intensity)?;
-        let arrays = EnvironmentArrays::new(&map);
-        self.arrays.lights = LightArrays::new(&self.scene, &self.bvh, Some(&arrays));
-        self.arrays.environment = Some((settings.clone(), arrays));
-        Ok(map.warnings)
     }
 
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
@@ -177,7 +184,7 @@ pub fn check_device_memory(
     settings: &RenderSettings,
     (width, height): (u32, u32),
 ) -> Result<(), RenderError> {
-    let film = film::device_bytes(
+    let film = bands::device_bytes(
         width,
         height,
         !settings.aovs.is_empty(),

@@ -13,8 +13,8 @@ use super::camera::Camera;
 use super::gpu_scene::GpuScene;
 use super::session::Session;
 use super::settings::{RenderSettings, SettingsError};
-use super::state::{next_milestone, FilmState};
 use super::{DeviceLost, RenderError};
+use crate::film::{next_milestone, FilmState};
 use crate::gpu::GpuError;
 
 /// What a render measured.

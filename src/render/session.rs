@@ -14,12 +14,12 @@ use crate::kernel_features::{self as f, FeatureSet};
 use crate::kernel_variants;
 use crate::kernels;
 
+use super::bands::{plan_bands, Band, PIXEL_BYTES};
 use super::camera::Camera;
-use super::film::{plan_bands, Band, PIXEL_BYTES};
 use super::gpu_scene::GpuScene;
 use super::settings::{RenderSettings, SamplerKind, SettingsError};
-use super::state::{AovSums, FilmState};
 use super::RenderError;
+use crate::film::{AovSums, FilmState};
 
 pub struct Session<'a> {
     context: &'a Context,

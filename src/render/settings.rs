@@ -2,8 +2,8 @@
 
 use std::time::Duration;
 
-use super::environment::EnvironmentSettings;
-use super::state::Aov;
+use crate::film::Aov;
+use crate::scene::EnvironmentSettings;
 
 /// Settings of one render. `width`/`height` of `None` follow the camera's aspect ratio
 /// (1280 wide when both are absent).
@@ -34,7 +34,7 @@ pub struct RenderSettings {
     /// no environment map).
     pub background: [f32; 3],
     /// An environment map around the scene; the prepared scene must have loaded the same
-    /// (`PreparedScene::load_environment`).
+    /// (`PreparedScene::load_with_environment`).
     pub environment: Option<EnvironmentSettings>,
     /// Compensate the energy single-scattering GGX loses (the default); off renders the plain
     /// glTF specification model, which reference comparisons with other renderers use.
@@ -188,7 +188,7 @@ pub enum SettingsError {
     NoSamples,
     #[error(
         "the settings ask for environment {wanted:?} but the scene was prepared with \
-         {prepared:?} (use PreparedScene::load_environment)"
+         {prepared:?} (use PreparedScene::load_with_environment)"
     )]
     EnvironmentNotLoaded {
         wanted: Option<std::path::PathBuf>,

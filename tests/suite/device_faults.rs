@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use bounce::render::{self, PreparedScene};
+use bounce::render::PreparedScene;
 
 use crate::common;
 
@@ -69,7 +69,7 @@ fn a_lost_device_saves_the_last_film_and_the_render_resumes_to_the_same_image() 
         assert!(lines[0].contains(expect), "missing {expect:?} in {err}");
     }
     assert!(!err.contains("panicked"), "{err}");
-    let saved = render::checkpoint::read_checkpoint(&ckpt).expect("a valid checkpoint");
+    let saved = bounce::film::checkpoint::read_checkpoint(&ckpt).expect("a valid checkpoint");
     assert_eq!(saved.get("samples_done"), Some("1"));
 
     common::resume_ok(&ckpt, &[]);
@@ -95,7 +95,7 @@ fn a_device_lost_before_any_readback_still_leaves_a_checkpoint_to_start_from() {
         err.contains(&format!("bounce resume {}", ckpt.display())),
         "{err}"
     );
-    let saved = render::checkpoint::read_checkpoint(&ckpt).expect("a valid checkpoint");
+    let saved = bounce::film::checkpoint::read_checkpoint(&ckpt).expect("a valid checkpoint");
     assert_eq!(saved.get("samples_done"), Some("0"));
     assert!(!part.exists(), "no image was rendered, so none is written");
 }

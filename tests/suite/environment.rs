@@ -10,11 +10,10 @@ use std::path::Path;
 use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline};
 use bounce::gpu_types::Environment;
 use bounce::kernels::ENV_TEST;
+use bounce::lower::EnvironmentArrays;
 use bounce::output::{read_exr, write_exr, Image};
-use bounce::render::{
-    self, EnvironmentArrays, EnvironmentMap, EnvironmentSettings, PreparedScene, RenderSettings,
-    Sampling,
-};
+use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
+use bounce::scene::{EnvironmentMap, EnvironmentSettings};
 
 use crate::common;
 use crate::common::stats::{chi_square_quantile, pooled_chi_square, Z_99};
@@ -364,8 +363,9 @@ fn a_white_sphere_under_a_uniform_map_is_white() {
     // estimation and MIS are now in play, so the pixels are 1 only in expectation.
     let path = write_map("env-furnace", &map_of(32, 16, |_, _| [1.0; 3]));
     let env = EnvironmentSettings::new(&path);
-    let mut prepared = PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap();
-    prepared.load_environment(&env).unwrap();
+    let prepared =
+        PreparedScene::load_with_environment(&common::scene_path("furnace.gltf"), Some(&env))
+            .unwrap();
     let settings = |seed| RenderSettings {
         width: Some(32),
         height: Some(32),
@@ -405,8 +405,8 @@ fn outdoor_scene(
     let mut env = EnvironmentSettings::new(common::scene_path("sky.exr"));
     env.rotation_degrees = 30.0;
     env.visible = visible;
-    let mut prepared = PreparedScene::load(&common::scene_path(scene)).unwrap();
-    prepared.load_environment(&env).unwrap();
+    let prepared =
+        PreparedScene::load_with_environment(&common::scene_path(scene), Some(&env)).unwrap();
     let settings = RenderSettings {
         width: Some(size),
         height: Some(size),

@@ -232,7 +232,7 @@ fn sigint_leaves_a_complete_image_and_a_valid_checkpoint() {
         .parse()
         .unwrap();
     assert!(spp > 0 && spp < 100000, "spp {spp}");
-    let checkpoint = bounce::render::checkpoint::read_checkpoint(&ck).unwrap();
+    let checkpoint = bounce::film::checkpoint::read_checkpoint(&ck).unwrap();
     assert_eq!(
         checkpoint.get("samples_done"),
         Some(spp.to_string().as_str())

@@ -6,10 +6,10 @@
 
 use std::path::PathBuf;
 
+use bounce::film::{Aov, FilmState};
 use bounce::kernel_features::{self as f, Feature, FeatureSet};
-use bounce::render::{
-    self, Aov, EnvironmentSettings, FilmState, GpuScene, PreparedScene, RenderSettings, SamplerKind,
-};
+use bounce::render::{self, GpuScene, PreparedScene, RenderSettings, SamplerKind};
+use bounce::scene::EnvironmentSettings;
 
 use crate::common;
 
@@ -70,10 +70,9 @@ fn bits(values: &[[f32; 4]]) -> Vec<u32> {
 }
 
 fn check(case: &Case) {
-    let mut prepared = PreparedScene::load(&case.scene).unwrap();
-    if let Some(env) = &case.settings.environment {
-        prepared.load_environment(env).unwrap();
-    }
+    let prepared =
+        PreparedScene::load_with_environment(&case.scene, case.settings.environment.as_ref())
+            .unwrap();
     let name = case.scene.display();
     let (special, features) = render_sums(&prepared, &case.settings);
     for feature in case.without {

@@ -169,7 +169,7 @@ fn a_file_size_limit_set_mid_render_fails_the_snapshots_and_the_final_write() {
     let written = meta.iter().find(|(k, _)| k == "bounce:spp").map(|(_, v)| v);
     let written: u32 = written.unwrap().parse().unwrap();
     assert!(written > 0 && written < spp, "{written} spp in the image");
-    let checkpoint = bounce::render::checkpoint::read_checkpoint(&ck).expect("valid");
+    let checkpoint = bounce::film::checkpoint::read_checkpoint(&ck).expect("valid");
     assert!(checkpoint.get("samples_done").is_some());
     assert_eq!(
         files_in(&dir),
@@ -249,7 +249,7 @@ fn a_full_disk_fails_the_snapshots_and_the_final_write() {
     assert!(errors[0].contains("No space left on device"), "{err}");
     // The files are whole earlier versions, and no temporary file is left.
     read_exr(&out).expect("the image on disk is a complete EXR");
-    bounce::render::checkpoint::read_checkpoint(&ck).expect("the checkpoint is valid");
+    bounce::film::checkpoint::read_checkpoint(&ck).expect("the checkpoint is valid");
     assert_eq!(
         files_in(&fs.0),
         ["out.exr", "render.ckpt"],

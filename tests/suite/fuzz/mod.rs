@@ -22,7 +22,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use bounce::render::{checkpoint, merge, EnvironmentMap, PreparedScene};
+use bounce::film::{checkpoint, merge};
+use bounce::render::PreparedScene;
+use bounce::scene::EnvironmentMap;
 
 use crate::common;
 use mutate::Rng;

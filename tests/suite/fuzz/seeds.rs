@@ -5,8 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
+use bounce::film::checkpoint::{fingerprint_bytes, write_checkpoint, Checkpoint};
 use bounce::output::{write_exr_layers, Layer};
-use bounce::render::checkpoint::{fingerprint_bytes, write_checkpoint, Checkpoint};
 use serde_json::Value;
 
 use super::mutate::{self, Rng};

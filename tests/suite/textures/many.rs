@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use bounce::render::{self, Aov, FilmState, GpuScene, PreparedScene, RenderSettings};
+use bounce::film::{Aov, FilmState};
+use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
 use serde_json::json;
 
 use super::plane::Texels;

@@ -5,8 +5,9 @@
 
 use std::path::Path;
 
+use bounce::film::{Aov, FilmState};
 use bounce::harness::sobol;
-use bounce::render::{self, Aov, FilmState, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
 use serde_json::Value;
 
 use super::plane::{Plane, Texels};

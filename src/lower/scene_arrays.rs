@@ -1,0 +1,365 @@
+//! Lowering a scene to the arrays the kernels read: BVH nodes, triangles in leaf order with
+//! their shading data and vertex attributes, materials, texture references and images, the
+//! light table and the environment map's tables, all on the CPU; and the kernel features
+//! those arrays need.
+
+use crate::bvh::{self, Bvh};
+use crate::gpu_types as g;
+use crate::kernel_features::FeatureSet;
+use crate::scene::{
+    AlphaMode, EnvironmentSettings, Scene, Texture, TextureImage, TextureSlot, TEXTURE_SLOTS,
+};
+
+use super::environment::EnvironmentArrays;
+use super::lights::LightArrays;
+
+/// The host-side arrays, in exactly the layout the kernels read.
+pub struct SceneArrays {
+    pub nodes: Vec<g::BvhNode>,
+    pub verts: Vec<g::TriangleVerts>,
+    pub shading: Vec<g::TriangleShading>,
+    pub materials: Vec<g::Material>,
+    pub texture_refs: Vec<g::TextureRef>,
+    /// UV set 0 per leaf-order triangle, then set 1 when the scene has it; empty without UVs.
+    pub texcoords: Vec<g::TriangleTexcoords>,
+    /// COLOR_0 as unorm16 per leaf-order triangle; empty without colours.
+    pub colors: Vec<g::TrianglePacked>,
+    /// Tangents as snorm16 per leaf-order triangle; empty without tangents.
+    pub tangents: Vec<g::TrianglePacked>,
+    pub textures: Vec<Texture>,
+    pub images: Vec<TextureImage>,
+    /// Per image: every reference to it decodes sRGB (it is averaged in linear light when
+    /// downscaled).
+    pub image_is_srgb: Vec<bool>,
+    pub lights: LightArrays,
+    /// The environment map with the settings it was loaded with, if any.
+    pub environment: Option<(EnvironmentSettings, EnvironmentArrays)>,
+}
+
+impl SceneArrays {
+    /// The device memory the scene's buffers take once uploaded (texel pages hold the same
+    /// texels as `images`), for refusing a scene that cannot fit before uploading any of it.
+    pub fn device_bytes(&self) -> u64 {
+        fn bytes<T>(v: &[T]) -> u64 {
+            std::mem::size_of_val(v) as u64
+        }
+        let env = self
+            .environment
+            .as_ref()
+            .map_or(0, |(_, e)| bytes(&e.texels) + bytes(&e.cdf));
+        let texels: u64 = self.images.iter().map(|i| bytes(&i.texels)).sum();
+        bytes(&self.nodes)
+            + bytes(&self.verts)
+            + bytes(&self.shading)
+            + bytes(&self.materials)
+            + bytes(&self.texture_refs)
+            + bytes(&self.texcoords)
+            + bytes(&self.colors)
+            + bytes(&self.tangents)
+            + texels
+            + bytes(&self.lights.lights)
+            + bytes(&self.lights.alias)
+            + bytes(&self.lights.tri_light_pmf)
+            + env
+    }
+}
+
+fn child(c: &bvh::Child) -> g::BvhChild {
+    g::BvhChild {
+        lo: c.min,
+        index: c.index,
+        hi: c.max,
+        count: c.count,
+    }
+}
+
+fn vec4(v: glam::Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+/// Two values in [0, 1] as unorm16 in one word, the first in the low half (WGSL
+/// `pack2x16unorm`).
+fn pack_unorm2(a: f32, b: f32) -> u32 {
+    let q = |x: f32| (x.clamp(0.0, 1.0) * 65535.0).round() as u32;
+    q(a) | q(b) << 16
+}
+
+/// Two values in [-1, 1] as snorm16 in one word (WGSL `pack2x16snorm`).
+fn pack_snorm2(a: f32, b: f32) -> u32 {
+    let q = |x: f32| ((x.clamp(-1.0, 1.0) * 32767.0).round() as i16) as u16 as u32;
+    q(a) | q(b) << 16
+}
+
+fn packed(corners: [glam::Vec4; 3], pack: fn(f32, f32) -> u32) -> g::TrianglePacked {
+    let p = |c: glam::Vec4| [pack(c.x, c.y), pack(c.z, c.w)];
+    g::TrianglePacked {
+        c0: p(corners[0]),
+        c1: p(corners[1]),
+        c2: p(corners[2]),
+    }
+}
+
+// The device's texture mask is one word, with COLOR_0's bit above the texture slots.
+const _: () = assert!(TEXTURE_SLOTS as u32 <= g::SLOT_VERTEX_COLOR && g::SLOT_VERTEX_COLOR < 32);
+
+/// The device material of `m`; its references are appended to `refs`.
+fn gpu_material(
+    m: &crate::scene::Material,
+    vertex_colors: bool,
+    refs: &mut Vec<g::TextureRef>,
+) -> g::Material {
+    let first_texture = refs.len() as u32;
+    let mut texture_mask = if vertex_colors {
+        1 << g::SLOT_VERTEX_COLOR
+    } else {
+        0
+    };
+    for slot in TextureSlot::ALL {
+        let Some(r) = m.texture(slot) else { continue };
+        texture_mask |= 1 << slot as u32;
+        let mut flags = 0;
+        if r.texcoord == 1 {
+            flags |= g::TEXREF_TEXCOORD_1;
+        }
+        if r.srgb {
+            flags |= g::TEXREF_SRGB;
+        }
+        refs.push(g::TextureRef {
+            transform_u: r.transform[0],
+            texture: r.texture,
+            transform_v: r.transform[1],
+            flags,
+        });
+    }
+    let alpha = match m.alpha_mode {
+        AlphaMode::Opaque => g::ALPHA_OPAQUE,
+        AlphaMode::Mask => g::ALPHA_MASK,
+        AlphaMode::Blend => g::ALPHA_BLEND,
+    };
+    let mut flags = alpha << g::MATERIAL_ALPHA_SHIFT;
+    if m.double_sided {
+        flags |= g::MATERIAL_DOUBLE_SIDED;
+    }
+    if m.unlit {
+        flags |= g::MATERIAL_UNLIT;
+    }
+    g::Material {
+        base_color: vec4(m.base_color, m.alpha),
+        emission: vec4(m.emission, m.normal_scale),
+        specular: vec4(m.specular_color, m.specular),
+        // The device spells "no absorption" as the largest float: infinities are best kept
+        // out of shader arithmetic.
+        attenuation: vec4(m.attenuation_color, m.attenuation_distance.min(f32::MAX)),
+        sheen: vec4(m.sheen_color, m.sheen_roughness),
+        metallic: m.metallic,
+        roughness: m.roughness,
+        ior: m.ior,
+        transmission: m.transmission,
+        thickness: m.thickness,
+        clearcoat: m.clearcoat,
+        clearcoat_roughness: m.clearcoat_roughness,
+        clearcoat_normal_scale: m.clearcoat_normal_scale,
+        alpha_cutoff: m.alpha_cutoff,
+        flags,
+        texture_mask,
+        first_texture,
+        anisotropy: {
+            let (sin, cos) = m.anisotropy_rotation.sin_cos();
+            [m.anisotropy_strength, cos, sin, 0.0]
+        },
+    }
+}
+
+/// Whether triangles of `m` need the traversal's alpha test: its mode is MASK or BLEND and its
+/// coverage (baseColorFactor alpha × texture alpha × COLOR_0 alpha) can fall below what the
+/// mode keeps. A constant coverage (no base colour texture, no colours) that always passes
+/// is opaque, so it costs traversal nothing.
+fn alpha_tested(m: &crate::scene::Material, vertex_colors: bool) -> bool {
+    let varies = vertex_colors || m.texture(TextureSlot::BaseColor).is_some();
+    match m.alpha_mode {
+        AlphaMode::Opaque => false,
+        AlphaMode::Mask => varies || m.alpha < m.alpha_cutoff,
+        AlphaMode::Blend => varies || m.alpha < 1.0,
+    }
+}
+
+/// Per image, whether every reference to it decodes sRGB.
+fn srgb_images(scene: &Scene) -> Vec<bool> {
+    let mut colour = vec![false; scene.images.len()];
+    let mut data = vec![false; scene.images.len()];
+    for r in scene
+        .materials
+        .iter()
+        .flat_map(|m| m.textures.iter().flatten())
+    {
+        let Some(texture) = scene.textures.get(r.texture as usize) else {
+            continue;
+        };
+        let image = texture.image as usize;
+        let marks = if r.srgb { &mut colour } else { &mut data };
+        if let Some(mark) = marks.get_mut(image) {
+            *mark = true;
+        }
+    }
+    colour.iter().zip(&data).map(|(&c, &d)| c && !d).collect()
+}
+
+impl SceneArrays {
+    /// Lowers `scene` with its BVH, and the environment map (with the settings it was loaded
+    /// with) among its lights when there is one: the light table is built once, here.
+    pub fn new(
+        scene: &Scene,
+        bvh: &Bvh,
+        environment: Option<(EnvironmentSettings, EnvironmentArrays)>,
+    ) -> SceneArrays {
+        let nodes = bvh
+            .nodes
+            .iter()
+            .map(|n| g::BvhNode {
+                a: child(&n.children[0]),
+                b: child(&n.children[1]),
+            })
+            .collect();
+        let vertex_colors = scene.attributes.colors.is_some();
+        let tested: Vec<bool> = scene
+            .materials
+            .iter()
+            .map(|m| alpha_tested(m, vertex_colors))
+            .collect();
+        let count = bvh.order.len();
+        let mut verts = Vec::with_capacity(count);
+        let mut shading = Vec::with_capacity(count);
+        for &original in &bvh.order {
+            let i = original as usize;
+            let [p0, p1, p2] = scene.positions[i];
+            let [n0, n1, n2] = scene.normals[i];
+            let material = scene.triangle_materials[i] as usize;
+            let alpha = if tested.get(material).copied().unwrap_or(false) {
+                g::TRIANGLE_ALPHA_TESTED
+            } else {
+                g::TRIANGLE_OPAQUE
+            };
+            verts.push(g::TriangleVerts {
+                p0: vec4(p0, alpha),
+                p1: vec4(p1, 0.0),
+                p2: vec4(p2, 0.0),
+            });
+            shading.push(g::TriangleShading {
+                n0: vec4(n0, f32::from_bits(scene.triangle_materials[i])),
+                n1: vec4(n1, 0.0),
+                n2: vec4(n2, 0.0),
+            });
+        }
+        let attributes = &scene.attributes;
+        // Set 1 needs set 0 before it (the kernel finds set 1 at `count + prim`).
+        let mut texcoords = Vec::new();
+        let sets = match &attributes.texcoords {
+            [None, None] => 0,
+            [_, None] => 1,
+            [_, Some(_)] => 2,
+        };
+        for set in 0..sets {
+            texcoords.extend(bvh.order.iter().map(|&original| {
+                let corners = attributes.texcoords[set]
+                    .as_ref()
+                    .and_then(|t| t.get(original as usize))
+                    .copied()
+                    .unwrap_or_default();
+                g::TriangleTexcoords {
+                    c0: corners[0].to_array(),
+                    c1: corners[1].to_array(),
+                    c2: corners[2].to_array(),
+                }
+            }));
+        }
+        let in_leaf_order = |column: &Option<Vec<[glam::Vec4; 3]>>, pack: fn(f32, f32) -> u32| {
+            column.as_ref().map_or_else(Vec::new, |values| {
+                bvh.order
+                    .iter()
+                    .map(|&original| packed(values[original as usize], pack))
+                    .collect()
+            })
+        };
+        let colors = in_leaf_order(&attributes.colors, pack_unorm2);
+        let tangents = in_leaf_order(&attributes.tangents, pack_snorm2);
+        let mut texture_refs = Vec::new();
+        let materials = scene
+            .materials
+            .iter()
+            .map(|m| gpu_material(m, vertex_colors, &mut texture_refs))
+            .collect();
+        SceneArrays {
+            nodes,
+            verts,
+            shading,
+            materials,
+            texture_refs,
+            texcoords,
+            colors,
+            tangents,
+            textures: scene.textures.clone(),
+            images: scene.images.clone(),
+            image_is_srgb: srgb_images(scene),
+            lights: LightArrays::new(scene, bvh, environment.as_ref().map(|(_, arrays)| arrays)),
+            environment,
+        }
+    }
+}
+
+/// The kernel features the arrays need: a feature is left out only where no material of a
+/// triangle, no light and no triangle could reach its code, so the kernel without it takes
+/// the same path as the full one. The tests are written so that NaN keeps a feature in.
+pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
+    use crate::kernel_features as f;
+    // Only the materials triangles use: the importer appends a default material (metallic 1,
+    // so glossy) that most scenes never reference.
+    let mut used = vec![false; arrays.materials.len()];
+    for s in &arrays.shading {
+        if let Some(u) = used.get_mut(s.n0[3].to_bits() as usize) {
+            *u = true;
+        }
+    }
+    let materials: Vec<&g::Material> = arrays
+        .materials
+        .iter()
+        .zip(&used)
+        .filter_map(|(m, &u)| u.then_some(m))
+        .collect();
+    let any = |test: &dyn Fn(&g::Material) -> bool| materials.iter().any(|m| test(m));
+    // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
+    let positive = |x: f32| x > 0.0 || x.is_nan();
+    let lights = &arrays.lights.lights;
+    let has_light = |kinds: &[u32]| lights.iter().any(|l| kinds.contains(&l.kind));
+    FeatureSet::EMPTY
+        // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
+        .with(f::TEXTURES, any(&|m| m.texture_mask != 0))
+        .with(
+            f::ALPHA_TEST,
+            arrays
+                .verts
+                .iter()
+                .any(|v| v.p0[3] == g::TRIANGLE_ALPHA_TESTED),
+        )
+        // shaders/lib/gltf_bsdf.wgsl `pbr_is_lambertian`.
+        .with(
+            f::GLOSSY,
+            any(&|m| positive(m.metallic) || positive(m.specular[3]) || positive(m.transmission)),
+        )
+        .with(f::TRANSMISSION, any(&|m| positive(m.transmission)))
+        .with(f::CLEARCOAT, any(&|m| positive(m.clearcoat)))
+        .with(
+            f::SHEEN,
+            any(&|m| m.sheen[..3].iter().any(|c| positive(*c))),
+        )
+        .with(f::ANISOTROPY, any(&|m| positive(m.anisotropy[0])))
+        .with(f::UNLIT, any(&|m| m.flags & g::MATERIAL_UNLIT != 0))
+        .with(
+            f::AREA_LIGHTS,
+            has_light(&[g::LIGHT_AREA]) || any(&|m| m.emission[..3].iter().any(|c| *c != 0.0)),
+        )
+        .with(
+            f::PUNCTUAL_LIGHTS,
+            has_light(&[g::LIGHT_POINT, g::LIGHT_SPOT, g::LIGHT_DIRECTIONAL]),
+        )
+        .with(f::ENVIRONMENT_MAP, arrays.environment.is_some())
+}
