@@ -67,22 +67,25 @@ struct Dispatch {
     paths_per_invocation: u32,
 }
 
+// Group 0 holds what is the same for every band, bound once per render: the scene (its
+// bindings are declared by the libraries), these frame parameters, the adaptive mask and the
+// ray counter. Group 1 holds each band's slice of the film and its work queue.
 @group(0) @binding(4) var<storage, read> frame: FrameParams;
-// Per pixel of this band: rgb = sum of sample radiance, a = number of samples.
-@group(0) @binding(5) var<storage, read_write> film: array<vec4f>;
-// Per pixel of this band: rgb = sum of squared sample radiance (w unused).
-@group(0) @binding(6) var<storage, read_write> moments: array<vec4f>;
-// Per pixel of this band, with FLAG_AOVS: rgb = sum of first-hit albedo, a = sum of depth.
-@group(0) @binding(7) var<storage, read_write> aov_albedo_depth: array<vec4f>;
-// Per pixel of this band, with FLAG_AOVS: xyz = sum of first-hit shading normals.
-@group(0) @binding(8) var<storage, read_write> aov_normal: array<vec4f>;
 // Per pixel of the whole image, with FLAG_ADAPTIVE: 0 = converged, skip.
 @group(0) @binding(9) var<storage, read> active_mask: array<u32>;
 // Rays traced, as a 64-bit count: [0] low word, [1] high word (for rays/s in the summary).
 @group(0) @binding(10) var<storage, read_write> ray_count: array<atomic<u32>, 2>;
+// Per pixel of this band: rgb = sum of sample radiance, a = number of samples.
+@group(1) @binding(0) var<storage, read_write> film: array<vec4f>;
+// Per pixel of this band: rgb = sum of squared sample radiance (w unused).
+@group(1) @binding(1) var<storage, read_write> moments: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: rgb = sum of first-hit albedo, a = sum of depth.
+@group(1) @binding(2) var<storage, read_write> aov_albedo_depth: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: xyz = sum of first-hit shading normals.
+@group(1) @binding(3) var<storage, read_write> aov_normal: array<vec4f>;
 // Pixels of the band handed out so far, one counter for even and one for odd sample indices
 // (see `main`); zero before the band's first dispatch.
-@group(0) @binding(26) var<storage, read_write> work_queue: array<atomic<u32>, 2>;
+@group(1) @binding(4) var<storage, read_write> work_queue: array<atomic<u32>, 2>;
 var<immediate> dispatch: Dispatch;
 
 // Russian roulette starts once this many scattering events have happened.

@@ -63,6 +63,8 @@ pub struct DeviceInfo {
     pub max_workgroup_count: [u32; 3],
     pub min_storage_buffer_offset_alignment: u64,
     pub max_push_constants_size: u32,
+    /// Descriptor sets one pipeline may bind (at least 4 on every device).
+    pub max_bound_descriptor_sets: u32,
     /// What a pipeline cache's data is only valid for (with the driver's own UUID).
     pub vendor_id: u32,
     pub device_id: u32,
@@ -292,6 +294,7 @@ impl Instance {
                         .limits
                         .min_storage_buffer_offset_alignment,
                     max_push_constants_size: props.limits.max_push_constants_size,
+                    max_bound_descriptor_sets: props.limits.max_bound_descriptor_sets,
                     vendor_id: props.vendor_id,
                     device_id: props.device_id,
                     driver_version: props.driver_version,
@@ -419,6 +422,7 @@ impl DeviceInfo {
             max_workgroup_count: [0; 3],
             min_storage_buffer_offset_alignment: 0,
             max_push_constants_size: 0,
+            max_bound_descriptor_sets: 4,
             vendor_id: 0,
             device_id: 0,
             driver_version: 0,

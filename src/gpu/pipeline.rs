@@ -15,15 +15,18 @@ use crate::kernels::Kernel;
 pub struct Pipeline {
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
-    set_layout: vk::DescriptorSetLayout,
+    /// One per descriptor set (binding group) the kernel declares, group 0 first.
+    set_layouts: Vec<vk::DescriptorSetLayout>,
     pub kernel: &'static Kernel,
     shared: Arc<Shared>,
 }
 
-/// One descriptor set for a pipeline, with every binding of its kernel filled.
+/// One descriptor set for a pipeline: every binding of one of its kernel's groups, filled.
 pub struct BindGroup {
     pool: vk::DescriptorPool,
     pub(crate) set: vk::DescriptorSet,
+    /// The binding group (descriptor set index) it fills.
+    group: u32,
     shared: Arc<Shared>,
 }
 
@@ -52,10 +55,18 @@ impl Pipeline {
     pub fn new(context: &Context, kernel: &'static Kernel) -> Result<Pipeline, GpuError> {
         let shared = context.shared.clone();
         let device = &shared.device;
-        if let Some(b) = kernel.bindings.iter().find(|b| b.group != 0) {
+        // Groups are numbered from 0; a group without bindings gets an empty set layout.
+        let group_count = kernel
+            .bindings
+            .iter()
+            .map(|b| b.group + 1)
+            .max()
+            .unwrap_or(1);
+        if group_count > context.info().max_bound_descriptor_sets {
             return Err(GpuError::Kernel(format!(
-                "{}: `{}` is in group {}; kernels use group 0 only",
-                kernel.name, b.name, b.group
+                "{}: {group_count} binding groups exceed the device's {}",
+                kernel.name,
+                context.info().max_bound_descriptor_sets
             )));
         }
         if kernel.immediate_size > context.info().max_push_constants_size {
@@ -68,15 +79,20 @@ impl Pipeline {
         }
         let words = ash::util::read_spv(&mut std::io::Cursor::new(kernel.spirv))
             .map_err(|e| GpuError::Kernel(format!("{}: bad SPIR-V: {e}", kernel.name)))?;
-        let layout_bindings: Vec<_> = kernel
-            .bindings
-            .iter()
-            .map(|b| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(b.binding)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+        let layout_bindings: Vec<Vec<_>> = (0..group_count)
+            .map(|group| {
+                kernel
+                    .bindings
+                    .iter()
+                    .filter(|b| b.group == group)
+                    .map(|b| {
+                        vk::DescriptorSetLayoutBinding::default()
+                            .binding(b.binding)
+                            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                            .descriptor_count(1)
+                            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                    })
+                    .collect()
             })
             .collect();
         let ranges = [vk::PushConstantRange::default()
@@ -95,17 +111,22 @@ impl Pipeline {
             let module = device
                 .create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None)
                 .map_err(|e| GpuError::vk(&what("creating the shader module"), e))?;
-            let set_layout = match device.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings),
-                None,
-            ) {
-                Ok(l) => l,
-                Err(e) => {
-                    device.destroy_shader_module(module, None);
-                    return Err(GpuError::vk(&what("creating the set layout"), e));
+            let mut set_layouts = Vec::with_capacity(layout_bindings.len());
+            for bindings in &layout_bindings {
+                match device.create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(bindings),
+                    None,
+                ) {
+                    Ok(l) => set_layouts.push(l),
+                    Err(e) => {
+                        for l in set_layouts {
+                            device.destroy_descriptor_set_layout(l, None);
+                        }
+                        device.destroy_shader_module(module, None);
+                        return Err(GpuError::vk(&what("creating a set layout"), e));
+                    }
                 }
-            };
-            let set_layouts = [set_layout];
+            }
             let layout = match device.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default()
                     .set_layouts(&set_layouts)
@@ -114,7 +135,9 @@ impl Pipeline {
             ) {
                 Ok(l) => l,
                 Err(e) => {
-                    device.destroy_descriptor_set_layout(set_layout, None);
+                    for &l in &set_layouts {
+                        device.destroy_descriptor_set_layout(l, None);
+                    }
                     device.destroy_shader_module(module, None);
                     return Err(GpuError::vk(&what("creating the pipeline layout"), e));
                 }
@@ -140,7 +163,9 @@ impl Pipeline {
                 Ok(p) => p[0],
                 Err((_, e)) => {
                     device.destroy_pipeline_layout(layout, None);
-                    device.destroy_descriptor_set_layout(set_layout, None);
+                    for &l in &set_layouts {
+                        device.destroy_descriptor_set_layout(l, None);
+                    }
                     return Err(GpuError::vk(&what("creating the pipeline"), e));
                 }
             };
@@ -148,7 +173,7 @@ impl Pipeline {
             let pipeline = Pipeline {
                 raw,
                 layout,
-                set_layout,
+                set_layouts,
                 kernel,
                 shared: shared.clone(),
             };
@@ -157,11 +182,28 @@ impl Pipeline {
         }
     }
 
-    /// A descriptor set binding every kernel variable to one of `bindings` (all must be given).
+    /// A descriptor set binding every variable of a kernel that uses group 0 only to one of
+    /// `bindings` (all must be given).
     pub fn bind(&self, bindings: &[BufferBinding]) -> Result<BindGroup, GpuError> {
+        self.bind_group(0, bindings)
+    }
+
+    /// A descriptor set binding every kernel variable of `group` to one of `bindings` (all
+    /// must be given; others are ignored).
+    pub fn bind_group(
+        &self,
+        group: u32,
+        bindings: &[BufferBinding],
+    ) -> Result<BindGroup, GpuError> {
         let device = &self.shared.device;
+        let set_layout = *self.set_layouts.get(group as usize).ok_or_else(|| {
+            GpuError::Kernel(format!(
+                "{}: has no binding group {group}",
+                self.kernel.name
+            ))
+        })?;
         let mut infos = Vec::with_capacity(self.kernel.bindings.len());
-        for b in self.kernel.bindings {
+        for b in self.kernel.bindings.iter().filter(|b| b.group == group) {
             let given = bindings.iter().find(|g| g.name == b.name).ok_or_else(|| {
                 GpuError::Kernel(format!(
                     "{}: nothing bound to `{}`",
@@ -189,7 +231,7 @@ impl Pipeline {
                     None,
                 )
                 .map_err(|e| GpuError::vk("creating a descriptor pool", e))?;
-            let layouts = [self.set_layout];
+            let layouts = [set_layout];
             let set = match device.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
                     .descriptor_pool(pool)
@@ -215,6 +257,7 @@ impl Pipeline {
             Ok(BindGroup {
                 pool,
                 set,
+                group,
                 shared: self.shared.clone(),
             })
         }
@@ -224,27 +267,30 @@ impl Pipeline {
     /// followed by a barrier that makes its writes visible to the next dispatch.
     ///
     /// # Safety
-    /// `cb` must be recording on this pipeline's device, and the bind group's buffers must
-    /// stay alive until the submission completes.
+    /// `cb` must be recording on this pipeline's device, `sets` must hold one bind group of
+    /// each of the kernel's groups, and their buffers must stay alive until the submission
+    /// completes.
     pub unsafe fn record_dispatch(
         &self,
         device: &ash::Device,
         cb: vk::CommandBuffer,
-        group: &BindGroup,
+        sets: &[&BindGroup],
         immediates: &[u8],
         groups: [u32; 3],
     ) {
         // SAFETY: guaranteed by the caller.
         unsafe {
             device.cmd_bind_pipeline(cb, vk::PipelineBindPoint::COMPUTE, self.raw);
-            device.cmd_bind_descriptor_sets(
-                cb,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout,
-                0,
-                &[group.set],
-                &[],
-            );
+            for set in sets {
+                device.cmd_bind_descriptor_sets(
+                    cb,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.layout,
+                    set.group,
+                    &[set.set],
+                    &[],
+                );
+            }
             if !immediates.is_empty() {
                 device.cmd_push_constants(
                     cb,
@@ -278,15 +324,16 @@ impl Pipeline {
         immediates: &[u8],
         groups: [u32; 3],
     ) -> Result<std::time::Duration, GpuError> {
-        self.dispatch_batch(context, group, &[immediates], groups)
+        self.dispatch_batch(context, &[group], &[immediates], groups)
     }
 
     /// Submits one dispatch per entry of `immediates`, in order and each ordered after the
-    /// previous by a barrier, in a single submission; waits and returns its wall time.
+    /// previous by a barrier, in a single submission, with `sets` (one bind group of each of
+    /// the kernel's groups) bound; waits and returns its wall time.
     pub fn dispatch_batch(
         &self,
         context: &Context,
-        group: &BindGroup,
+        sets: &[&BindGroup],
         immediates: &[&[u8]],
         groups: [u32; 3],
     ) -> Result<std::time::Duration, GpuError> {
@@ -310,10 +357,20 @@ impl Pipeline {
         if family == "trace" && super::fault::lose_device_now() {
             return Err(context.mark_lost(&what));
         }
+        let mut bound: Vec<u32> = sets.iter().map(|s| s.group).collect();
+        bound.sort_unstable();
+        if bound != (0..self.set_layouts.len() as u32).collect::<Vec<_>>() {
+            return Err(GpuError::Kernel(format!(
+                "{}: dispatched with binding groups {bound:?}, but it has {}",
+                self.kernel.name,
+                self.set_layouts.len()
+            )));
+        }
         context.submit(&what, |device, cb| {
             for data in immediates {
-                // SAFETY: `cb` is recording; `group` outlives the waited-for submission.
-                unsafe { self.record_dispatch(device, cb, group, data, groups) }
+                // SAFETY: `cb` is recording; `sets` cover every group and outlive the
+                // waited-for submission.
+                unsafe { self.record_dispatch(device, cb, sets, data, groups) }
             }
         })
     }
@@ -326,7 +383,9 @@ impl Drop for Pipeline {
             let device = &self.shared.device;
             device.destroy_pipeline(self.raw, None);
             device.destroy_pipeline_layout(self.layout, None);
-            device.destroy_descriptor_set_layout(self.set_layout, None);
+            for &l in &self.set_layouts {
+                device.destroy_descriptor_set_layout(l, None);
+            }
         }
     }
 }

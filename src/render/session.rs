@@ -27,7 +27,10 @@ pub struct Session<'a> {
     kernel: &'static kernels::Kernel,
     width: u32,
     bands: Vec<Band>,
-    groups: Vec<BindGroup>,
+    /// Binding group 0: what every band reads.
+    scene_group: BindGroup,
+    /// Binding group 1, one per band.
+    band_groups: Vec<BindGroup>,
     film: Buffer,
     moments: Buffer,
     aovs: Option<(Buffer, Buffer)>,
@@ -187,17 +190,24 @@ impl<'a> Session<'a> {
             .iter()
             .map(|_| context.zeroed("work queue", 8))
             .collect::<Result<Vec<_>, _>>()?;
-        let groups = bands
+        // Group 0, bound once: the scene, the frame parameters, the adaptive mask and the
+        // ray counter. Group 1, one per band: its slice of the film and its work queue.
+        let mut scene_bindings = scene.bindings().to_vec();
+        scene_bindings.extend(scene.surface_bindings());
+        scene_bindings.extend(scene.light_bindings());
+        scene_bindings.push(BufferBinding::whole("frame", &frame_buffer));
+        scene_bindings.push(BufferBinding::whole(
+            "active_mask",
+            active.as_ref().unwrap_or(&placeholder),
+        ));
+        scene_bindings.push(BufferBinding::whole("ray_count", &counter));
+        let scene_group = pipeline.bind_group(0, &scene_bindings)?;
+        let band_groups = bands
             .iter()
             .zip(&work_queues)
             .map(|(band, work_queue)| {
                 let banded = |name, buffer| banded(name, buffer, band, width);
-                let mut bindings = scene.bindings().to_vec();
-                bindings.extend(scene.surface_bindings());
-                bindings.extend(scene.light_bindings());
-                bindings.push(BufferBinding::whole("frame", &frame_buffer));
-                bindings.push(banded("film", &film));
-                bindings.push(banded("moments", &moments));
+                let mut bindings = vec![banded("film", &film), banded("moments", &moments)];
                 match &aovs {
                     Some((albedo_depth, normal)) => {
                         bindings.push(banded("aov_albedo_depth", albedo_depth));
@@ -208,13 +218,8 @@ impl<'a> Session<'a> {
                         bindings.push(BufferBinding::whole("aov_normal", &placeholder));
                     }
                 }
-                bindings.push(BufferBinding::whole(
-                    "active_mask",
-                    active.as_ref().unwrap_or(&placeholder),
-                ));
-                bindings.push(BufferBinding::whole("ray_count", &counter));
                 bindings.push(BufferBinding::whole("work_queue", work_queue));
-                pipeline.bind(&bindings)
+                pipeline.bind_group(1, &bindings)
             })
             .collect::<Result<_, _>>()?;
         Ok(Session {
@@ -223,7 +228,8 @@ impl<'a> Session<'a> {
             kernel,
             width,
             bands,
-            groups,
+            scene_group,
+            band_groups,
             film,
             moments,
             aovs,
@@ -246,7 +252,7 @@ impl<'a> Session<'a> {
         let [group_size, _, _] = self.kernel.workgroup_size;
         let max_groups = self.context.info().max_workgroup_count[0];
         let mut slowest = Duration::ZERO;
-        for (band, group) in self.bands.iter().zip(&self.groups) {
+        for (band, band_group) in self.bands.iter().zip(&self.band_groups) {
             // The invocations take the band's pixels from a queue, so any number of them
             // covers it: one per pixel at most, as many as the device can start at once. Where
             // each may take only a few paths, enough of them to take every pixel.
@@ -267,9 +273,12 @@ impl<'a> Session<'a> {
                 .collect();
             let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
             let grid = [groups, 1, 1];
-            let took = self
-                .pipeline
-                .dispatch_batch(self.context, group, &immediates, grid)?;
+            let took = self.pipeline.dispatch_batch(
+                self.context,
+                &[&self.scene_group, band_group],
+                &immediates,
+                grid,
+            )?;
             slowest = slowest.max(took);
         }
         Ok(slowest)
