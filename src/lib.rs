@@ -13,7 +13,7 @@ pub mod film;
 pub mod ggx_albedo;
 pub mod gpu;
 pub mod gpu_types;
-#[cfg(feature = "test-harness")]
+#[cfg(any(test, feature = "test-harness"))]
 pub mod harness;
 pub mod kernel_features;
 pub mod kernel_variants;

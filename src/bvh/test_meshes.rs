@@ -1,4 +1,4 @@
-//! Test inputs for the BVH: a seeded random generator, meshes (soup, closed spheres and cubes,
+//! Test inputs for the BVH: meshes (soup, closed spheres and cubes,
 //! a plane, degenerate sets), random rays, and a structural validator for built trees.
 
 use std::collections::HashMap;
@@ -7,47 +7,7 @@ use glam::Vec3;
 
 use super::{Aabb, Bvh, Ray, MAX_DEPTH, MAX_LEAF_SIZE};
 
-/// SplitMix64 (Steele, Lea & Flood 2014): small, seeded, and plenty for test inputs.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn f32(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.f32()
-    }
-
-    pub fn vec3(&mut self, lo: f32, hi: f32) -> Vec3 {
-        Vec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
-    }
-
-    /// A uniformly distributed unit vector.
-    pub fn unit(&mut self) -> Vec3 {
-        loop {
-            let v = self.vec3(-1.0, 1.0);
-            let l = v.length_squared();
-            if l > 1e-4 && l <= 1.0 {
-                return v / l.sqrt();
-            }
-        }
-    }
-}
+pub use crate::harness::Rng;
 
 /// An indexed mesh: triangles that share a vertex use the very same f32 position.
 pub struct Mesh {

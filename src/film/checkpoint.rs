@@ -531,14 +531,7 @@ impl<R: Read> Source<'_, R> {
 mod tests {
     use super::*;
 
-    /// A fresh, empty directory for one test, unique to the test name and process.
-    fn test_dir(name: &str) -> PathBuf {
-        let dir =
-            std::env::temp_dir().join(format!("bounce-checkpoint-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
+    use crate::harness::temp_dir as test_dir;
 
     /// A checkpoint whose buffers hold gradients and the awkward f32 values:
     /// -0, a subnormal, infinities and NaNs with payloads (quiet and signalling).

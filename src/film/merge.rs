@@ -462,13 +462,7 @@ mod tests {
     const H: u32 = 3;
     const N: usize = (W * H) as usize;
 
-    /// A fresh, empty directory for one test, unique to the test name and process.
-    fn test_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("bounce-merge-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
+    use crate::harness::temp_dir as test_dir;
 
     fn metadata(range: &str, spp: u64) -> Metadata {
         vec![

@@ -1,11 +1,14 @@
 //! Kernel test harnesses: the device-side ray queries and surface evaluation that the tests
-//! check against the CPU, and the CPU twin of the Sobol sampler. Built only with the
+//! check against the CPU, the CPU twin of the Sobol sampler, and the generator and temporary
+//! directories every test uses. Built only with the
 //! `test-harness` feature (the test builds turn it on), so the shipped library and binary
 //! carry neither this code nor the test kernels.
 
 mod query;
 pub mod sobol;
 mod surface_query;
+mod test_support;
 
 pub use query::trace_rays;
 pub use surface_query::evaluate_surfaces;
+pub use test_support::{temp_dir, Rng};

@@ -56,14 +56,8 @@ pub fn format_for(path: &Path) -> Result<Format, OutputError> {
     }
 }
 
-/// A fresh, empty directory for one test, unique to the test name and process.
 #[cfg(test)]
-fn test_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("bounce-output-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create a test directory");
-    dir
-}
+use crate::harness::temp_dir as test_dir;
 
 #[cfg(test)]
 mod tests {

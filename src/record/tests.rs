@@ -61,8 +61,7 @@ fn film(done: u32) -> FilmState {
 }
 
 fn through_a_file(name: &str, c: &Checkpoint) -> Checkpoint {
-    let dir = std::env::temp_dir().join(format!("bounce-record-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::harness::temp_dir(&format!("record-{name}"));
     let path = dir.join("r.ckpt");
     write_checkpoint(&path, c).unwrap();
     let back = read_checkpoint(&path).unwrap();

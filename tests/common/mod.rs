@@ -39,13 +39,7 @@ pub fn scene_path(name: &str) -> PathBuf {
     repo().join("scenes").join(name)
 }
 
-/// A fresh empty directory for one test.
-pub fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("bounce-test-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create temp dir");
-    dir
-}
+pub use bounce::harness::temp_dir;
 
 /// Runs the bounce binary with validation on.
 pub fn bounce(args: &[&str]) -> Output {

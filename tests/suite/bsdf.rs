@@ -9,7 +9,6 @@ mod furnace;
 mod layers;
 mod quadrature;
 mod sheen_table;
-mod statistics;
 mod transmission;
 
 use bounce::ggx_albedo;

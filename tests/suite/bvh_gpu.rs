@@ -3,42 +3,16 @@
 //! vertices of a closed mesh never pass through it.
 
 use bounce::bvh::{self, Ray};
-use bounce::harness::trace_rays;
+use bounce::harness::{trace_rays, Rng};
 use bounce::render::{GpuScene, PreparedScene};
 use glam::Vec3;
 
 use crate::common;
 
-/// A small deterministic generator (xorshift64*), so failures reproduce.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f32(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32) / (1u64 << 24) as f32
-    }
-
-    fn in_box(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
-        lo + (hi - lo) * Vec3::new(self.next_f32(), self.next_f32(), self.next_f32())
-    }
-
-    fn direction(&mut self) -> Vec3 {
-        loop {
-            let v = Vec3::new(self.next_f32(), self.next_f32(), self.next_f32()) * 2.0 - 1.0;
-            let l = v.length_squared();
-            if l > 1e-4 && l <= 1.0 {
-                return v / l.sqrt();
-            }
-        }
-    }
-}
-
 fn random_rays(prepared: &PreparedScene, count: usize, seed: u64) -> Vec<Ray> {
     let b = prepared.scene.bounds;
     let pad = (b.max - b.min) * 0.25;
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     (0..count)
         .map(|i| {
             let origin = rng.in_box(b.min - pad, b.max + pad);
@@ -46,7 +20,7 @@ fn random_rays(prepared: &PreparedScene, count: usize, seed: u64) -> Vec<Ray> {
             let dir = if i % 2 == 0 {
                 (rng.in_box(b.min, b.max) - origin).normalize_or(Vec3::Z)
             } else {
-                rng.direction()
+                rng.unit()
             };
             let tmax = if i % 7 == 0 {
                 0.3 * (b.max - b.min).length()
@@ -59,17 +33,13 @@ fn random_rays(prepared: &PreparedScene, count: usize, seed: u64) -> Vec<Ray> {
 }
 
 fn random_soup(count: usize) -> PreparedScene {
-    let mut rng = Rng(99);
+    let mut rng = Rng::new(99);
     let mut scene = common::scene_of_triangles(
         (0..count)
             .map(|_| {
                 let c = rng.in_box(Vec3::splat(-1.0), Vec3::splat(1.0));
                 let s = 0.2;
-                [
-                    c + rng.direction() * s,
-                    c + rng.direction() * s,
-                    c + rng.direction() * s,
-                ]
+                [c + rng.unit() * s, c + rng.unit() * s, c + rng.unit() * s]
             })
             .collect(),
     );

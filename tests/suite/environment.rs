@@ -16,7 +16,7 @@ use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
 use bounce::scene::{EnvironmentMap, EnvironmentSettings};
 
 use crate::common;
-use crate::common::stats::{chi_square_quantile, pooled_chi_square, Z_99};
+use crate::common::stats::chi_square;
 
 /// Mirror of the kernel's `EnvTestParams`.
 #[repr(C)]
@@ -292,12 +292,18 @@ fn sampled_directions_follow_the_pdf_chi_square() {
         empty >= 64 * 16,
         "the black quarter must have pdf 0 ({empty} empty cells)"
     );
-    let (statistic, dof) = pooled_chi_square(&observed, &expected).unwrap();
-    let critical = chi_square_quantile(dof as f64, Z_99);
-    println!("environment sampling: chi-square {statistic:.1}, {dof} dof, critical {critical:.1}");
+    let r = chi_square(&observed, &expected);
+    println!(
+        "environment sampling: chi-square {:.1}, {} dof, p {:.4}",
+        r.statistic, r.dof, r.p_value
+    );
+    // A sample in a cell of pdf 0 makes the statistic infinite and p 0.
     assert!(
-        statistic < critical,
-        "chi-square {statistic} >= {critical} ({dof} dof)"
+        r.p_value >= 0.01,
+        "chi-square {} with {} dof: p {} < 0.01",
+        r.statistic,
+        r.dof,
+        r.p_value
     );
 }
 

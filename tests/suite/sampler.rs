@@ -8,7 +8,7 @@ use bounce::harness::sobol::{pcg_hash, Sampler};
 use bounce::kernels::SAMPLER_TEST;
 
 use crate::common;
-use crate::common::stats::{chi_square_quantile, Z_99};
+use crate::common::stats::chi_square;
 
 /// Mirror of the kernel's `SamplerTestParams`.
 #[repr(C)]
@@ -111,12 +111,6 @@ fn assert_stratified_1d(values: &[f32], what: &str) {
         hits[cell(*v, k)] += 1;
     }
     assert!(hits.iter().all(|h| *h == 1), "{what}: not stratified");
-}
-
-fn chi_square(hits: &[u32], expected: f64) -> f64 {
-    hits.iter()
-        .map(|h| (f64::from(*h) - expected).powi(2) / expected)
-        .sum()
 }
 
 /// Pearson correlation of paired values.
@@ -284,7 +278,7 @@ fn one_dimension_is_uniform_across_pixels() {
         ("2D call 1", 1, 4, 4),
     ] {
         let cells = 1usize << (bins_x + bins_y);
-        let mut hits = vec![0u32; cells];
+        let mut hits = vec![0u64; cells];
         for i in 0..n {
             let mut c = cell(at(i, call, 0), bins_x);
             if bins_y > 0 {
@@ -292,12 +286,14 @@ fn one_dimension_is_uniform_across_pixels() {
             }
             hits[c] += 1;
         }
-        let statistic = chi_square(&hits, n as f64 / cells as f64);
-        let critical = chi_square_quantile((cells - 1) as f64, Z_99);
-        println!("{what}: chi-square {statistic:.1}, critical {critical:.1}");
+        let r = chi_square(&hits, &vec![n as f64 / cells as f64; cells]);
+        println!("{what}: chi-square {:.1}, p {:.4}", r.statistic, r.p_value);
         assert!(
-            statistic < critical,
-            "{what}: chi-square {statistic:.1} >= {critical:.1} (alpha 0.01)"
+            r.p_value >= 0.01,
+            "{what}: chi-square {:.1} with {} dof: p {:.4} < 0.01",
+            r.statistic,
+            r.dof,
+            r.p_value
         );
     }
 }

@@ -2,7 +2,6 @@
 //! .gltf with a data URI, a .gltf with an external .bin, or a .glb.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
 
@@ -114,14 +113,7 @@ pub fn message(error: &dyn std::error::Error) -> String {
     chain(error).join(": ")
 }
 
-pub fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("bounce-scene-{}-{tag}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create test directory");
-    dir
-}
+pub use crate::harness::temp_dir;
 
 pub fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     let path = dir.join(name);

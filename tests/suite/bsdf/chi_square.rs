@@ -6,8 +6,8 @@
 //! (transmission.rs) over the whole sphere.
 
 use super::quadrature::{integrate_cells, Converge};
-use super::statistics::{chi_square, sidak};
 use super::{anisotropy, material, transmission, Case, Grid, Kernel, Lobe};
+use crate::common::stats::{chi_square, sidak};
 
 const SAMPLES: u32 = 1 << 20;
 const GRID: Grid = Grid { z: 16, phi: 32 };
@@ -139,7 +139,8 @@ fn check(kernel: &Kernel, cases: &[Case], sphere: bool, level: f64) -> Vec<Strin
         let total: f64 = cells.iter().map(|c| c[3]).sum();
         let mut expected: Vec<f64> = cells.iter().map(|c| n * c[3]).collect();
         expected.push(n * (1.0 - total).max(0.0));
-        let r = chi_square(&s.histogram, &expected);
+        let histogram: Vec<u64> = s.histogram.iter().map(|&c| u64::from(c)).collect();
+        let r = chi_square(&histogram, &expected);
         p_range = (p_range.0.min(r.p_value), p_range.1.max(r.p_value));
         let kept = 1.0 - s.lost as f64 / n;
         println!(

@@ -1,34 +1,10 @@
-//! The fuzzer's mutations: a seeded generator, byte-level edits (bit flips, boundary values,
+//! The fuzzer's mutations (drawn from the shared seeded generator): byte-level edits (bit flips, boundary values,
 //! cuts, splices, length fields) and structural edits of glTF JSON (values swapped for
 //! boundary numbers or the wrong type, keys removed, indices out of range, cycles).
 
 use serde_json::Value;
 
-/// SplitMix64: small, seeded, the same sequence on every machine.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed)
-    }
-
-    pub fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in 0..n (n > 0).
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-
-    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
-        &items[self.below(items.len())]
-    }
-}
+pub use bounce::harness::Rng;
 
 /// Values at the edges of what a reader expects of a 32-bit field.
 const EDGE_U32: [u32; 9] = [0, 1, 2, 3, 0x7f, 0xff, 0x7fff_ffff, 0x8000_0000, u32::MAX];
@@ -37,7 +13,7 @@ const EDGE_U32: [u32; 9] = [0, 1, 2, 3, 0x7f, 0xff, 0x7fff_ffff, 0x8000_0000, u3
 pub fn bytes(rng: &mut Rng, bytes: &mut Vec<u8>) {
     for _ in 0..1 + rng.below(4) {
         if bytes.is_empty() {
-            bytes.push(rng.next() as u8);
+            bytes.push(rng.next_u64() as u8);
             continue;
         }
         let at = rng.below(bytes.len());
@@ -65,7 +41,7 @@ pub fn bytes(rng: &mut Rng, bytes: &mut Vec<u8>) {
                 bytes.splice(to..to, run);
             }
             _ => {
-                let run = vec![rng.next() as u8; 1 + rng.below(32)];
+                let run = vec![rng.next_u64() as u8; 1 + rng.below(32)];
                 bytes.splice(at..at, run);
             }
         }
