@@ -94,17 +94,9 @@ impl EnvironmentArrays {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     fn map(width: u32, height: u32, f: impl Fn(u32, u32) -> f32) -> EnvironmentMap {
-        let texels = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let v = f(x, y);
-                [v, v, v, 0.0]
-            })
-            .collect();
-        EnvironmentMap::from_texels(Path::new("test.exr"), width, height, texels).unwrap()
+        EnvironmentMap::gray(width, height, f)
     }
 
     #[test]

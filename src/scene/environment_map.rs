@@ -227,6 +227,19 @@ impl EnvironmentMap {
         }
     }
 
+    /// A test map whose texel (x, y) is the gray `f(x, y)`.
+    #[cfg(test)]
+    pub(crate) fn gray(width: u32, height: u32, f: impl Fn(u32, u32) -> f32) -> EnvironmentMap {
+        let texels = (0..height)
+            .flat_map(|y| (0..width).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let v = f(x, y);
+                [v, v, v, 0.0]
+            })
+            .collect();
+        EnvironmentMap::from_texels(Path::new("test.exr"), width, height, texels).unwrap()
+    }
+
     pub fn luminance(&self, x: u32, y: u32) -> f64 {
         let t = self.texels[(x + y * self.width) as usize];
         0.2126 * f64::from(t[0]) + 0.7152 * f64::from(t[1]) + 0.0722 * f64::from(t[2])
@@ -238,14 +251,7 @@ mod tests {
     use super::*;
 
     fn map(width: u32, height: u32, f: impl Fn(u32, u32) -> f32) -> EnvironmentMap {
-        let texels = (0..height)
-            .flat_map(|y| (0..width).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let v = f(x, y);
-                [v, v, v, 0.0]
-            })
-            .collect();
-        EnvironmentMap::from_texels(Path::new("test.exr"), width, height, texels).unwrap()
+        EnvironmentMap::gray(width, height, f)
     }
 
     #[test]

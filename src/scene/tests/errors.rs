@@ -31,6 +31,23 @@ fn one_mesh(primitive: &str) -> String {
     )
 }
 
+/// A scene whose POSITION accessor reads past its buffer view: 4 VEC3 floats need 48 bytes;
+/// the view has 36.
+fn accessor_past_its_view(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut doc = Doc::default();
+    let view = doc.view(&[0; 36], None);
+    let p = doc.accessor(format!(
+        r#"{{"bufferView":{view},"componentType":{FLOAT},"count":4,"type":"VEC3"}}"#
+    ));
+    fixture::write(
+        dir,
+        "past",
+        &doc,
+        &one_mesh(&format!(r#""attributes":{{"POSITION":{p}}}"#)),
+        Container::DataUri,
+    )
+}
+
 #[test]
 fn missing_file() {
     let dir = fixture::temp_dir("missing");
@@ -50,18 +67,7 @@ fn malformed_json() {
 fn the_error_chain_names_each_cause_once() {
     let dir = fixture::temp_dir("chain");
     let broken = fixture::write_file(&dir, "broken.gltf", br#"{"asset":{"version":"2.0"},"#);
-    let mut doc = Doc::default();
-    let view = doc.view(&[0; 36], None);
-    let p = doc.accessor(format!(
-        r#"{{"bufferView":{view},"componentType":{FLOAT},"count":4,"type":"VEC3"}}"#
-    ));
-    let past = fixture::write(
-        &dir,
-        "past",
-        &doc,
-        &one_mesh(&format!(r#""attributes":{{"POSITION":{p}}}"#)),
-        Container::DataUri,
-    );
+    let past = accessor_past_its_view(&dir);
     for (path, parts) in [(dir.join("absent.gltf"), 2), (broken, 2), (past, 2)] {
         let Err(err) = load(&path) else {
             panic!("{} loaded but should not", path.display());
@@ -119,19 +125,7 @@ fn truncated_glb() {
 #[test]
 fn accessor_reading_past_its_buffer_view() {
     let dir = fixture::temp_dir("pastview");
-    let mut doc = Doc::default();
-    let view = doc.view(&[0; 36], None);
-    // 4 VEC3 floats need 48 bytes; the view has 36.
-    let p = doc.accessor(format!(
-        r#"{{"bufferView":{view},"componentType":{FLOAT},"count":4,"type":"VEC3"}}"#
-    ));
-    let path = fixture::write(
-        &dir,
-        "past",
-        &doc,
-        &one_mesh(&format!(r#""attributes":{{"POSITION":{p}}}"#)),
-        Container::DataUri,
-    );
+    let path = accessor_past_its_view(&dir);
     expect_error(
         &path,
         &["mesh 'Box' primitive 0: accessor 0 (POSITION) reads bytes 0..48 but buffer view 0 has 36"],
