@@ -177,7 +177,7 @@ fn compile(
 > {
     let assembled = shader_build::assemble(path)?;
     let (module, info) = shader_build::parse(&assembled, path)?;
-    let constants = shader_build::scalar_constants(&module, &assembled);
+    let constants = shader_build::scalar_constants(&module, &assembled)?;
     let compiled = shader_build::specialise(&module, &info, path, &[])?;
     if specialisable {
         check_features(&module, path)?;

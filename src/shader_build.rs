@@ -114,8 +114,29 @@ pub struct ScalarConstant {
 }
 
 /// Every named `const` of `module` whose value is a scalar literal (u32, i32, f32, bool), in
-/// declaration order.
-pub fn scalar_constants(module: &naga::Module, assembled: &Assembled) -> Vec<ScalarConstant> {
+/// declaration order. A scalar const of another type, or one declared without a type (naga
+/// keeps those abstract and drops them from the module), is an error naming it, so that no
+/// constant silently goes missing on the host.
+pub fn scalar_constants(
+    module: &naga::Module,
+    assembled: &Assembled,
+) -> Result<Vec<ScalarConstant>, String> {
+    for (i, line) in assembled.source.lines().enumerate() {
+        let Some(rest) = line.trim_start().strip_prefix("const ") else {
+            continue;
+        };
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if rest[name.len()..].trim_start().starts_with('=') {
+            return Err(format!(
+                "{}: const {name} has no type; give it one (u32, i32, f32 or bool) so the \
+                 host's copy in shader_constants.rs is generated",
+                assembled.locate(i as u32 + 1, 1)
+            ));
+        }
+    }
     let mut out = Vec::new();
     for (handle, constant) in module.constants.iter() {
         let Some(name) = &constant.name else { continue };
@@ -128,7 +149,11 @@ pub fn scalar_constants(module: &naga::Module, assembled: &Assembled) -> Vec<Sca
             // `{:?}` keeps a decimal point and round-trips the bits.
             naga::Literal::F32(v) => ("f32", format!("{v:?}")),
             naga::Literal::Bool(v) => ("bool", v.to_string()),
-            _ => continue,
+            other => {
+                return Err(format!(
+                    "const {name} is {other:?}: the host mirrors u32, i32, f32 and bool only"
+                ))
+            }
         };
         let line = module
             .constants
@@ -146,7 +171,7 @@ pub fn scalar_constants(module: &naga::Module, assembled: &Assembled) -> Vec<Sca
             file,
         });
     }
-    out
+    Ok(out)
 }
 
 impl Assembled {

@@ -385,17 +385,8 @@ fn resumed_state(
 ) -> Result<FilmState> {
     record.check_resumable(path, c)?;
     let settings = &record.settings;
-    let state = film_state(c, !settings.aovs.is_empty(), settings.noise.is_some())
-        .with_context(|| path.display().to_string())?;
-    if state.samples_done > settings.spp {
-        return Err(RecordError::PastTarget {
-            path: path.to_path_buf(),
-            done: state.samples_done,
-            target: settings.spp,
-        }
-        .into());
-    }
-    Ok(state)
+    film_state(c, !settings.aovs.is_empty(), settings.noise.is_some())
+        .with_context(|| path.display().to_string())
 }
 
 pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
@@ -429,6 +420,15 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
         quiet: args.quiet,
     };
     let state = resumed_state(path, &c, &job.record)?;
+    // `render --resume` past its target only rewrites the outputs; `resume` asks for more.
+    if state.samples_done > job.record.settings.spp {
+        return Err(RecordError::PastTarget {
+            path: path.clone(),
+            done: state.samples_done,
+            target: job.record.settings.spp,
+        }
+        .into());
+    }
     run_job(&job, state)
 }
 

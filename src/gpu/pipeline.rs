@@ -1,5 +1,5 @@
-//! Compute pipelines built from the embedded kernels: the descriptor set layout comes from the
-//! bindings naga reflected (never a hand-kept table), the push-constant range from the
+//! Compute pipelines built from the embedded kernels: a descriptor set layout per binding
+//! group, from the bindings naga reflected (never a hand-kept table), the push-constant range from the
 //! kernel's `var<immediate>` size. Also the descriptor sets that bind buffers to them.
 
 use std::sync::Arc;

@@ -170,3 +170,67 @@ fn exr_attributes_hold_what_merge_reads() {
     assert_eq!(parse_sample_ranges(range).unwrap(), [(8, 13)]);
     assert_eq!(get(keys::VERSION_KEY), Some(env!("CARGO_PKG_VERSION")));
 }
+
+/// The checkpoint's header keys, in order, are part of the file format: files already written
+/// must keep resuming, so a rename here is a format change, not a refactoring.
+#[test]
+fn checkpoint_header_keys_are_the_file_format() {
+    let c = record().checkpoint(&film(5));
+    let keys: Vec<&str> = c.header.iter().map(|(k, _)| k.as_str()).collect();
+    assert_eq!(
+        keys,
+        [
+            "bounce_version",
+            "scene",
+            "scene_fingerprint",
+            "identity",
+            "width",
+            "height",
+            "seed",
+            "max_bounces",
+            "sampling",
+            "sampler",
+            "energy_compensation",
+            "clamp",
+            "background",
+            "camera",
+            "camera_overrides",
+            "env",
+            "env_rotate",
+            "env_intensity",
+            "env_visible",
+            "aovs",
+            "noise",
+            "sample_start",
+            "spp",
+            "samples_done",
+            "exposure",
+            "tonemap",
+            "output.0",
+            "output.1",
+        ]
+    );
+    let names: Vec<&str> = c.buffers.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["film", "moments", "albedo_depth", "normal"]);
+    let identity = record().identity();
+    let identity: Vec<&str> = identity
+        .split(' ')
+        .map(|kv| kv.split_once('=').unwrap().0)
+        .collect();
+    assert_eq!(
+        identity,
+        [
+            "size",
+            "seed",
+            "max_bounces",
+            "sampling",
+            "sampler",
+            "clamp",
+            "background",
+            "energy_compensation",
+            "environment",
+            "camera",
+            "aovs"
+        ]
+    );
+}

@@ -1,5 +1,5 @@
 //! The device side of one render: the trace pipeline, the film buffers (radiance, moments,
-//! AOVs, adaptive mask) and one bind group per film band. It runs sample passes and moves the
+//! AOVs, adaptive mask), one bind group for the scene and one per film band. It runs sample passes and moves the
 //! accumulation state between host and device.
 
 use std::time::Duration;

@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests: one validated device for the whole run, scene
-//! paths, temporary directories, running the binary, and image statistics.
+//! paths, temporary directories, running the binary, and (in stats.rs) the chi-square test.
 
 #![allow(dead_code)]
 

@@ -106,17 +106,34 @@ pub struct ChiSquare {
 /// under which the statistic follows the chi-square distribution).
 pub const MIN_EXPECTED: f64 = 5.0;
 
-/// Pearson's test of observed counts against expected ones (same total): cells expected to
-/// get fewer than MIN_EXPECTED are pooled into one, which joins the smallest other cell if
-/// it still falls short. A sample in a cell where none can fall (expected 0) fails the test
-/// outright: statistic infinite, p 0, whatever the pooling.
+/// How cells expected to get fewer than MIN_EXPECTED samples are pooled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pooling {
+    /// All into one bin, which joins the smallest other bin if it still falls short: for
+    /// histograms whose sparse cells lie scattered (a lobe's tails, its lost samples).
+    OneBin,
+    /// With their neighbours in order, each pool closed once it reaches MIN_EXPECTED: for
+    /// maps whose sparse cells are contiguous (rows near a pole), so that an error confined
+    /// to them still shows. A sample in a cell where none can fall (expected 0) fails the
+    /// test outright.
+    Neighbours,
+}
+
+/// Pearson's test of observed counts against expected ones (same total), with sparse cells
+/// pooled into one bin ([`Pooling::OneBin`]).
 pub fn chi_square(observed: &[u64], expected: &[f64]) -> ChiSquare {
+    chi_square_pooled(observed, expected, Pooling::OneBin)
+}
+
+/// Pearson's test of observed counts against expected ones (same total), with sparse cells
+/// pooled as `pooling` says.
+pub fn chi_square_pooled(observed: &[u64], expected: &[f64], pooling: Pooling) -> ChiSquare {
     assert_eq!(observed.len(), expected.len());
-    if observed
+    let impossible = observed
         .iter()
         .zip(expected)
-        .any(|(&o, &e)| o > 0 && e <= 0.0)
-    {
+        .any(|(&o, &e)| o > 0 && e <= 0.0);
+    if pooling == Pooling::Neighbours && impossible {
         return ChiSquare {
             statistic: f64::INFINITY,
             dof: observed.len().saturating_sub(1).max(1),
@@ -127,16 +144,20 @@ pub fn chi_square(observed: &[u64], expected: &[f64]) -> ChiSquare {
     let mut bins: Vec<(f64, f64)> = Vec::new();
     let (mut pool_o, mut pool_e, mut pooled) = (0.0, 0.0, 0);
     for (o, e) in observed.iter().zip(expected) {
-        if *e < MIN_EXPECTED {
-            pool_o += *o as f64;
-            pool_e += e.max(0.0);
-            pooled += 1;
-        } else {
+        if *e >= MIN_EXPECTED {
             bins.push((*o as f64, *e));
+            continue;
+        }
+        pool_o += *o as f64;
+        pool_e += e.max(0.0);
+        pooled += 1;
+        if pooling == Pooling::Neighbours && pool_e >= MIN_EXPECTED {
+            bins.push((pool_o, pool_e));
+            (pool_o, pool_e) = (0.0, 0.0);
         }
     }
-    if pooled > 0 {
-        if pool_e >= MIN_EXPECTED || bins.is_empty() {
+    if pool_e > 0.0 || pool_o > 0.0 {
+        if pool_e >= MIN_EXPECTED || bins.is_empty() || pooling == Pooling::Neighbours {
             bins.push((pool_o, pool_e));
         } else {
             let smallest = (0..bins.len())
@@ -228,8 +249,19 @@ fn pooling_keeps_every_bin_above_the_minimum() {
     // A pool short of the minimum joins the smallest bin.
     let r = chi_square(&[50, 60, 1], &[55.0, 55.0, 1.0]);
     assert_eq!((r.pooled, r.dof), (1, 1));
-    // A sample where the pdf is 0 fails, even inside a pool that would absorb it.
-    let r = chi_square(&[100, 98, 3, 1, 2, 1], &[99.0, 99.0, 2.0, 1.5, 1.5, 0.0]);
+    // Pooled with neighbours: [2, 1.5, 1.5] reaches 5 and closes; the 0 cell is left alone.
+    let r = chi_square_pooled(
+        &[100, 98, 3, 1, 2, 0],
+        &[99.0, 99.0, 2.0, 1.5, 1.5, 0.0],
+        Pooling::Neighbours,
+    );
+    assert_eq!((r.pooled, r.dof), (4, 2));
+    // There, a sample where the pdf is 0 fails, even inside a pool that would absorb it.
+    let r = chi_square_pooled(
+        &[100, 98, 3, 1, 2, 1],
+        &[99.0, 99.0, 2.0, 1.5, 1.5, 0.0],
+        Pooling::Neighbours,
+    );
     assert_eq!(r.p_value, 0.0);
     assert!(r.statistic.is_infinite());
 }

@@ -16,7 +16,7 @@ use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
 use bounce::scene::{EnvironmentMap, EnvironmentSettings};
 
 use crate::common;
-use crate::common::stats::chi_square;
+use crate::common::stats::{chi_square_pooled, Pooling};
 
 /// Mirror of the kernel's `EnvTestParams`.
 #[repr(C)]
@@ -292,7 +292,8 @@ fn sampled_directions_follow_the_pdf_chi_square() {
         empty >= 64 * 16,
         "the black quarter must have pdf 0 ({empty} empty cells)"
     );
-    let r = chi_square(&observed, &expected);
+    // Pooled in row order, so sparse cells near the poles form pools of their own.
+    let r = chi_square_pooled(&observed, &expected, Pooling::Neighbours);
     println!(
         "environment sampling: chi-square {:.1}, {} dof, p {:.4}",
         r.statistic, r.dof, r.p_value
