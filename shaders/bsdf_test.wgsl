@@ -2,6 +2,8 @@
 //! samples, evaluates f and the pdf at given directions, or integrates them over cells of the
 //! hemisphere, so tests can check the WGSL code itself. One invocation per work item.
 #include "lib/bsdf.wgsl"
+#include "lib/lambert.wgsl"
+#include "lib/ggx_schlick.wgsl"
 #include "lib/gltf_bsdf.wgsl"
 #include "lib/gltf_layers.wgsl"
 #include "lib/rng.wgsl"
@@ -87,14 +89,14 @@ fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
     let lobe = pbr_ggx_lobe(c.material);
     switch c.lobe {
         case LOBE_LAMBERT: {
-            return eval_lambert(c.material.base_color, wo, wi);
+            return lambert_eval(c.material.base_color, wo, wi);
         }
         case LOBE_CONDUCTOR: {
-            return eval_ggx_schlick(c.material.base_color, vec3f(1.0), lobe, wo, wi);
+            return ggx_schlick_eval(c.material.base_color, vec3f(1.0), lobe, wo, wi);
         }
         case LOBE_DIELECTRIC: {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
-            return eval_ggx_schlick(pbr_dielectric_f0(c.material), f90, lobe, wo, wi);
+            return ggx_schlick_eval(pbr_dielectric_f0(c.material), f90, lobe, wo, wi);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
@@ -118,17 +120,17 @@ fn lobe_eval(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> vec3f {
 fn lobe_pdf(c: BsdfTestCase, wo: vec3f, wi: vec3f) -> f32 {
     switch c.lobe {
         case LOBE_LAMBERT: {
-            return pdf_lambert(wo, wi);
+            return lambert_pdf(wo, wi);
         }
         case LOBE_CONDUCTOR, LOBE_DIELECTRIC: {
-            return pdf_ggx(pbr_ggx_lobe(c.material), wo, wi);
+            return ggx_schlick_pdf(pbr_ggx_lobe(c.material), wo, wi);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
             return dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
         }
         case LOBE_SHEEN: {
-            return material_sheen_pdf(wo, wi);
+            return sheen_pdf(wo, wi);
         }
         case LOBE_CLEARCOAT: {
             let m = c.material;
@@ -147,14 +149,14 @@ fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
     let lobe = pbr_ggx_lobe(c.material);
     switch c.lobe {
         case LOBE_LAMBERT: {
-            return sample_lambert(c.material.base_color, c.wo, u);
+            return lambert_sample(c.material.base_color, c.wo, u);
         }
         case LOBE_CONDUCTOR: {
-            return sample_ggx_schlick(c.material.base_color, vec3f(1.0), lobe, c.wo, u);
+            return ggx_schlick_sample(c.material.base_color, vec3f(1.0), lobe, c.wo, u);
         }
         case LOBE_DIELECTRIC: {
             let f90 = vec3f(pbr_dielectric_f90(c.material));
-            return sample_ggx_schlick(pbr_dielectric_f0(c.material), f90, lobe, c.wo, u);
+            return ggx_schlick_sample(pbr_dielectric_f0(c.material), f90, lobe, c.wo, u);
         }
         case LOBE_DIELECTRIC_BSDF: {
             let m = c.material;
@@ -172,18 +174,18 @@ fn lobe_sample(c: BsdfTestCase, u_lobe: f32, u: vec2f) -> BsdfSample {
     }
 }
 
-// The sheen lobe by cosine sampling, the clearcoat lobe by its visible normals.
+// The clearcoat lobe's own sample; the sheen lobe's direction, weighted by the material's
+// sheen (its colour and normalisation, material_sheen_eval) rather than the bare lobe.
 fn layer_lobe_sample(c: BsdfTestCase, u: vec2f) -> BsdfSample {
     let m = c.material;
-    var wi = sample_cosine_hemisphere(u);
     if c.lobe == LOBE_CLEARCOAT {
-        wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, c.wo, u);
+        return clearcoat_sample(m.clearcoat, m.clearcoat_roughness, m.clearcoat_normal, c.wo, u);
     }
-    let pdf = lobe_pdf(c, c.wo, wi);
-    if c.wo.z <= 0.0 || pdf <= 0.0 {
-        return bsdf_sample_lost();
+    let s = sheen_sample(sheen_alpha(m.sheen_roughness), c.wo, u);
+    if s.pdf <= 0.0 {
+        return s;
     }
-    return BsdfSample(wi, lobe_eval(c, c.wo, wi) * (wi.z / pdf), pdf);
+    return BsdfSample(s.wi, lobe_eval(c, c.wo, s.wi) * (s.wi.z / s.pdf), s.pdf);
 }
 
 fn draw(case_index: u32, sample_index: u32) -> BsdfSample {

@@ -10,7 +10,9 @@
 //! projects the light onto its own normal, so the lobe carries n_c.wi / n.wi (the renderer
 //! multiplies f by the shading cosine n.wi): its albedo is then blend E_GGX(n_c.wo) <= blend
 //! for any tilt, where the shading cosine would let a coat leaning towards wo reflect more
-//! than it receives (3% over at grazing incidence and 0.5 rad of tilt).
+//! than it receives (3% over at grazing incidence and 0.5 rad of tilt). clearcoat_eval /
+//! clearcoat_pdf / clearcoat_sample keep the contract of bsdf.wgsl.
+#include "bsdf.wgsl"
 #include "microfacet.wgsl"
 
 // f0 of the coat, ior 1.5.
@@ -34,7 +36,7 @@ fn clearcoat_blend(clearcoat: f32, normal: vec3f, wo: vec3f) -> f32 {
 
 // blend D V (n_c.wi / n.wi) in the coat frame, without the shading cosine; 0 unless wo and wi
 // are above both the shading surface and the coat.
-fn clearcoat_lobe(clearcoat: f32, roughness: f32, normal: vec3f, wo: vec3f, wi: vec3f) -> f32 {
+fn clearcoat_eval(clearcoat: f32, roughness: f32, normal: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return 0.0;
     }
@@ -44,8 +46,9 @@ fn clearcoat_lobe(clearcoat: f32, roughness: f32, normal: vec3f, wo: vec3f, wi: 
     return clearcoat_blend(clearcoat, normal, wo) * lobe * (max(i.z, 0.0) / wi.z);
 }
 
-// Density of clearcoat_sample_direction: visible-normal GGX reflection in the coat frame (a
-// rotation, so solid angles are preserved); 0 below the shading surface, where samples are lost.
+// Density of clearcoat_sample (and clearcoat_sample_direction): visible-normal GGX reflection
+// in the coat frame (a rotation, so solid angles are preserved); 0 below the shading surface,
+// where samples are lost.
 fn clearcoat_pdf(roughness: f32, normal: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return 0.0;
@@ -54,8 +57,9 @@ fn clearcoat_pdf(roughness: f32, normal: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     return ggx_pdf_reflection(ggx_alpha(roughness), to_clearcoat(frame, wo), to_clearcoat(frame, wi));
 }
 
-// A reflection off a visible coat normal, in the shading frame; (0, 0, 0) when lost (wo below
-// the coat, or the reflection below the coat or the shading surface).
+// The direction of clearcoat_sample: a reflection off a visible coat normal, in the shading
+// frame; (0, 0, 0) when lost (wo below the coat, or the reflection below the coat or the
+// shading surface).
 fn clearcoat_sample_direction(roughness: f32, normal: vec3f, wo: vec3f, u: vec2f) -> vec3f {
     let frame = clearcoat_frame(normal);
     let o = to_clearcoat(frame, wo);
@@ -68,4 +72,14 @@ fn clearcoat_sample_direction(roughness: f32, normal: vec3f, wo: vec3f, u: vec2f
         return vec3f(0.0);
     }
     return wi;
+}
+
+// A reflection off a visible coat normal, weighted by the lobe (blend included).
+fn clearcoat_sample(clearcoat: f32, roughness: f32, normal: vec3f, wo: vec3f, u: vec2f) -> BsdfSample {
+    let wi = clearcoat_sample_direction(roughness, normal, wo, u);
+    let pdf = clearcoat_pdf(roughness, normal, wo, wi);
+    if pdf <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    return BsdfSample(wi, vec3f(clearcoat_eval(clearcoat, roughness, normal, wo, wi)) * (wi.z / pdf), pdf);
 }

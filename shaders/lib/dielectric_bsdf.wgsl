@@ -3,7 +3,7 @@
 //! for Refraction through Rough Surfaces"), with the exact unpolarised Fresnel reflectance at
 //! the microfacet normal and sampling of visible normals, for a GgxLobe of
 //! anisotropic_ggx.wgsl (isotropic or KHR_materials_anisotropy's anisotropic GGX), as
-//! dielectric_eval / dielectric_pdf / dielectric_sample in the local shading frame (wo.z > 0;
+//! dielectric_eval / dielectric_pdf / dielectric_sample with the contract of bsdf.wgsl (wo.z > 0;
 //! reflected directions have wi.z > 0, transmitted ones wi.z < 0).
 //!
 //! eta is the relative index of refraction n(wi's side below) / n(wo's side). For a direction
@@ -138,9 +138,8 @@ fn dielectric_pdf(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, wi: 
 // wall's mirrored reflection). The weight f |cos| / pdf is G2 / G1(wo) without D or F, and
 // for refraction also the 1 / eta^2 of radiance transport. u_lobe in [0, 1) picks the branch.
 fn dielectric_sample(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
-    let lost = BsdfSample(vec3f(0.0, 0.0, 1.0), vec3f(0.0), 0.0);
     if wo.z <= 0.0 {
-        return lost;
+        return bsdf_sample_lost();
     }
     let eta = dielectric_safe_eta(eta_in);
     let h = ggx_lobe_sample_visible_normal(lobe, wo, u);
@@ -153,13 +152,13 @@ fn dielectric_sample(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, u
         wi = reflected;
         weight = 1.0;
         if wi.z <= 0.0 {
-            return lost;
+            return bsdf_sample_lost();
         }
     } else if thin_walled {
         wi = vec3f(reflected.xy, -reflected.z);
         weight = 1.0;
         if wi.z >= 0.0 {
-            return lost;
+            return bsdf_sample_lost();
         }
     } else {
         // Snell's law at the facet; fresnel < 1 guarantees a real transmitted cosine.
@@ -167,14 +166,14 @@ fn dielectric_sample(lobe: GgxLobe, eta_in: f32, thin_walled: bool, wo: vec3f, u
         wi = normalize(-wo / eta + (cos_o / eta - cos_t) * h);
         weight = 1.0 / (eta * eta);
         if wi.z >= 0.0 {
-            return lost;
+            return bsdf_sample_lost();
         }
     }
     // G2 / G1(wo) with the geometry of the mirrored direction for the thin wall (the same |z|).
     weight *= ggx_lobe_g2_over_g1(lobe, wo, wi);
     let pdf = dielectric_pdf(lobe, eta_in, thin_walled, wo, wi);
     if pdf <= 0.0 {
-        return lost;
+        return bsdf_sample_lost();
     }
     return BsdfSample(wi, vec3f(weight), pdf);
 }

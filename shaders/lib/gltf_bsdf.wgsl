@@ -54,6 +54,8 @@
 //! A kernel that includes this file must bind ggx_albedo::gpu_table() to `ggx_albedo_table`
 //! (ggx_albedo.wgsl, binding 14).
 #include "bsdf.wgsl"
+#include "lambert.wgsl"
+#include "ggx_schlick.wgsl"
 #include "anisotropic_ggx.wgsl"
 #include "ggx_albedo.wgsl"
 #include "dielectric_bsdf.wgsl"
@@ -165,40 +167,6 @@ fn pbr_glass_share(m: PbrParams) -> f32 {
     return (1.0 - clamp(m.metallic, 0.0, 1.0)) * clamp(m.transmission, 0.0, 1.0);
 }
 
-// The GGX lobe with Schlick's Fresnel from f0 to f90: a conductor with f0 = base colour and
-// f90 = 1, or the dielectric layer alone. f without the cosine; 0 below the surface.
-fn eval_ggx_schlick(f0: vec3f, f90: vec3f, lobe: GgxLobe, wo: vec3f, wi: vec3f) -> vec3f {
-    if wo.z <= 0.0 || wi.z <= 0.0 {
-        return vec3f(0.0);
-    }
-    let h = normalize(wo + wi);
-    let single = ggx_lobe_d(lobe, h) * ggx_lobe_visibility(lobe, wo, wi);
-    return fresnel_schlick(f0, f90, dot(wo, h)) * single;
-}
-
-fn pdf_ggx(lobe: GgxLobe, wo: vec3f, wi: vec3f) -> f32 {
-    return ggx_lobe_pdf_reflection(lobe, wo, wi);
-}
-
-// A lost sample: below the surface, or from a direction wo below it.
-fn bsdf_sample_lost() -> BsdfSample {
-    return BsdfSample(vec3f(0.0, 0.0, 1.0), vec3f(0.0), 0.0);
-}
-
-// Visible-normal sampling makes the weight F G2 / G1(wo), computed here without D or the pdf.
-fn sample_ggx_schlick(f0: vec3f, f90: vec3f, lobe: GgxLobe, wo: vec3f, u: vec2f) -> BsdfSample {
-    if wo.z <= 0.0 {
-        return bsdf_sample_lost();
-    }
-    let h = ggx_lobe_sample_visible_normal(lobe, wo, u);
-    let wi = reflect(-wo, h);
-    if wi.z <= 0.0 {
-        return bsdf_sample_lost();
-    }
-    let weight = fresnel_schlick(f0, f90, dot(wo, h)) * ggx_lobe_g2_over_g1(lobe, wo, wi);
-    return BsdfSample(wi, weight, ggx_lobe_pdf_reflection(lobe, wo, wi));
-}
-
 // Directional albedo of the compensated dielectric layer with scalar f0, f90, from the table
 // values e = (E, E_s): (f0 E + (f90 - f0) E_s) (1 + f0 (1 - E) / E).
 fn pbr_layer_albedo(f0: f32, f90: f32, e: vec2f) -> f32 {
@@ -211,7 +179,7 @@ fn pbr_layer_albedo_average(f0: f32, f90: f32, a: vec3f) -> f32 {
     return (1.0 - f0) * (f0 * a.x + (f90 - f0) * a.y) + f0 * f0 + f0 * (f90 - f0) * a.z;
 }
 
-// f(wo, wi) without the cosine (like eval_lambert); 0 for wo below the surface, and for wi
+// f(wo, wi) without the cosine (as bsdf.wgsl says); 0 for wo below the surface, and for wi
 // below it unless the material transmits.
 fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     let glass_share = pbr_glass_share(m);
@@ -224,7 +192,7 @@ fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     if pbr_is_lambertian(m) {
         // The same value the general path computes (the coupling is exactly 1 without a
         // specular layer), without its microfacet terms and table lookups.
-        return eval_lambert(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, wi);
+        return lambert_eval(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, wi);
     }
     let opaque = pbr_eval_reflection(m, wo, wi);
     var dielectric = opaque.dielectric;
@@ -316,7 +284,7 @@ fn pbr_is_lambertian(m: PbrParams) -> bool {
 fn pbr_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
     var pdf = 0.0;
     if wi.z > 0.0 {
-        pdf = p.x * ggx_lobe_pdf_reflection(pbr_ggx_lobe(m), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
+        pdf = p.x * ggx_schlick_pdf(pbr_ggx_lobe(m), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
     }
     if p.z > 0.0 {
         pdf += p.z * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
@@ -343,7 +311,7 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
         return bsdf_sample_lost();
     }
     if pbr_is_lambertian(m) {
-        return sample_lambert(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, u);
+        return lambert_sample(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, u);
     }
     let p = pbr_lobe_probabilities(m, wo);
     let ggx = pbr_ggx_lobe(m);

@@ -2,7 +2,7 @@
 //! KHR_materials_sheen over the metallic-roughness base of gltf_bsdf.wgsl, as
 //! material_eval / material_pdf / material_sample in the same local shading frame:
 //!
-//!   f = clearcoat_lobe + (1 - blend) (sheen_color sheen_lobe / max(1, E) + scale pbr_eval)
+//!   f = clearcoat_eval + (1 - blend) (sheen_color sheen_eval / max(1, E) + scale pbr_eval)
 //!   blend = clearcoat F(n_c.wo)                                   (clearcoat.wgsl)
 //!   scale = max(1 - max(sheen_color) E, 0),   E = max(E_s(wo), E_s(wi))
 //!
@@ -56,7 +56,7 @@ fn material_sheen_albedo(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
 
 // The sheen lobe with its colour and normalisation, from E = material_sheen_albedo.
 fn material_sheen_lobe(m: PbrParams, albedo: f32, wo: vec3f, wi: vec3f) -> vec3f {
-    let lobe = sheen_lobe(sheen_alpha(m.sheen_roughness), wo, wi);
+    let lobe = sheen_eval(sheen_alpha(m.sheen_roughness), wo, wi);
     return material_sheen_color(m) * (lobe / max(albedo, 1.0));
 }
 
@@ -70,15 +70,7 @@ fn material_sheen_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
 
 // The clearcoat lobe (blend included), without the cosine.
 fn material_clearcoat_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
-    return vec3f(clearcoat_lobe(m.clearcoat, m.clearcoat_roughness, m.clearcoat_normal, wo, wi));
-}
-
-// The sheen lobe's density: cosine sampling of the upper hemisphere.
-fn material_sheen_pdf(wo: vec3f, wi: vec3f) -> f32 {
-    if wo.z <= 0.0 {
-        return 0.0;
-    }
-    return pdf_cosine_hemisphere(wi.z);
+    return vec3f(clearcoat_eval(m.clearcoat, m.clearcoat_roughness, m.clearcoat_normal, wo, wi));
 }
 
 fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
@@ -135,7 +127,7 @@ fn material_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
         pdf += p.x * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
     }
     if FEATURE_SHEEN && p.y > 0.0 {
-        pdf += p.y * material_sheen_pdf(wo, wi);
+        pdf += p.y * sheen_pdf(wo, wi);
     }
     return pdf;
 }
@@ -162,11 +154,15 @@ fn material_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample
     }
     let p = material_lobe_probabilities(m, wo);
     var wi: vec3f;
-    // Without a layer's feature its probability is 0 and its branch never taken.
+    // Without a layer's feature its probability is 0 and its branch never taken. The mixture
+    // takes only the lobes' directions (its pdf and weight are the mixture's); the coat's is
+    // taken before clearcoat_sample's own pdf test: a direction whose coat density rounds to 0
+    // is still a sample of the mixture, whose density there is the other lobes'.
     if FEATURE_CLEARCOAT && u_lobe < p.x {
         wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, wo, u);
     } else if FEATURE_SHEEN && u_lobe < p.x + p.y {
-        wi = sample_cosine_hemisphere(u);
+        let s = sheen_sample(sheen_alpha(m.sheen_roughness), wo, u);
+        wi = select(vec3f(0.0), s.wi, s.pdf > 0.0);
     } else {
         let u_base = clamp((u_lobe - p.x - p.y) / p.z, 0.0, 0.99999994);
         let s = pbr_sample(m, wo, u_base, u);

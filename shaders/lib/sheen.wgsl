@@ -5,7 +5,9 @@
 //! Lambda (not the cheaper Ashikhmin visibility, which gains energy under albedo scaling), no
 //! Fresnel; alpha = sheen_roughness^2 (the perceptual mapping of the core material). Also the
 //! lobe's directional albedo E(mu, roughness), tabulated by src/sheen_albedo/table.rs in the
-//! sheen section of the buffer `ggx_albedo_table` (ggx_albedo.wgsl).
+//! sheen section of the buffer `ggx_albedo_table` (ggx_albedo.wgsl). sheen_eval / sheen_pdf /
+//! sheen_sample keep the contract of bsdf.wgsl; the lobe is cosine sampled.
+#include "bsdf.wgsl"
 #include "sampling.wgsl"
 #include "ggx_albedo.wgsl"
 
@@ -47,13 +49,30 @@ fn sheen_lambda(cos_theta: f32, alpha: f32) -> f32 {
 }
 
 // The lobe D V without colour and without the cosine; 0 unless both are above the surface.
-fn sheen_lobe(alpha: f32, wo: vec3f, wi: vec3f) -> f32 {
+fn sheen_eval(alpha: f32, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return 0.0;
     }
     let h = normalize(wo + wi);
     let masking = 1.0 + sheen_lambda(wo.z, alpha) + sheen_lambda(wi.z, alpha);
     return sheen_d(alpha, h) / (masking * 4.0 * wo.z * wi.z);
+}
+
+// The lobe's density: cosine sampling of the upper hemisphere.
+fn sheen_pdf(wo: vec3f, wi: vec3f) -> f32 {
+    if wo.z <= 0.0 {
+        return 0.0;
+    }
+    return pdf_cosine_hemisphere(wi.z);
+}
+
+fn sheen_sample(alpha: f32, wo: vec3f, u: vec2f) -> BsdfSample {
+    let wi = sample_cosine_hemisphere(u);
+    let pdf = sheen_pdf(wo, wi);
+    if pdf <= 0.0 {
+        return bsdf_sample_lost();
+    }
+    return BsdfSample(wi, vec3f(sheen_eval(alpha, wo, wi) * (wi.z / pdf)), pdf);
 }
 
 // Nodes per axis of the albedo table: x = sqrt(cos theta) and roughness, each uniform in [0, 1].
@@ -63,7 +82,7 @@ const SHEEN_ALBEDO_SIZE: u32 = 32u;
 // per row and SIZE averages make GGX_ALBEDO_SIZE^2 entries.
 const SHEEN_ALBEDO_OFFSET: u32 = GGX_ALBEDO_SIZE * GGX_ALBEDO_SIZE;
 
-// E(mu, roughness) of sheen_lobe, bilinear in (sqrt(mu), roughness). Each entry of the
+// E(mu, roughness) of sheen_eval, bilinear in (sqrt(mu), roughness). Each entry of the
 // section holds one cell's corners, (E(i, j), E(i + 1, j), E(i, j + 1), E(i + 1, j + 1)), so
 // a lookup is a single load.
 fn sheen_albedo(mu: f32, roughness: f32) -> f32 {
