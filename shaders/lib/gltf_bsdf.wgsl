@@ -240,13 +240,22 @@ fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
     return PbrReflection(dielectric_fresnel * lobe + diffuse, metal_fresnel * lobe);
 }
 
-// Probabilities of sampling (the GGX lobe shared by the metal and the dielectric layer, the
-// diffuse base, the glass lobe), from estimates of the lobes' weights: the GGX lobes by
+// The probabilities with which pbr_sample picks each of its lobes; they sum to 1.
+struct PbrLobeProbabilities {
+    // The GGX lobe shared by the metal and the dielectric layer (ggx_schlick.wgsl).
+    specular: f32,
+    // The diffuse base (lambert.wgsl).
+    diffuse: f32,
+    // The glass lobe (dielectric_bsdf.wgsl); 0 without transmission.
+    glass: f32,
+}
+
+// Probabilities of sampling the lobes, from estimates of the lobes' weights: the GGX lobes by
 // Fresnel at wo.z (the mirror direction's wo.h), the diffuse base by its coupling towards the
 // normal, where wo.h = cos(theta_o / 2), the glass by its tinted reflection and transmission at
 // the exact Fresnel of wo.z. (Fresnel at wo.z would leave the diffuse base unsampled at
 // grazing angles, where the specification's 1 - F(wo.h) still passes most light to it.)
-fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
+fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> PbrLobeProbabilities {
     let metallic = clamp(m.metallic, 0.0, 1.0);
     let opaque = 1.0 - clamp(m.transmission, 0.0, 1.0);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
@@ -267,9 +276,9 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
     let total = specular + diffuse + glass;
     // All zero only for a black material: the GGX lobe then covers the hemisphere.
     if total <= 0.0 {
-        return vec3f(1.0, 0.0, 0.0);
+        return PbrLobeProbabilities(1.0, 0.0, 0.0);
     }
-    return vec3f(specular, diffuse, glass) / total;
+    return PbrLobeProbabilities(specular / total, diffuse / total, glass / total);
 }
 
 // True when only the diffuse base is left (metallic 0, specular 0, no transmission): the
@@ -281,13 +290,13 @@ fn pbr_is_lambertian(m: PbrParams) -> bool {
 }
 
 // The mixture density of pbr_sample at wi given the lobe probabilities p.
-fn pbr_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
+fn pbr_mixture_pdf(m: PbrParams, p: PbrLobeProbabilities, wo: vec3f, wi: vec3f) -> f32 {
     var pdf = 0.0;
     if wi.z > 0.0 {
-        pdf = p.x * ggx_schlick_pdf(pbr_ggx_lobe(m), wo, wi) + p.y * pdf_cosine_hemisphere(wi.z);
+        pdf = p.specular * ggx_schlick_pdf(pbr_ggx_lobe(m), wo, wi) + p.diffuse * pdf_cosine_hemisphere(wi.z);
     }
-    if p.z > 0.0 {
-        pdf += p.z * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+    if p.glass > 0.0 {
+        pdf += p.glass * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
     }
     return pdf;
 }
@@ -316,15 +325,15 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     let p = pbr_lobe_probabilities(m, wo);
     let ggx = pbr_ggx_lobe(m);
     var wi: vec3f;
-    let from_glass = u_lobe >= p.x + p.y && p.z > 0.0;
-    if u_lobe < p.x {
+    let from_glass = u_lobe >= p.specular + p.diffuse && p.glass > 0.0;
+    if u_lobe < p.specular {
         wi = ggx_lobe_sample_reflection(ggx, wo, u);
     } else if !from_glass {
-        // Also where rounding leaves u_lobe above p.x + p.y without a glass lobe.
+        // Also where rounding leaves u_lobe above specular + diffuse without a glass lobe.
         wi = sample_cosine_hemisphere(u);
     } else {
         // The rest of u_lobe's range, rescaled, picks the glass lobe's branch.
-        let u_branch = min((u_lobe - p.x - p.y) / p.z, 0.99999994);
+        let u_branch = min((u_lobe - p.specular - p.diffuse) / p.glass, 0.99999994);
         let s = dielectric_sample(ggx, pbr_glass_eta(m), m.thin_walled != 0u, wo, u_branch, u);
         if s.pdf <= 0.0 {
             return bsdf_sample_lost();

@@ -94,11 +94,21 @@ fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     return f;
 }
 
+// The probabilities with which material_sample picks each of its lobes; they sum to 1.
+struct MaterialLobeProbabilities {
+    // The clearcoat lobe (clearcoat.wgsl).
+    clearcoat: f32,
+    // The sheen lobe (sheen.wgsl).
+    sheen: f32,
+    // The base, pbr_sample (gltf_bsdf.wgsl).
+    base: f32,
+}
+
 // Probabilities of sampling (clearcoat, sheen, base) from estimates of their albedos at wo:
 // the coat's blend; the sheen's mean colour times min(E(wo), 1) (the normalised lobe's
 // albedo bound) under the coat; the base under both layers at its mean base colour (at
 // least the 0.04 of a dielectric's specular layer).
-fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
+fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> MaterialLobeProbabilities {
     // Without the feature the coat's blend is 0, as clearcoat_blend gives for clearcoat 0.
     var blend = 0.0;
     if FEATURE_CLEARCOAT {
@@ -113,21 +123,22 @@ fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
         base_scale = max(1.0 - pbr_max_component(sheen_color) * e, 0.0);
     }
     let base_estimate = max(pbr_mean_component(clamp(m.base_color, vec3f(0.0), vec3f(1.0))), 0.04);
-    let weights = vec3f(blend, (1.0 - blend) * sheen, (1.0 - blend) * base_scale * base_estimate);
-    let total = weights.x + weights.y + weights.z;
+    let sheen_weight = (1.0 - blend) * sheen;
+    let base_weight = (1.0 - blend) * base_scale * base_estimate;
+    let total = blend + sheen_weight + base_weight;
     if total <= 0.0 {
-        return vec3f(0.0, 0.0, 1.0);
+        return MaterialLobeProbabilities(0.0, 0.0, 1.0);
     }
-    return weights / total;
+    return MaterialLobeProbabilities(blend / total, sheen_weight / total, base_weight / total);
 }
 
-fn material_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
-    var pdf = p.z * pbr_pdf(m, wo, wi);
-    if FEATURE_CLEARCOAT && p.x > 0.0 {
-        pdf += p.x * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
+fn material_mixture_pdf(m: PbrParams, p: MaterialLobeProbabilities, wo: vec3f, wi: vec3f) -> f32 {
+    var pdf = p.base * pbr_pdf(m, wo, wi);
+    if FEATURE_CLEARCOAT && p.clearcoat > 0.0 {
+        pdf += p.clearcoat * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
     }
-    if FEATURE_SHEEN && p.y > 0.0 {
-        pdf += p.y * sheen_pdf(wo, wi);
+    if FEATURE_SHEEN && p.sheen > 0.0 {
+        pdf += p.sheen * sheen_pdf(wo, wi);
     }
     return pdf;
 }
@@ -158,13 +169,13 @@ fn material_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample
     // takes only the lobes' directions (its pdf and weight are the mixture's); the coat's is
     // taken before clearcoat_sample's own pdf test: a direction whose coat density rounds to 0
     // is still a sample of the mixture, whose density there is the other lobes'.
-    if FEATURE_CLEARCOAT && u_lobe < p.x {
+    if FEATURE_CLEARCOAT && u_lobe < p.clearcoat {
         wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, wo, u);
-    } else if FEATURE_SHEEN && u_lobe < p.x + p.y {
+    } else if FEATURE_SHEEN && u_lobe < p.clearcoat + p.sheen {
         let s = sheen_sample(sheen_alpha(m.sheen_roughness), wo, u);
         wi = select(vec3f(0.0), s.wi, s.pdf > 0.0);
     } else {
-        let u_base = clamp((u_lobe - p.x - p.y) / p.z, 0.0, 0.99999994);
+        let u_base = clamp((u_lobe - p.clearcoat - p.sheen) / p.base, 0.0, 0.99999994);
         let s = pbr_sample(m, wo, u_base, u);
         wi = select(vec3f(0.0), s.wi, s.pdf > 0.0);
     }
