@@ -12,13 +12,14 @@
 //! Besides the radiance sum it accumulates the per-channel second moment (for noise estimates
 //! and adaptive sampling) and, when asked, first-hit AOVs (albedo, normal, depth). Materials
 //! are evaluated at each hit by `surface_at` (lib/surface.wgsl) and handed to the BSDF in the
-//! shading frame of the side the ray arrived from.
+//! shading frame of the side the ray arrived from (lib/shading_frame.wgsl).
 #include "lib/scene.wgsl"
 #include "lib/surface.wgsl"
 #include "lib/rng.wgsl"
 #include "lib/bvh.wgsl"
 #include "lib/camera.wgsl"
 #include "lib/gltf_layers.wgsl"
+#include "lib/shading_frame.wgsl"
 #include "lib/offset.wgsl"
 #include "lib/lights.wgsl"
 #include "lib/sobol.wgsl"
@@ -181,97 +182,6 @@ fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) ->
     return env_radiance(frame.env, dir) * weight;
 }
 
-// The smallest cosine between wo and the shading normal: where the shading normal faces away
-// from the viewer, it is tilted towards wo until this holds, so the BSDF sees wo above its
-// horizon (the path would otherwise go black there).
-const MIN_COS_WO: f32 = 1e-3;
-
-// The shading normal n (on the side of the geometric normal) tilted just enough that the
-// direction wo (towards the viewer) is above its horizon.
-fn facing_shading_normal(n: vec3f, wo: vec3f) -> vec3f {
-    let c = dot(n, wo);
-    if c >= MIN_COS_WO {
-        return n;
-    }
-    return normalize(n + (MIN_COS_WO - c) * wo);
-}
-
-// The glTF BSDF's parameters at a hit. `side` is +1 on the front face and -1 on the back;
-// local coordinates are world * to_world (to_world's columns are the local axes).
-fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool) -> PbrParams {
-    var clearcoat_normal = (surface.clearcoat_normal * side) * to_world;
-    if !(clearcoat_normal.z > 0.0) {
-        clearcoat_normal = vec3f(0.0, 0.0, 1.0);
-    }
-    // A volume's boundary bends light by the ratio of the indices seen from the side the ray
-    // arrived from; a surface without thickness bounds no volume. The BSDF keeps eta 1e-3
-    // away from 1 (an index-matched interface would be a delta): doing it here, the same way
-    // on both sides, makes entering and leaving cancel exactly.
-    let ior = surface.ior;
-    let volume_ior = max(ior, 1.001);
-    let eta = select(1.0, select(1.0 / volume_ior, volume_ior, front), ior > 0.0);
-    // KHR_materials_anisotropy: the direction in the local frame, orthogonalised against the
-    // shading normal (+z). t and -t give the same lobe, so the side does not matter; a direction
-    // along the normal has no component in the surface and leaves the lobe isotropic.
-    var anisotropy = 0.0;
-    var anisotropy_direction = vec3f(1.0, 0.0, 0.0);
-    if surface.anisotropy > 0.0 {
-        let local = surface.anisotropy_direction * to_world;
-        let length_xy = length(local.xy);
-        if length_xy > 1e-6 {
-            anisotropy = surface.anisotropy;
-            anisotropy_direction = vec3f(local.xy / length_xy, 0.0);
-        }
-    }
-    return PbrParams(
-        surface.base_color,
-        surface.metallic,
-        surface.specular_color,
-        surface.specular,
-        surface.roughness,
-        ior,
-        select(1u, 0u, (frame.flags & FLAG_NO_ENERGY_COMPENSATION) != 0u),
-        surface.transmission,
-        surface.sheen_color,
-        surface.sheen_roughness,
-        normalize(clearcoat_normal),
-        surface.clearcoat,
-        surface.clearcoat_roughness,
-        eta,
-        select(0u, 1u, surface.thickness <= 0.0),
-        0u,
-        anisotropy_direction,
-        anisotropy,
-    );
-}
-
-// The absorption coefficient of the volume behind a surface (KHR_materials_volume): light
-// keeps the fraction attenuation_color after attenuation_distance (MAX_FLOAT: no absorption).
-fn volume_absorption(surface: Surface) -> vec3f {
-    if surface.attenuation_distance >= 3.0e38 || surface.attenuation_distance <= 0.0 {
-        return vec3f(0.0);
-    }
-    let color = clamp(surface.attenuation_color, vec3f(1e-6), vec3f(1.0));
-    return -log(color) / surface.attenuation_distance;
-}
-
-// A world direction that leaves the surface on the side of local z sign `local_z` (> 0:
-// reflected, < 0: transmitted), put on that side of the geometric plane where the shading
-// normal disagrees: mirrored through the plane (a measure-preserving map, so the sample keeps
-// its weight), or tilted off it when it lies in the plane.
-fn onto_side(wi: vec3f, local_z: f32, n_geo: vec3f) -> vec3f {
-    let n = select(-n_geo, n_geo, local_z > 0.0);
-    var d = wi;
-    let c = dot(d, n);
-    if c <= 0.0 {
-        d = normalize(d - 2.0 * c * n);
-    }
-    if dot(d, n) <= 0.0 {
-        d = normalize(d + 1e-4 * n);
-    }
-    return d;
-}
-
 // One path in flight: everything a bounce reads from the bounces before it.
 struct PathState {
     pixel: vec2u,
@@ -414,7 +324,8 @@ fn path_bounce(state: PathState) -> PathState {
     }
     let to_world = frame_from_normal(n_shade);
     let wo = -ray.dir * to_world;
-    let material = pbr_params(surface, to_world, side, front);
+    let energy_compensation = (frame.flags & FLAG_NO_ENERGY_COMPENSATION) == 0u;
+    let material = pbr_params(surface, to_world, side, front, energy_compensation);
     if use_lights {
         // Next-event estimation: one light, chosen by power, tested with a shadow ray.
         let choice = next_1d(&rng);

@@ -26,6 +26,7 @@ mod pipeline_cache;
 mod progressive;
 mod sampler;
 mod shader_errors;
+mod shading_frame;
 mod specialisation;
 mod textures;
 mod write_failures;
