@@ -2,7 +2,7 @@
 //! KHR_materials_sheen over the metallic-roughness base of gltf_bsdf.wgsl, as
 //! material_eval / material_pdf / material_sample in the same local shading frame:
 //!
-//!   f = clearcoat_lobe + (1 - blend) (sheen_color sheen_lobe / max(1, E) + scale pbr_eval)
+//!   f = clearcoat_eval + (1 - blend) (sheen_color sheen_eval / max(1, E) + scale pbr_eval)
 //!   blend = clearcoat F(n_c.wo)                                   (clearcoat.wgsl)
 //!   scale = max(1 - max(sheen_color) E, 0),   E = max(E_s(wo), E_s(wi))
 //!
@@ -56,7 +56,7 @@ fn material_sheen_albedo(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
 
 // The sheen lobe with its colour and normalisation, from E = material_sheen_albedo.
 fn material_sheen_lobe(m: PbrParams, albedo: f32, wo: vec3f, wi: vec3f) -> vec3f {
-    let lobe = sheen_lobe(sheen_alpha(m.sheen_roughness), wo, wi);
+    let lobe = sheen_eval(sheen_alpha(m.sheen_roughness), wo, wi);
     return material_sheen_color(m) * (lobe / max(albedo, 1.0));
 }
 
@@ -70,15 +70,7 @@ fn material_sheen_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
 
 // The clearcoat lobe (blend included), without the cosine.
 fn material_clearcoat_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
-    return vec3f(clearcoat_lobe(m.clearcoat, m.clearcoat_roughness, m.clearcoat_normal, wo, wi));
-}
-
-// The sheen lobe's density: cosine sampling of the upper hemisphere.
-fn material_sheen_pdf(wo: vec3f, wi: vec3f) -> f32 {
-    if wo.z <= 0.0 {
-        return 0.0;
-    }
-    return pdf_cosine_hemisphere(wi.z);
+    return vec3f(clearcoat_eval(m.clearcoat, m.clearcoat_roughness, m.clearcoat_normal, wo, wi));
 }
 
 fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
@@ -102,11 +94,21 @@ fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     return f;
 }
 
+// The probabilities with which material_sample picks each of its lobes; they sum to 1.
+struct MaterialLobeProbabilities {
+    // The clearcoat lobe (clearcoat.wgsl).
+    clearcoat: f32,
+    // The sheen lobe (sheen.wgsl).
+    sheen: f32,
+    // The base, pbr_sample (gltf_bsdf.wgsl).
+    base: f32,
+}
+
 // Probabilities of sampling (clearcoat, sheen, base) from estimates of their albedos at wo:
 // the coat's blend; the sheen's mean colour times min(E(wo), 1) (the normalised lobe's
 // albedo bound) under the coat; the base under both layers at its mean base colour (at
 // least the 0.04 of a dielectric's specular layer).
-fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
+fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> MaterialLobeProbabilities {
     // Without the feature the coat's blend is 0, as clearcoat_blend gives for clearcoat 0.
     var blend = 0.0;
     if FEATURE_CLEARCOAT {
@@ -121,21 +123,22 @@ fn material_lobe_probabilities(m: PbrParams, wo: vec3f) -> vec3f {
         base_scale = max(1.0 - pbr_max_component(sheen_color) * e, 0.0);
     }
     let base_estimate = max(pbr_mean_component(clamp(m.base_color, vec3f(0.0), vec3f(1.0))), 0.04);
-    let weights = vec3f(blend, (1.0 - blend) * sheen, (1.0 - blend) * base_scale * base_estimate);
-    let total = weights.x + weights.y + weights.z;
+    let sheen_weight = (1.0 - blend) * sheen;
+    let base_weight = (1.0 - blend) * base_scale * base_estimate;
+    let total = blend + sheen_weight + base_weight;
     if total <= 0.0 {
-        return vec3f(0.0, 0.0, 1.0);
+        return MaterialLobeProbabilities(0.0, 0.0, 1.0);
     }
-    return weights / total;
+    return MaterialLobeProbabilities(blend / total, sheen_weight / total, base_weight / total);
 }
 
-fn material_mixture_pdf(m: PbrParams, p: vec3f, wo: vec3f, wi: vec3f) -> f32 {
-    var pdf = p.z * pbr_pdf(m, wo, wi);
-    if FEATURE_CLEARCOAT && p.x > 0.0 {
-        pdf += p.x * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
+fn material_mixture_pdf(m: PbrParams, p: MaterialLobeProbabilities, wo: vec3f, wi: vec3f) -> f32 {
+    var pdf = p.base * pbr_pdf(m, wo, wi);
+    if FEATURE_CLEARCOAT && p.clearcoat > 0.0 {
+        pdf += p.clearcoat * clearcoat_pdf(m.clearcoat_roughness, m.clearcoat_normal, wo, wi);
     }
-    if FEATURE_SHEEN && p.y > 0.0 {
-        pdf += p.y * material_sheen_pdf(wo, wi);
+    if FEATURE_SHEEN && p.sheen > 0.0 {
+        pdf += p.sheen * sheen_pdf(wo, wi);
     }
     return pdf;
 }
@@ -162,13 +165,17 @@ fn material_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample
     }
     let p = material_lobe_probabilities(m, wo);
     var wi: vec3f;
-    // Without a layer's feature its probability is 0 and its branch never taken.
-    if FEATURE_CLEARCOAT && u_lobe < p.x {
+    // Without a layer's feature its probability is 0 and its branch never taken. The mixture
+    // takes only the lobes' directions (its pdf and weight are the mixture's); the coat's is
+    // taken before clearcoat_sample's own pdf test: a direction whose coat density rounds to 0
+    // is still a sample of the mixture, whose density there is the other lobes'.
+    if FEATURE_CLEARCOAT && u_lobe < p.clearcoat {
         wi = clearcoat_sample_direction(m.clearcoat_roughness, m.clearcoat_normal, wo, u);
-    } else if FEATURE_SHEEN && u_lobe < p.x + p.y {
-        wi = sample_cosine_hemisphere(u);
+    } else if FEATURE_SHEEN && u_lobe < p.clearcoat + p.sheen {
+        let s = sheen_sample(sheen_alpha(m.sheen_roughness), wo, u);
+        wi = select(vec3f(0.0), s.wi, s.pdf > 0.0);
     } else {
-        let u_base = clamp((u_lobe - p.x - p.y) / p.z, 0.0, 0.99999994);
+        let u_base = clamp((u_lobe - p.clearcoat - p.sheen) / p.base, 0.0, 0.99999994);
         let s = pbr_sample(m, wo, u_base, u);
         wi = select(vec3f(0.0), s.wi, s.pdf > 0.0);
     }
