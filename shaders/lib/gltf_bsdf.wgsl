@@ -52,7 +52,7 @@
 //! tests/suite/bsdf/anisotropy.rs). Strength 0 runs the isotropic code unchanged.
 //!
 //! A kernel that includes this file must bind ggx_albedo::gpu_table() to `ggx_albedo_table`
-//! (ggx_albedo.wgsl, binding 14).
+//! (ggx_albedo.wgsl, binding 25).
 #include "bsdf.wgsl"
 #include "lambert.wgsl"
 #include "ggx_schlick.wgsl"

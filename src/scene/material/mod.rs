@@ -10,11 +10,11 @@
 //!    reads typed JSON fields; texture slots in texture_ref.rs and SLOT_* of surface.wgsl);
 //!    the new fields and their defaults in [`Material`] here.
 //! 2. The GPU material: `Material` in src/gpu_types.rs and shaders/lib/scene.wgsl, filled by
-//!    src/render/gpu_scene.rs.
+//!    src/lower/scene_arrays.rs.
 //! 3. shaders/lib/surface.wgsl `surface_at` into `Surface` (and gpu_types::Surface), then
 //!    shaders/lib/shading_frame.wgsl `pbr_params` into `PbrParams` (gltf_bsdf.wgsl, gpu_types).
 //! 4. To compile it out of scenes without it: a feature in src/kernel_features.rs and
-//!    shaders/lib/features.wgsl, detected in src/render/gpu_scene.rs.
+//!    shaders/lib/features.wgsl, detected in src/lower/scene_arrays.rs (`scene_features`).
 //! 5. The lobe: its own shaders/lib file keeping bsdf.wgsl's `_eval` / `_pdf` / `_sample`
 //!    contract, mixed in by gltf_bsdf.wgsl or gltf_layers.wgsl.
 //! 6. Tests: tests.rs here, tests/suite/{materials,layouts}.rs, tests/suite/textures/surface.rs
