@@ -35,7 +35,7 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
 }
 
 impl Context {
-    /// Opens the device picked by `selector` (see [`choose`]), with validation as
+    /// Opens the device picked by `selector` (see `instance::choose`), with validation as
     /// `BOUNCE_VALIDATION` asks.
     pub fn new(selector: Option<&str>) -> Result<Context, GpuError> {
         Context::with_validation(selector, Validation::from_env())

@@ -37,7 +37,7 @@ const MAX_READ_SAMPLES: u64 = 1 << 30;
 const MAX_CHANNEL_NAME: usize = 255;
 
 /// One EXR layer: `name` "" is the main image (channels R, G, B, A unprefixed);
-/// others are written with channel names "<name>.<channel>" (e.g. "Albedo.R",
+/// others are written with channel names `"<name>.<channel>"` (e.g. "Albedo.R",
 /// "N.X"), which tev, Blender and OpenImageIO read as layers. (The names bounce
 /// gives its film's layers in files are aov_names.rs's.)
 ///
