@@ -6,4 +6,4 @@ pub mod checkpoint;
 pub mod merge;
 mod state;
 
-pub use state::{next_milestone, Aov, AovSums, FilmState, MIN_ADAPTIVE_SPP, REL_EPSILON, TILE};
+pub use state::{next_milestone, Aov, AovSums, FilmState, REL_EPSILON};

@@ -16,6 +16,7 @@ mod settings_pairs;
 pub use fingerprint::scene_fingerprint;
 pub use identity::{identity_differences, identity_pairs, join_identity};
 pub use sample_range::{coalesce, format_sample_ranges, parse_sample_range, parse_sample_ranges};
+use settings_pairs::required_value;
 pub use settings_pairs::{settings_from_pairs, settings_pairs};
 
 use std::path::{Path, PathBuf};
@@ -208,8 +209,6 @@ impl StoredRender {
     pub fn from_checkpoint(c: &Checkpoint) -> Result<StoredRender, RecordError> {
         let get = |key: &str| c.get(key);
         let scene = get(ck::SCENE).ok_or_else(|| RecordError::missing(ck::SCENE))?;
-        let exposure = get(ck::EXPOSURE).ok_or_else(|| RecordError::missing(ck::EXPOSURE))?;
-        let tonemap = get(ck::TONEMAP).ok_or_else(|| RecordError::missing(ck::TONEMAP))?;
         Ok(StoredRender {
             scene_path: PathBuf::from(scene),
             settings: settings_from_pairs(get)?,
@@ -220,8 +219,8 @@ impl StoredRender {
                 .map(|(_, v)| PathBuf::from(v))
                 .collect(),
             png: PngSettings {
-                exposure_ev: settings_pairs::parse_value(ck::EXPOSURE, exposure)?,
-                tonemap: settings_pairs::parse_value(ck::TONEMAP, tonemap)?,
+                exposure_ev: required_value(&get, ck::EXPOSURE)?,
+                tonemap: required_value(&get, ck::TONEMAP)?,
             },
         })
     }
@@ -235,10 +234,7 @@ pub fn film_state(c: &Checkpoint, aovs: bool, adaptive: bool) -> Result<FilmStat
             .ok_or(RecordError::MissingBuffer { name })?
             .to_vec())
     };
-    let done = c
-        .get(ck::SAMPLES_DONE)
-        .ok_or_else(|| RecordError::missing(ck::SAMPLES_DONE))?;
-    let samples_done: u32 = settings_pairs::parse_value(ck::SAMPLES_DONE, done)?;
+    let samples_done: u32 = required_value(&|key: &str| c.get(key), ck::SAMPLES_DONE)?;
     let film = buffer(ck::FILM)?;
     // A pixel adaptive sampling retired has fewer samples than the passes run.
     let active = adaptive.then(|| {

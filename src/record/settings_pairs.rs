@@ -118,7 +118,7 @@ pub fn settings_from_pairs<'h>(
 }
 
 /// The value of `key`, which must be present, parsed.
-fn required_value<'h, T: FromStr>(
+pub(super) fn required_value<'h, T: FromStr>(
     get: &impl Fn(&str) -> Option<&'h str>,
     key: &str,
 ) -> Result<T, RecordError>
@@ -129,7 +129,7 @@ where
 }
 
 /// Parses one header value, naming the key and the value when it is not well formed.
-pub(super) fn parse_value<T: FromStr>(key: &str, text: &str) -> Result<T, RecordError>
+fn parse_value<T: FromStr>(key: &str, text: &str) -> Result<T, RecordError>
 where
     T::Err: std::fmt::Display,
 {
@@ -214,6 +214,9 @@ mod tests {
             ..RenderSettings::default()
         };
         let pairs = settings_pairs(&settings, (8, 8));
+        // Nothing of them reaches the header...
+        assert_eq!(pairs, settings_pairs(&RenderSettings::default(), (8, 8)));
+        // ...and reading it back gives the defaults.
         let back = settings_from_pairs(lookup(&pairs)).unwrap();
         assert_eq!(back.time, None);
         assert_eq!(back.batch, None);

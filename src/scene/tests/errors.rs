@@ -68,12 +68,13 @@ fn the_error_chain_names_each_cause_once() {
     let dir = fixture::temp_dir("chain");
     let broken = fixture::write_file(&dir, "broken.gltf", br#"{"asset":{"version":"2.0"},"#);
     let past = accessor_past_its_view(&dir);
-    for (path, parts) in [(dir.join("absent.gltf"), 2), (broken, 2), (past, 2)] {
+    for path in [dir.join("absent.gltf"), broken, past] {
         let Err(err) = load(&path) else {
             panic!("{} loaded but should not", path.display());
         };
         let texts = fixture::chain(&err);
-        assert_eq!(texts.len(), parts, "{texts:?}");
+        // The error and its one cause.
+        assert_eq!(texts.len(), 2, "{texts:?}");
         let joined = texts.join(": ");
         for cause in &texts[1..] {
             assert_eq!(joined.matches(cause.as_str()).count(), 1, "{joined}");
