@@ -137,10 +137,10 @@ fn write_kernel(out: &mut String, stem: &str, spv: &Path, r: &shader_build::Refl
     let _ = writeln!(out, "    workgroup_size: [{x}, {y}, {z}],");
     let _ = writeln!(out, "    immediate_size: {},", r.immediate_size);
     let _ = writeln!(out, "    bindings: &[");
-    for (group, binding, name, writable) in &r.bindings {
+    for (group, binding, name, kind) in &r.bindings {
         let _ = writeln!(
             out,
-            "        Binding {{ group: {group}, binding: {binding}, name: {name:?}, writable: {writable} }},"
+            "        Binding {{ group: {group}, binding: {binding}, name: {name:?}, kind: BindingKind::{kind:?} }},"
         );
     }
     let _ = writeln!(out, "    ],");

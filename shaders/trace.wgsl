@@ -273,7 +273,7 @@ fn path_bounce(state: PathState) -> PathState {
     if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
         throughput *= exp(-absorption * (hit.t * length(ray.dir)));
     }
-    let verts = tri_verts[hit.prim];
+    let verts = triangle_verts(hit.prim);
     let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
     let surface = surface_at(hit.prim, hit.u, hit.v, ng);
     let front = dot(ray.dir, ng) < 0.0;

@@ -85,12 +85,12 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
     let bindings: Vec<Binding> = r
         .bindings
         .iter()
-        .map(|(group, binding, var, writable)| {
+        .map(|(group, binding, var, kind)| {
             TRACE
                 .bindings
                 .iter()
                 .find(|b| b.name == var)
-                .filter(|b| b.group == *group && b.binding == *binding && b.writable == *writable)
+                .filter(|b| b.group == *group && b.binding == *binding && b.kind == *kind)
                 .copied()
                 .ok_or_else(|| format!("{name}: binding `{var}` differs from the full kernel's"))
         })

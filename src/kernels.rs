@@ -2,13 +2,15 @@
 //! interface naga reflected from them: bindings, workgroup size, immediate (push constant) size
 //! and the layout of every named struct (which tests compare with the Rust mirrors).
 
-/// A storage buffer the kernel declares.
+pub use crate::shader_build::BindingKind;
+
+/// A storage buffer or texture the kernel declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Binding {
     pub group: u32,
     pub binding: u32,
     pub name: &'static str,
-    pub writable: bool,
+    pub kind: BindingKind,
 }
 
 /// Size and member offsets of a WGSL struct, as naga lays it out.
@@ -31,7 +33,7 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// The binding slot of the storage buffer called `name`.
+    /// The binding slot of the variable called `name`.
     pub fn binding(&self, name: &str) -> Option<&Binding> {
         self.bindings.iter().find(|b| b.name == name)
     }

@@ -22,12 +22,23 @@ pub struct Assembled {
 /// A WGSL struct as naga lays it out: name, size, and each member's name and offset.
 pub type StructLayout = (String, u32, Vec<(String, u32)>);
 
+/// What a kernel variable bound to a descriptor is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum BindingKind {
+    /// `var<storage, read>`.
+    ReadOnlyStorage,
+    /// `var<storage, read_write>`.
+    Storage,
+    /// `texture_2d<u32>` read with `textureLoad` (a sampled image without a sampler).
+    Texture,
+}
+
 /// What the host needs to know about a compiled kernel, reflected from the naga module.
 pub struct Reflection {
     pub workgroup_size: [u32; 3],
     pub immediate_size: u32,
-    /// (group, binding, variable name, writable)
-    pub bindings: Vec<(u32, u32, String, bool)>,
+    /// (group, binding, variable name, kind)
+    pub bindings: Vec<(u32, u32, String, BindingKind)>,
     /// (struct name, size, [(member name, offset)])
     pub structs: Vec<StructLayout>,
 }
@@ -331,14 +342,43 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                 let Some(binding) = &var.binding else {
                     return Err(format!("{}: `{name}` has no binding", path.display()));
                 };
-                let writable = access.contains(naga::StorageAccess::STORE);
+                let kind = if access.contains(naga::StorageAccess::STORE) {
+                    BindingKind::Storage
+                } else {
+                    BindingKind::ReadOnlyStorage
+                };
                 reflection
                     .bindings
-                    .push((binding.group, binding.binding, name, writable));
+                    .push((binding.group, binding.binding, name, kind));
             }
-            naga::AddressSpace::Uniform | naga::AddressSpace::Handle => {
+            naga::AddressSpace::Handle => {
+                let float_2d = matches!(
+                    module.types[var.ty].inner,
+                    naga::TypeInner::Image {
+                        dim: naga::ImageDimension::D2,
+                        arrayed: false,
+                        class: naga::ImageClass::Sampled {
+                            kind: naga::ScalarKind::Uint,
+                            multi: false,
+                        },
+                    }
+                );
+                let (Some(binding), true) = (&var.binding, float_2d) else {
+                    return Err(format!(
+                        "{}: `{name}`: the only handles supported are bound `texture_2d<u32>`s",
+                        path.display()
+                    ));
+                };
+                reflection.bindings.push((
+                    binding.group,
+                    binding.binding,
+                    name,
+                    BindingKind::Texture,
+                ));
+            }
+            naga::AddressSpace::Uniform => {
                 return Err(format!(
-                    "{}: `{name}`: only storage buffers and immediates are supported",
+                    "{}: `{name}`: only storage buffers, textures and immediates are supported",
                     path.display()
                 ));
             }

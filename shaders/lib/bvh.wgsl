@@ -185,7 +185,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     var sp = 0u;
     var node = 0u;
     loop {
-        let n = bvh_nodes[node];
+        let n = bvh_node(node);
         let sa = bvh_slab(r, n.a.lo, n.a.hi, best.t);
         let sb = bvh_slab(r, n.b.lo, n.b.hi, best.t);
         let hit_a = sa.x <= sa.y && n.a.index != BVH_EMPTY;
@@ -204,7 +204,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
         let total = len1 + len2;
         for (var j = 0u; j < total; j++) {
             let k = select(second_index + (j - len1), first_index + j, j < len1);
-            let tv = tri_verts[k];
+            let tv = triangle_verts(k);
             let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
             var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
             if FEATURE_ALPHA_TEST {

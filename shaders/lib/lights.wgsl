@@ -101,7 +101,7 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
         return s;
     }
     if FEATURE_AREA_LIGHTS && light.kind == LIGHT_AREA {
-        let v = tri_verts[light.triangle];
+        let v = triangle_verts(light.triangle);
         // Uniform point on the triangle (pbrt-v4 4.10; Osada et al. 2002).
         let su = sqrt(u.x);
         let b0 = 1.0 - su;
@@ -163,7 +163,7 @@ fn light_pdf_of_hit(prim: u32, dir: vec3f, t: f32) -> f32 {
     if pmf <= 0.0 {
         return 0.0;
     }
-    let v = tri_verts[prim];
+    let v = triangle_verts(prim);
     let c = cross(v.p1.xyz - v.p0.xyz, v.p2.xyz - v.p0.xyz);
     let area = 0.5 * length(c);
     let cos_light = abs(dot(dir, normalize(c)));

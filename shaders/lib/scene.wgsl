@@ -1,5 +1,6 @@
 //! Scene data bound to every kernel that traces rays: the flattened BVH, the triangles in BVH
 //! leaf order, their shading data and the materials. Mirrored in src/gpu_types.rs.
+#include "table.wgsl"
 
 // One child slot of a BVH2 node: its bounds and what it points at.
 // count > 0: a leaf holding triangles [index, index + count) of tri_verts.
@@ -70,7 +71,32 @@ struct Material {
 
 const BVH_EMPTY: u32 = 0xffffffffu;
 
-@group(0) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(0) @binding(1) var<storage, read> tri_verts: array<TriangleVerts>;
+// The BVH nodes (four rows each: a.lo|a.index, a.hi|a.count, b.lo|b.index, b.hi|b.count) and
+// the triangle vertices (three rows each) are tables (lib/table.wgsl): they are what traversal
+// reads most.
+@group(0) @binding(0) var bvh_nodes: texture_2d<u32>;
+@group(0) @binding(1) var tri_verts: texture_2d<u32>;
+
+fn bvh_row(i: u32) -> vec4u {
+    return textureLoad(bvh_nodes, table_texel(i), 0);
+}
+
+fn vert_row(i: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i), 0));
+}
+
+fn bvh_child(lo: vec4u, hi: vec4u) -> BvhChild {
+    return BvhChild(bitcast<vec3f>(lo.xyz), lo.w, bitcast<vec3f>(hi.xyz), hi.w);
+}
+
+fn bvh_node(i: u32) -> BvhNode {
+    let base = i * 4u;
+    return BvhNode(bvh_child(bvh_row(base), bvh_row(base + 1u)), bvh_child(bvh_row(base + 2u), bvh_row(base + 3u)));
+}
+
+fn triangle_verts(i: u32) -> TriangleVerts {
+    let base = i * 3u;
+    return TriangleVerts(vert_row(base), vert_row(base + 1u), vert_row(base + 2u));
+}
 @group(0) @binding(2) var<storage, read> tri_shading: array<TriangleShading>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;

@@ -119,7 +119,7 @@ fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
     let count = arrayLength(&tri_texcoords);
     if prim < count {
         out = vec4f(interpolate_uv(tri_texcoords[prim], bary), 0.0, 0.0);
-        let triangles = arrayLength(&tri_verts);
+        let triangles = arrayLength(&tri_shading);
         if count >= 2u * triangles {
             out = vec4f(out.xy, interpolate_uv(tri_texcoords[triangles + prim], bary));
         }

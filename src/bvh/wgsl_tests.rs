@@ -12,6 +12,11 @@ const SCENE: &str = include_str!(concat!(
     "/shaders/lib/scene.wgsl"
 ));
 const BVH: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/lib/bvh.wgsl"));
+/// The row addressing of the tables scene.wgsl reads nodes and vertices from.
+const TABLE: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/shaders/lib/table.wgsl"
+));
 /// The feature constants bvh.wgsl includes (the alpha test's).
 const FEATURES: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -37,19 +42,26 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 }
 "#;
 
-/// scene.wgsl + features.wgsl + bvh.wgsl (its `#include` lines dropped, as the assembler
-/// replaces them with those files) + alpha_opaque.wgsl + the kernel, parsed and validated.
+/// table.wgsl + scene.wgsl + features.wgsl + bvh.wgsl (their `#include` lines dropped, as
+/// the assembler replaces them with those files) + alpha_opaque.wgsl + the kernel, parsed and
+/// validated.
 fn module() -> Module {
     assert!(
         BVH.starts_with("#include \"scene.wgsl\"\n"),
         "bvh.wgsl must include scene.wgsl first"
     );
-    let body: String = BVH
-        .lines()
-        .filter(|l| !l.starts_with("#include"))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    let source = format!("{SCENE}\n{FEATURES}\n{body}\n{ALPHA_OPAQUE}\n{KERNEL}");
+    let body = |source: &str| -> String {
+        source
+            .lines()
+            .filter(|l| !l.starts_with("#include"))
+            .map(|l| format!("{l}\n"))
+            .collect()
+    };
+    let source = format!(
+        "{TABLE}\n{}\n{FEATURES}\n{}\n{ALPHA_OPAQUE}\n{KERNEL}",
+        body(SCENE),
+        body(BVH)
+    );
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&source)));
     Validator::new(ValidationFlags::all(), Capabilities::empty())

@@ -14,6 +14,7 @@ use super::instance::{choose, DeviceInfo, Instance, Validation};
 use super::memory::MemoryAccount;
 use super::pipeline_cache::PipelineCache;
 use super::shared::Shared;
+use super::texture::Texture;
 use super::GpuError;
 
 /// A Vulkan device ready for compute work.
@@ -283,6 +284,37 @@ impl Context {
             }
         })?;
         Ok(buffer)
+    }
+
+    /// A texture holding `rows` (16 bytes each), copied through a staging buffer.
+    pub fn upload_texture(&self, name: &str, rows: &[u8]) -> Result<Texture, GpuError> {
+        let count = (rows.len() / 16) as u64;
+        let limit = Texture::max_rows(self.info.max_image_dimension_2d);
+        if count > limit {
+            return Err(GpuError::TextureTooLarge {
+                what: name.to_string(),
+                rows: count,
+                limit,
+                device: self.info.name.clone(),
+            });
+        }
+        let texture = Texture::new(&self.shared, name, count)?;
+        let mut bytes = rows.to_vec();
+        // The image has at least one texel; zeros stand in for an empty table.
+        bytes.resize(bytes.len().max(16), 0);
+        let mut staging = Buffer::new(
+            &self.shared,
+            &format!("{name} (staging)"),
+            bytes.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        staging.write(&bytes)?;
+        self.submit(&format!("uploading {name}"), |device, cb| {
+            // SAFETY: the staging buffer is alive until the submission completes.
+            unsafe { texture.record_upload(device, cb, &staging) }
+        })?;
+        Ok(texture)
     }
 
     /// A zero-filled device-local storage buffer of `size` bytes.

@@ -65,6 +65,8 @@ pub struct DeviceInfo {
     pub max_push_constants_size: u32,
     /// Descriptor sets one pipeline may bind (at least 4 on every device).
     pub max_bound_descriptor_sets: u32,
+    /// Height (and width) limit of a 2D image (at least 4096 on every device).
+    pub max_image_dimension_2d: u32,
     /// What a pipeline cache's data is only valid for (with the driver's own UUID).
     pub vendor_id: u32,
     pub device_id: u32,
@@ -295,6 +297,7 @@ impl Instance {
                         .min_storage_buffer_offset_alignment,
                     max_push_constants_size: props.limits.max_push_constants_size,
                     max_bound_descriptor_sets: props.limits.max_bound_descriptor_sets,
+                    max_image_dimension_2d: props.limits.max_image_dimension2_d,
                     vendor_id: props.vendor_id,
                     device_id: props.device_id,
                     driver_version: props.driver_version,
@@ -423,6 +426,7 @@ impl DeviceInfo {
             min_storage_buffer_offset_alignment: 0,
             max_push_constants_size: 0,
             max_bound_descriptor_sets: 4,
+            max_image_dimension_2d: 4096,
             vendor_id: 0,
             device_id: 0,
             driver_version: 0,

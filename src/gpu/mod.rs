@@ -1,4 +1,4 @@
-//! Everything that calls Vulkan (ash): the instance and device, buffers, compute pipelines and
+//! Everything that calls Vulkan (ash): the instance and device, buffers, table textures, compute pipelines and
 //! command submission. Nothing outside this module touches `ash`.
 
 mod buffer;
@@ -10,12 +10,14 @@ mod memory;
 mod pipeline;
 mod pipeline_cache;
 mod shared;
+mod texture;
 
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
 pub use memory::MEMORY_LIMIT_VAR;
-pub use pipeline::{BindGroup, BufferBinding, Pipeline};
+pub use pipeline::{BindGroup, BufferBinding, Pipeline, TextureBinding};
+pub use texture::{Texture, TEXTURE_ROW_WIDTH};
 
 use ash::vk;
 
@@ -54,6 +56,13 @@ pub enum GpuError {
     TooLarge {
         what: String,
         size: u64,
+        limit: u64,
+        device: String,
+    },
+    #[error("{what} needs {rows} rows of 16 bytes in one texture, but {device} allows at most {limit} (4096 × maxImageDimension2D)")]
+    TextureTooLarge {
+        what: String,
+        rows: u64,
         limit: u64,
         device: String,
     },

@@ -9,7 +9,9 @@ use ash::vk;
 use super::buffer::Buffer;
 use super::context::{memory_barrier, Context};
 use super::shared::Shared;
+use super::texture::Texture;
 use super::GpuError;
+use crate::kernels::BindingKind;
 use crate::kernels::Kernel;
 
 pub struct Pipeline {
@@ -51,6 +53,20 @@ impl<'a> BufferBinding<'a> {
     }
 }
 
+/// A texture bound to the kernel variable `name`.
+#[derive(Clone, Copy)]
+pub struct TextureBinding<'a> {
+    pub name: &'static str,
+    pub texture: &'a Texture,
+}
+
+fn descriptor_type(kind: BindingKind) -> vk::DescriptorType {
+    match kind {
+        BindingKind::ReadOnlyStorage | BindingKind::Storage => vk::DescriptorType::STORAGE_BUFFER,
+        BindingKind::Texture => vk::DescriptorType::SAMPLED_IMAGE,
+    }
+}
+
 impl Pipeline {
     pub fn new(context: &Context, kernel: &'static Kernel) -> Result<Pipeline, GpuError> {
         let shared = context.shared.clone();
@@ -88,7 +104,7 @@ impl Pipeline {
                     .map(|b| {
                         vk::DescriptorSetLayoutBinding::default()
                             .binding(b.binding)
-                            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                            .descriptor_type(descriptor_type(b.kind))
                             .descriptor_count(1)
                             .stage_flags(vk::ShaderStageFlags::COMPUTE)
                     })
@@ -195,6 +211,16 @@ impl Pipeline {
         group: u32,
         bindings: &[BufferBinding],
     ) -> Result<BindGroup, GpuError> {
+        self.bind_group_with_textures(group, bindings, &[])
+    }
+
+    /// [`Pipeline::bind_group`] for a group that also declares textures.
+    pub fn bind_group_with_textures(
+        &self,
+        group: u32,
+        bindings: &[BufferBinding],
+        textures: &[TextureBinding],
+    ) -> Result<BindGroup, GpuError> {
         let device = &self.shared.device;
         let set_layout = *self.set_layouts.get(group as usize).ok_or_else(|| {
             GpuError::Kernel(format!(
@@ -203,13 +229,28 @@ impl Pipeline {
             ))
         })?;
         let mut infos = Vec::with_capacity(self.kernel.bindings.len());
+        let mut image_infos = Vec::new();
+        let nothing_bound = |name: &str| {
+            GpuError::Kernel(format!("{}: nothing bound to `{name}`", self.kernel.name))
+        };
         for b in self.kernel.bindings.iter().filter(|b| b.group == group) {
-            let given = bindings.iter().find(|g| g.name == b.name).ok_or_else(|| {
-                GpuError::Kernel(format!(
-                    "{}: nothing bound to `{}`",
-                    self.kernel.name, b.name
-                ))
-            })?;
+            if b.kind == BindingKind::Texture {
+                let given = textures
+                    .iter()
+                    .find(|g| g.name == b.name)
+                    .ok_or_else(|| nothing_bound(b.name))?;
+                image_infos.push((
+                    b.binding,
+                    [vk::DescriptorImageInfo::default()
+                        .image_view(given.texture.view)
+                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
+                ));
+                continue;
+            }
+            let given = bindings
+                .iter()
+                .find(|g| g.name == b.name)
+                .ok_or_else(|| nothing_bound(b.name))?;
             infos.push((
                 b.binding,
                 [vk::DescriptorBufferInfo::default()
@@ -218,9 +259,14 @@ impl Pipeline {
                     .range(given.range)],
             ));
         }
-        let sizes = [vk::DescriptorPoolSize::default()
-            .ty(vk::DescriptorType::STORAGE_BUFFER)
-            .descriptor_count(infos.len().max(1) as u32)];
+        let sizes = [
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(infos.len().max(1) as u32),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::SAMPLED_IMAGE)
+                .descriptor_count(image_infos.len().max(1) as u32),
+        ];
         // SAFETY: valid device and create infos; the pool is destroyed with the BindGroup.
         unsafe {
             let pool = device
@@ -243,7 +289,7 @@ impl Pipeline {
                     return Err(GpuError::vk("allocating a descriptor set", e));
                 }
             };
-            let writes: Vec<_> = infos
+            let mut writes: Vec<_> = infos
                 .iter()
                 .map(|(binding, info)| {
                     vk::WriteDescriptorSet::default()
@@ -253,6 +299,13 @@ impl Pipeline {
                         .buffer_info(info)
                 })
                 .collect();
+            writes.extend(image_infos.iter().map(|(binding, info)| {
+                vk::WriteDescriptorSet::default()
+                    .dst_set(set)
+                    .dst_binding(*binding)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .image_info(info)
+            }));
             device.update_descriptor_sets(&writes, &[]);
             Ok(BindGroup {
                 pool,

@@ -6,11 +6,20 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 
 use ash::vk;
-use gpu_allocator::vulkan::Allocator;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme, Allocator};
+use gpu_allocator::MemoryLocation;
 
 use super::instance::Instance;
 use super::memory::MemoryAccount;
 use super::pipeline_cache::PipelineCache;
+use super::GpuError;
+
+/// Memory bound to a buffer or image: the allocation, and the bytes counted against the
+/// device's budget for it (device-local memory only).
+pub(crate) struct DeviceMemory {
+    pub allocation: Allocation,
+    pub reserved: u64,
+}
 
 /// What buffers and pipelines need to free themselves: shared, destroyed last.
 pub(crate) struct Shared {
@@ -37,6 +46,70 @@ impl Shared {
             // SAFETY: the handle belongs to this device; naming is purely informational.
             let _ = unsafe { debug_utils.set_debug_utils_object_name(&info) };
         }
+    }
+
+    /// Memory for the object `name` with `requirements` at `location`, checked against the
+    /// budget first. `linear`: for a buffer or a linear image (gpu-allocator keeps them apart
+    /// from optimally tiled images).
+    pub fn allocate(
+        &self,
+        name: &str,
+        requirements: vk::MemoryRequirements,
+        location: MemoryLocation,
+        linear: bool,
+    ) -> Result<DeviceMemory, GpuError> {
+        // The budget is the device-local heap's; staging and readback buffers live in host
+        // memory on a discrete GPU and are freed as soon as their copy is done.
+        let reserved = if location == MemoryLocation::GpuOnly {
+            requirements.size
+        } else {
+            0
+        };
+        self.memory.reserve(name, reserved)?;
+        let allocation = match self.allocator.lock() {
+            Ok(mut guard) => match guard.as_mut() {
+                Some(allocator) => allocator.allocate(&AllocationCreateDesc {
+                    name,
+                    requirements,
+                    location,
+                    linear,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                }),
+                None => Err(gpu_allocator::AllocationError::Internal(
+                    "allocator unavailable".into(),
+                )),
+            },
+            Err(_) => Err(gpu_allocator::AllocationError::Internal(
+                "allocator unavailable".into(),
+            )),
+        };
+        allocation
+            .map(|allocation| DeviceMemory {
+                allocation,
+                reserved,
+            })
+            .map_err(|e| {
+                self.memory.release(reserved);
+                match e {
+                    // The driver refused what the budget allowed (other processes use the
+                    // device too): the same error, with the same sizes.
+                    gpu_allocator::AllocationError::OutOfMemory => {
+                        self.memory
+                            .out_of_memory(name, requirements.size, self.memory.in_use())
+                    }
+                    e => GpuError::Allocation(format!("{name} ({} bytes): {e}", requirements.size)),
+                }
+            })
+    }
+
+    /// Returns memory from `allocate` (its object destroyed or never bound).
+    pub fn free(&self, memory: DeviceMemory) {
+        if let Ok(mut allocator) = self.allocator.lock() {
+            if let Some(allocator) = allocator.as_mut() {
+                let _ = allocator.free(memory.allocation);
+            }
+        }
+        self.memory.release(memory.reserved);
     }
 }
 

@@ -1,5 +1,5 @@
-//! Kernel test harnesses: the device-side ray queries and surface evaluation that the tests
-//! check against the CPU, the CPU twin of the Sobol sampler, and the generator and temporary
+//! Kernel test harnesses: the device-side ray queries, surface evaluation and table reads that
+//! the tests check against the CPU, the CPU twin of the Sobol sampler, and the generator and temporary
 //! directories every test uses. Built only with the
 //! `test-harness` feature (the test builds turn it on), so the shipped library and binary
 //! carry neither this code nor the test kernels.
@@ -7,8 +7,10 @@
 mod query;
 pub mod sobol;
 mod surface_query;
+mod table_query;
 mod test_support;
 
 pub use query::trace_rays;
 pub use surface_query::evaluate_surfaces;
+pub use table_query::read_table_rows;
 pub use test_support::{temp_dir, Rng};

@@ -1,7 +1,8 @@
 //! The scene on the device: the lowered arrays (`lower::SceneArrays`) uploaded once into
-//! storage buffers, and the bindings the kernels read them through.
+//! table textures (BVH nodes, triangle vertices) and storage buffers, and the bindings the
+//! kernels read them through.
 
-use crate::gpu::{Buffer, BufferBinding, Context};
+use crate::gpu::{Buffer, BufferBinding, Context, Texture, TextureBinding};
 use crate::gpu_types::TEXEL_PAGES;
 use crate::kernel_features::FeatureSet;
 use crate::lower::{scene_features, textures, SceneArrays};
@@ -11,8 +12,8 @@ use super::RenderError;
 
 /// The uploaded scene.
 pub struct GpuScene {
-    pub nodes: Buffer,
-    pub verts: Buffer,
+    pub nodes: Texture,
+    pub verts: Texture,
     pub shading: Buffer,
     pub materials: Buffer,
     pub texture_refs: Buffer,
@@ -62,8 +63,9 @@ impl GpuScene {
         arrays: &SceneArrays,
         page_bytes: u64,
     ) -> Result<GpuScene, RenderError> {
-        let nodes = context.upload("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
-        let verts = context.upload("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
+        let nodes = context.upload_texture("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
+        let verts =
+            context.upload_texture("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
         let texture_refs = context.upload(
@@ -165,11 +167,23 @@ impl GpuScene {
         ]
     }
 
-    /// The bindings of shaders/lib/scene.wgsl.
-    pub fn bindings(&self) -> [BufferBinding<'_>; 4] {
+    /// The textures of shaders/lib/scene.wgsl.
+    pub fn textures(&self) -> [TextureBinding<'_>; 2] {
         [
-            BufferBinding::whole("bvh_nodes", &self.nodes),
-            BufferBinding::whole("tri_verts", &self.verts),
+            TextureBinding {
+                name: "bvh_nodes",
+                texture: &self.nodes,
+            },
+            TextureBinding {
+                name: "tri_verts",
+                texture: &self.verts,
+            },
+        ]
+    }
+
+    /// The buffers of shaders/lib/scene.wgsl (its textures are `textures`).
+    pub fn bindings(&self) -> [BufferBinding<'_>; 2] {
+        [
             BufferBinding::whole("tri_shading", &self.shading),
             BufferBinding::whole("materials", &self.materials),
         ]

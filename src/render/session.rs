@@ -201,7 +201,8 @@ impl<'a> Session<'a> {
             active.as_ref().unwrap_or(&placeholder),
         ));
         scene_bindings.push(BufferBinding::whole("ray_count", &counter));
-        let scene_group = pipeline.bind_group(0, &scene_bindings)?;
+        let scene_group =
+            pipeline.bind_group_with_textures(0, &scene_bindings, &scene.textures())?;
         let band_groups = bands
             .iter()
             .zip(&work_queues)

@@ -5,7 +5,7 @@ use std::mem::{offset_of, size_of};
 use bounce::gpu_types as g;
 use bounce::kernel_features::{self as features, FeatureSet};
 use bounce::kernel_variants::trace_kernel;
-use bounce::kernels::{Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE};
+use bounce::kernels::{BindingKind, Kernel, BSDF_TEST, BVH_QUERY, SURFACE_TEST, TRACE};
 
 /// Trace kernels that leave features out: each feature alone, and all of them (the
 /// Lambertian, untextured, opaque kernel). Compiled at run time like a render's.
@@ -175,7 +175,7 @@ fn surface_bindings_start_at_16() {
     for (i, name) in names.iter().enumerate() {
         let b = TRACE.binding(name).unwrap_or_else(|| panic!("no {name}"));
         assert_eq!((b.group, b.binding), (0, 16 + i as u32), "{name}");
-        assert!(!b.writable, "{name}");
+        assert_eq!(b.kind, BindingKind::ReadOnlyStorage, "{name}");
     }
     assert!(
         TRACE.bindings.len() <= 32,
@@ -304,8 +304,10 @@ fn material_structs_match_wgsl() {
 #[test]
 fn bindings_are_reflected() {
     let film = TRACE.binding("film").expect("film binding");
-    assert!(film.writable);
+    assert_eq!(film.kind, BindingKind::Storage);
+    let shading = TRACE.binding("tri_shading").expect("tri_shading binding");
+    assert_eq!(shading.kind, BindingKind::ReadOnlyStorage);
     let nodes = TRACE.binding("bvh_nodes").expect("bvh_nodes binding");
-    assert!(!nodes.writable);
+    assert_eq!(nodes.kind, BindingKind::Texture);
     assert_eq!(TRACE.workgroup_size, [64, 1, 1]);
 }

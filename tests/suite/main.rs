@@ -28,5 +28,6 @@ mod sampler;
 mod shader_errors;
 mod shading_frame;
 mod specialisation;
+mod tables;
 mod textures;
 mod write_failures;

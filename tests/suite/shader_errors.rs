@@ -33,7 +33,7 @@ fn a_good_kernel_compiles_and_reflects() {
     assert_eq!(compiled.reflection.workgroup_size, [64, 1, 1]);
     assert_eq!(
         compiled.reflection.bindings,
-        vec![(0, 0, "out".to_string(), true)]
+        vec![(0, 0, "out".to_string(), shader_build::BindingKind::Storage)]
     );
     assert_eq!(compiled.spirv[0], 0x0723_0203, "SPIR-V magic");
 }
