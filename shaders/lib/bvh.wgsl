@@ -37,6 +37,15 @@ const BVH_MISS: u32 = 0xffffffffu;
 // traversal defers at most one child per level, so the stack cannot overflow.
 const BVH_STACK_SIZE: u32 = 64u;
 
+// How many of the stack's top entries are kept in registers, as an array indexed by constants
+// only (push and pop shift it): a CPU device runs a load or store at a varying index of a
+// private array as one masked scalar access per lane, while the shifts are vector moves.
+// Entries below them go to a private array, which only rays with more deferred children than
+// this touch. (The shifts list the entries, so changing this is a type error until they
+// match.) Measured on lavapipe against the whole stack in the private array: 2-4% faster on
+// the Cornell box, the same on Sponza (deep trees, so spills); 8 is no faster than 4.
+const BVH_STACK_REGISTERS: u32 = 4u;
+
 // Smallest positive normal f32 (2^-126): direction components below it count as zero, as GPUs
 // flush such subnormals anyway; this keeps 1 / dir finite on all other axes.
 const BVH_DIR_EPS: f32 = 0x1p-126f;
@@ -181,7 +190,10 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     if !r.valid {
         return best;
     }
-    var stack: array<u32, 64>;
+    // The stack's top entries live in registers (top: the latest push), the rest in `spill`
+    // (see BVH_STACK_REGISTERS).
+    var top: array<u32, BVH_STACK_REGISTERS>;
+    var spill: array<u32, 64>;
     var sp = 0u;
     var node = 0u;
     loop {
@@ -227,7 +239,10 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
             if next == BVH_EMPTY {
                 next = second_index;
             } else if sp < BVH_STACK_SIZE {
-                stack[sp] = second_index;
+                if sp >= BVH_STACK_REGISTERS {
+                    spill[sp - BVH_STACK_REGISTERS] = top[3];
+                }
+                top = array<u32, 4>(second_index, top[0], top[1], top[2]);
                 sp += 1u;
             }
         }
@@ -236,7 +251,12 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                 break;
             }
             sp -= 1u;
-            next = stack[sp];
+            next = top[0];
+            var refill = 0u;
+            if sp >= BVH_STACK_REGISTERS {
+                refill = spill[sp - BVH_STACK_REGISTERS];
+            }
+            top = array<u32, 4>(top[1], top[2], top[3], refill);
         }
         node = next;
     }
