@@ -286,9 +286,10 @@ impl Context {
         Ok(buffer)
     }
 
-    /// A texture holding `rows` (16 bytes each), copied through a staging buffer.
+    /// A texture holding `rows` (16 bytes each; a partial last row is padded with zeros),
+    /// copied through a staging buffer.
     pub fn upload_texture(&self, name: &str, rows: &[u8]) -> Result<Texture, GpuError> {
-        let count = (rows.len() / 16) as u64;
+        let count = rows.len().div_ceil(16) as u64;
         let limit = Texture::max_rows(self.info.max_image_dimension_2d);
         if count > limit {
             return Err(GpuError::TextureTooLarge {
@@ -301,7 +302,7 @@ impl Context {
         let texture = Texture::new(&self.shared, name, count)?;
         let mut bytes = rows.to_vec();
         // The image has at least one texel; zeros stand in for an empty table.
-        bytes.resize(bytes.len().max(16), 0);
+        bytes.resize((count.max(1) * 16) as usize, 0);
         let mut staging = Buffer::new(
             &self.shared,
             &format!("{name} (staging)"),
