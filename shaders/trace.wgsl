@@ -407,14 +407,6 @@ fn add_sample(st: PathState) {
     }
 }
 
-// How often an invocation whose path has ended may start the next one: on every
-// REFILL_EVERY-th turn of the loop in `main`. Starting a path (sampler, camera ray) and adding
-// a finished one to the film are masked code that a CPU device runs for all eight lanes
-// whenever any lane needs it; letting lanes that finished wait for the next such turn runs
-// that code for several lanes at once. Measured on lavapipe against refilling on every turn:
-// within noise on the Cornell box, 3% faster on the sky-lit outdoor scene (short paths).
-const REFILL_EVERY: u32 = 2u;
-
 // The item (pixel of the band, in row order) the band's queue hands out next that takes
 // samples, or `pixels` when every one has been handed out. Dispatch i counts in
 // work_queue[i mod 2] and zeroes the other counter, which dispatch i - 1 used and dispatch
@@ -444,7 +436,11 @@ fn next_item(slot: u32, pixels: u32) -> u32 {
 // device runs eight invocations in lock step, and a batch of paths that start together lasts
 // as long as its longest; with the queue no lane idles for long while another's path goes on
 // (path regeneration, Novak et al. 2010). Each pixel's path is computed by the same code
-// whichever invocation takes it, so the image does not depend on the order.
+// whichever invocation takes it, so the image does not depend on the order. An invocation
+// takes its next path on the turn after its path ended. (Letting finished lanes wait for
+// every other turn, so that the masked start and film code runs for several lanes at once,
+// measured on lavapipe: 4% faster on the sky-lit outdoor scene, whose paths are short, but
+// 9% slower on the Cornell box and 5% on Sponza.)
 @compute @workgroup_size(64, 1, 1)
 fn main() {
     let pixels = dispatch.row_count * frame.width;
@@ -455,8 +451,8 @@ fn main() {
     var finished = false;
     var rays = 0u;
     var taken = 0u;
-    for (var turn = 0u; ; turn++) {
-        if !live && turn % REFILL_EVERY == 0u {
+    loop {
+        if !live {
             if finished {
                 add_sample(st);
                 rays += st.rays;
