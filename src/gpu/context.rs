@@ -267,14 +267,7 @@ impl Context {
         if bytes.is_empty() {
             return Ok(buffer);
         }
-        let mut staging = Buffer::new(
-            &self.shared,
-            &format!("{name} (staging)"),
-            bytes.len() as u64,
-            vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::CpuToGpu,
-        )?;
-        staging.write(bytes)?;
+        let staging = self.staging(name, bytes)?;
         self.submit(&format!("uploading {name}"), |device, cb| {
             let region = [vk::BufferCopy::default().size(bytes.len() as u64)];
             // SAFETY: both buffers are alive until the submission completes (it is waited for).
@@ -303,6 +296,16 @@ impl Context {
         let mut bytes = rows.to_vec();
         // The image has at least one texel; zeros stand in for an empty table.
         bytes.resize((count.max(1) * 16) as usize, 0);
+        let staging = self.staging(name, &bytes)?;
+        self.submit(&format!("uploading {name}"), |device, cb| {
+            // SAFETY: the staging buffer is alive until the submission completes.
+            unsafe { texture.record_upload(device, cb, &staging) }
+        })?;
+        Ok(texture)
+    }
+
+    /// A host-visible buffer holding `bytes`, the source of an upload of `name`.
+    fn staging(&self, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError> {
         let mut staging = Buffer::new(
             &self.shared,
             &format!("{name} (staging)"),
@@ -310,12 +313,8 @@ impl Context {
             vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::CpuToGpu,
         )?;
-        staging.write(&bytes)?;
-        self.submit(&format!("uploading {name}"), |device, cb| {
-            // SAFETY: the staging buffer is alive until the submission completes.
-            unsafe { texture.record_upload(device, cb, &staging) }
-        })?;
-        Ok(texture)
+        staging.write(bytes)?;
+        Ok(staging)
     }
 
     /// A zero-filled device-local storage buffer of `size` bytes.
