@@ -13,4 +13,4 @@ mod test_support;
 pub use query::trace_rays;
 pub use surface_query::evaluate_surfaces;
 pub use table_query::read_table_rows;
-pub use test_support::{temp_dir, Rng};
+pub use test_support::{temp_dir, Rng, TempDir, TempFile};

@@ -1,7 +1,8 @@
 //! What the unit tests and the suite share: a seeded generator and fresh temporary
 //! directories, so that every test spells them the same way.
 
-use std::path::PathBuf;
+use std::ops::Deref;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::Vec3;
@@ -65,11 +66,104 @@ impl Rng {
 }
 
 /// A fresh, empty directory for one test: unique to the tag, the process and the call.
-pub fn temp_dir(tag: &str) -> PathBuf {
+/// Removed when the test ends, unless it ends by panicking (a failing test's files stay for a
+/// look, at the path its messages name).
+pub fn temp_dir(tag: &str) -> TempDir {
     static COUNTER: AtomicUsize = AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("bounce-{tag}-{}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("create a test directory");
-    dir
+    let path = std::env::temp_dir().join(format!("bounce-{tag}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&path);
+    std::fs::create_dir_all(&path).expect("create a test directory");
+    TempDir { path }
+}
+
+/// A directory from [`temp_dir`]; derefs to its path.
+#[derive(Debug)]
+pub struct TempDir {
+    path: PathBuf,
+}
+
+impl Deref for TempDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl TempDir {
+    /// `path` (inside this directory), keeping the directory for as long as it is held.
+    pub fn holding(self, path: PathBuf) -> TempFile {
+        TempFile { dir: self, path }
+    }
+}
+
+/// A file in a [`TempDir`], which is removed when this is dropped; derefs to the file's path.
+/// For helpers that write a scene and hand back where it is.
+#[derive(Debug)]
+pub struct TempFile {
+    dir: TempDir,
+    path: PathBuf,
+}
+
+impl TempFile {
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+}
+
+impl Deref for TempFile {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TempFile {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_temp_dir_goes_with_its_guard_and_stays_after_a_panic() {
+        let dir = temp_dir("cleanup");
+        let file = dir.join("f");
+        std::fs::write(&file, b"x").unwrap();
+        let held = dir.holding(file.clone());
+        assert!(held.exists());
+        let path = held.dir().to_path_buf();
+        drop(held);
+        assert!(!path.exists(), "{} is left", path.display());
+
+        // A failing test keeps its files: the guard is dropped while the thread unwinds.
+        let failed = std::thread::spawn(|| {
+            let dir = temp_dir("kept");
+            std::panic::panic_any(dir.to_path_buf())
+        })
+        .join()
+        .unwrap_err();
+        let kept = failed.downcast::<PathBuf>().unwrap();
+        assert!(kept.exists(), "{} was removed", kept.display());
+        std::fs::remove_dir_all(*kept).unwrap();
+    }
 }

@@ -225,7 +225,7 @@ mod tests {
     fn temp_file_is_hidden_beside_the_target() {
         let dir = test_dir("atomic-name");
         let temp = temp_path_for(&dir.join("frame.exr")).unwrap();
-        assert_eq!(temp.parent(), Some(dir.as_path()));
+        assert_eq!(temp.parent(), Some(&*dir));
         let name = temp.file_name().unwrap().to_string_lossy().into_owned();
         let prefix = format!(".frame.exr.{}.", std::process::id());
         assert!(

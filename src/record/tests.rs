@@ -64,9 +64,7 @@ fn through_a_file(name: &str, c: &Checkpoint) -> Checkpoint {
     let dir = crate::harness::temp_dir(&format!("record-{name}"));
     let path = dir.join("r.ckpt");
     write_checkpoint(&path, c).unwrap();
-    let back = read_checkpoint(&path).unwrap();
-    std::fs::remove_dir_all(&dir).unwrap();
-    back
+    read_checkpoint(&path).unwrap()
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use bounce::harness::TempDir;
 use bounce::output::{read_exr, Image};
 use serde_json::json;
 
@@ -14,7 +15,7 @@ fn s(p: &Path) -> &str {
 }
 
 /// The emissive quad of `closed_forms` ([-1, 1]^2 at z = 0, emitting (2, 3, 4) towards +z).
-fn quad(test: &str) -> (PathBuf, PathBuf) {
+fn quad(test: &str) -> (TempDir, PathBuf) {
     let dir = common::temp_dir(test);
     let scene = crate::closed_forms::write_quad(&dir, false, json!({}));
     (dir, scene)

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline};
 use bounce::gpu_types::Environment;
+use bounce::harness::TempFile;
 use bounce::kernels::ENV_TEST;
 use bounce::lower::EnvironmentArrays;
 use bounce::output::{read_exr, write_exr, Image};
@@ -346,15 +347,16 @@ fn a_uniform_map_is_sampled_uniformly_over_the_sphere() {
 }
 
 /// Writes `map` as an EXR in a temporary directory; returns its path.
-fn write_map(test: &str, map: &EnvironmentMap) -> std::path::PathBuf {
-    let path = common::temp_dir(test).join("env.exr");
+fn write_map(test: &str, map: &EnvironmentMap) -> TempFile {
+    let dir = common::temp_dir(test);
+    let path = dir.join("env.exr");
     let image = Image {
         width: map.width,
         height: map.height,
         pixels: map.texels.iter().map(|t| [t[0], t[1], t[2], 1.0]).collect(),
     };
     write_exr(&path, &image, &Vec::new()).unwrap();
-    path
+    dir.holding(path)
 }
 
 fn render_with(prepared: &PreparedScene, settings: RenderSettings) -> Image {
@@ -369,7 +371,7 @@ fn a_white_sphere_under_a_uniform_map_is_white() {
     // The furnace test, with the background as an importance-sampled map: next-event
     // estimation and MIS are now in play, so the pixels are 1 only in expectation.
     let path = write_map("env-furnace", &map_of(32, 16, |_, _| [1.0; 3]));
-    let env = EnvironmentSettings::new(&path);
+    let env = EnvironmentSettings::new(path.to_path_buf());
     let prepared =
         PreparedScene::load_with_environment(&common::scene_path("furnace.gltf"), Some(&env))
             .unwrap();

@@ -13,6 +13,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use bounce::harness::TempDir;
 use bounce::output::read_exr;
 
 use crate::common;
@@ -180,11 +181,16 @@ fn a_file_size_limit_set_mid_render_fails_the_snapshots_and_the_final_write() {
 
 /// A tmpfs of `size` mounted on a fresh directory, unmounted on drop; `None` (with a note)
 /// where this process may not mount one (it needs root or CAP_SYS_ADMIN).
-struct SmallFilesystem(std::path::PathBuf);
+struct SmallFilesystem {
+    mount_point: std::path::PathBuf,
+    /// Holds the mount point; removed after the unmount.
+    _parent: TempDir,
+}
 
 impl SmallFilesystem {
     fn mount(test: &str, size: &str) -> Option<SmallFilesystem> {
-        let dir = common::temp_dir(test).join("small");
+        let base = common::temp_dir(test);
+        let dir = base.join("small");
         std::fs::create_dir(&dir).unwrap();
         let mounted = Command::new("mount")
             .args([
@@ -202,13 +208,16 @@ impl SmallFilesystem {
             println!("skipped: cannot mount a small tmpfs here (needs root or CAP_SYS_ADMIN)");
             return None;
         }
-        Some(SmallFilesystem(dir))
+        Some(SmallFilesystem {
+            mount_point: dir,
+            _parent: base,
+        })
     }
 }
 
 impl Drop for SmallFilesystem {
     fn drop(&mut self) {
-        let _ = Command::new("umount").arg(&self.0).status();
+        let _ = Command::new("umount").arg(&self.mount_point).status();
     }
 }
 
@@ -221,7 +230,10 @@ fn a_full_disk_fails_the_snapshots_and_the_final_write() {
         return;
     };
     let scene = common::scene_path("cornell-box.gltf");
-    let (out, ck) = (fs.0.join("out.exr"), fs.0.join("render.ckpt"));
+    let (out, ck) = (
+        fs.mount_point.join("out.exr"),
+        fs.mount_point.join("render.ckpt"),
+    );
     let o = common::bounce(&[
         "render",
         s(&scene),
@@ -251,7 +263,7 @@ fn a_full_disk_fails_the_snapshots_and_the_final_write() {
     read_exr(&out).expect("the image on disk is a complete EXR");
     bounce::film::checkpoint::read_checkpoint(&ck).expect("the checkpoint is valid");
     assert_eq!(
-        files_in(&fs.0),
+        files_in(&fs.mount_point),
         ["out.exr", "render.ckpt"],
         "a temporary file was left"
     );

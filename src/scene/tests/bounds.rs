@@ -2,6 +2,7 @@
 //! refused before the memory is allocated (see `scene::budget`), and real files are not.
 
 use super::fixture::{self, Container, Doc};
+use crate::harness::TempFile;
 use crate::scene::load;
 
 /// The error loading `path` gives; it must not load.
@@ -14,7 +15,7 @@ fn refusal(path: &std::path::Path) -> String {
 
 /// A scene of `images` materials on one cube, each with its own image entry, all pointing
 /// at one black `side`x`side` PNG: a few kilobytes that decode to `images` x side² x 4 bytes.
-fn shared_png_scene(tag: &str, side: u32, images: usize) -> std::path::PathBuf {
+fn shared_png_scene(tag: &str, side: u32, images: usize) -> TempFile {
     let mut png = Vec::new();
     let black = image::RgbImage::new(side, side);
     black
@@ -36,7 +37,8 @@ fn shared_png_scene(tag: &str, side: u32, images: usize) -> std::path::PathBuf {
         list(&|_| format!(r#"{{"bufferView":{view},"mimeType":"image/png"}}"#)),
     );
     let dir = fixture::temp_dir(tag);
-    fixture::write(&dir, tag, &doc, &rest, Container::Glb)
+    let path = fixture::write(&dir, tag, &doc, &rest, Container::Glb);
+    dir.holding(path)
 }
 
 #[test]

@@ -1,11 +1,11 @@
 //! KHR_lights_punctual import: defaults, explicit values, world placement, names, errors.
 
 use std::f32::consts::FRAC_PI_4;
-use std::path::PathBuf;
 
 use glam::Vec3;
 
 use super::fixture::{self, Container, Doc, UNSIGNED_BYTE};
+use crate::harness::TempFile;
 use crate::scene::{load, LightKind, PunctualLight, Scene, SceneError};
 
 /// A node that references light `light`, with extra JSON members `extra` (",name":... etc.).
@@ -15,7 +15,7 @@ fn lamp(light: usize, extra: &str) -> String {
 
 /// Writes a file with the lights array `lights` (JSON, or no extension at all for `None`), the
 /// nodes `nodes` followed by one node holding a cube, and a scene of roots `roots` plus the cube.
-fn write(tag: &str, lights: Option<&str>, nodes: &[String], roots: &[usize]) -> PathBuf {
+fn write(tag: &str, lights: Option<&str>, nodes: &[String], roots: &[usize]) -> TempFile {
     let dir = fixture::temp_dir(tag);
     let mut doc = Doc::default();
     let prim = fixture::cube_doc(&mut doc, Some(UNSIGNED_BYTE));
@@ -38,7 +38,8 @@ fn write(tag: &str, lights: Option<&str>, nodes: &[String], roots: &[usize]) -> 
         all.join(","),
         roots.join(",")
     );
-    fixture::write(&dir, "lights", &doc, &rest, Container::DataUri)
+    let path = fixture::write(&dir, "lights", &doc, &rest, Container::DataUri);
+    dir.holding(path)
 }
 
 fn load_ok(path: &std::path::Path) -> Scene {
