@@ -439,8 +439,10 @@ fn next_item(slot: u32, pixels: u32) -> u32 {
 // whichever invocation takes it, so the image does not depend on the order. An invocation
 // takes its next path on the turn after its path ended. (Letting finished lanes wait for
 // every other turn, so that the masked start and film code runs for several lanes at once,
-// measured on lavapipe: 4% faster on the sky-lit outdoor scene, whose paths are short, but
-// 9% slower on the Cornell box and 5% on Sponza.)
+// measured on lavapipe: 4% faster on the sky-lit outdoor scene and about 6% on the blob
+// field, whose paths are short, but 9% slower on the Cornell box and 5% on Sponza. Switching
+// between the two by each invocation's mean path length so far measured within noise of
+// this on both the Cornell box and the blob field.)
 @compute @workgroup_size(64, 1, 1)
 fn main() {
     let pixels = dispatch.row_count * frame.width;
