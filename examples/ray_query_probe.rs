@@ -14,9 +14,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use ash::vk;
+use bounce::gpu::{BufferBinding, Context, Pipeline};
 use bounce::gpu_types::{QueryHit, QueryParams, QueryRay};
 use bounce::kernels;
-use bounce::render::PreparedScene;
+use bounce::render::{GpuScene, PreparedScene};
 
 /// The probe's kernel; the ray and hit structs come from `QUERY_IO`, which `bvh_query` shares.
 const RAY_QUERY_KERNEL: &str = r#"
@@ -625,34 +626,26 @@ fn main() -> Result<()> {
         scene.display(),
         arrays.verts.len()
     );
-    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-    let nodes = gpu.buffer(
-        std::mem::size_of_val(arrays.nodes.as_slice()) as u64,
-        storage,
-        Some(bytemuck::cast_slice(&arrays.nodes)),
-    )?;
-    let verts = gpu.buffer(
-        std::mem::size_of_val(arrays.verts.as_slice()) as u64,
-        storage,
-        Some(bytemuck::cast_slice(&arrays.verts)),
-    )?;
-    let ray_buffer = gpu.buffer(
-        std::mem::size_of_val(rays.as_slice()) as u64,
-        storage,
-        Some(bytemuck::cast_slice(&rays)),
-    )?;
+    // bounce's side runs through its own backend (its BVH reads nodes and vertices from
+    // table textures), on a second logical device of the same physical device.
+    let context = Context::new(None)?;
+    let gpu_scene = GpuScene::upload(&context, arrays)?;
+    let bvh_pipeline = Pipeline::new(&context, &kernels::BVH_QUERY)?;
+    let ray_bytes: &[u8] = bytemuck::cast_slice(&rays);
     let hit_size = (rays.len() * std::mem::size_of::<QueryHit>()) as u64;
-    let bvh_hits = gpu.buffer(hit_size, storage, None)?;
-    let rq_hits = gpu.buffer(hit_size, storage, None)?;
+    let bvh_rays = context.upload("query rays", ray_bytes)?;
+    let bvh_hits = context.zeroed("query hits", hit_size)?;
+    let mut bindings = gpu_scene.bindings().to_vec();
+    bindings.push(BufferBinding::whole("query_rays", &bvh_rays));
+    bindings.push(BufferBinding::whole("query_hits", &bvh_hits));
+    let bvh_group = bvh_pipeline.bind_group_with_textures(0, &bindings, &gpu_scene.textures())?;
+    let params = QueryParams { count };
+    let groups = count.div_ceil(kernels::BVH_QUERY.workgroup_size[0]);
 
+    let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let ray_buffer = gpu.buffer(ray_bytes.len() as u64, storage, Some(ray_bytes))?;
+    let rq_hits = gpu.buffer(hit_size, storage, None)?;
     let sb = vk::DescriptorType::STORAGE_BUFFER;
-    let bvh_spirv: Vec<u32> = bytemuck::pod_collect_to_vec(kernels::BVH_QUERY.spirv);
-    let bvh_pipeline = gpu.pipeline(&bvh_spirv, &[(0, sb), (1, sb), (4, sb), (5, sb)])?;
-    let bvh_set = gpu.descriptor_set(
-        bvh_pipeline.2,
-        &[(0, &nodes), (1, &verts), (4, &ray_buffer), (5, &bvh_hits)],
-        None,
-    )?;
     let (tlas, _keep, build_time) = gpu.build_tlas(&arrays.verts)?;
     let rq_pipeline = gpu.pipeline(
         &ray_query_spirv()?,
@@ -671,7 +664,12 @@ fn main() -> Result<()> {
 
     let (mut bvh_times, mut rq_times) = (vec![], vec![]);
     for _ in 0..5 {
-        bvh_times.push(gpu.dispatch(bvh_pipeline, bvh_set, count)?);
+        bvh_times.push(bvh_pipeline.dispatch(
+            &context,
+            &bvh_group,
+            bytemuck::bytes_of(&params),
+            [groups, 1, 1],
+        )?);
         rq_times.push(gpu.dispatch(rq_pipeline, rq_set, count)?);
     }
     let rays_per_s = |d: Duration| 2.0 * f64::from(count) / d.as_secs_f64() / 1e6;
@@ -686,7 +684,8 @@ fn main() -> Result<()> {
         rq.as_secs_f64() / bvh.as_secs_f64()
     );
 
-    let a: Vec<QueryHit> = bytemuck::pod_collect_to_vec(&gpu.read(&bvh_hits)?[..hit_size as usize]);
+    let a: Vec<QueryHit> =
+        bytemuck::pod_collect_to_vec(&context.download(&bvh_hits)?[..hit_size as usize]);
     let b: Vec<QueryHit> = bytemuck::pod_collect_to_vec(&gpu.read(&rq_hits)?[..hit_size as usize]);
     let prim_differs = a.iter().zip(&b).filter(|(x, y)| x.prim != y.prim).count();
     let any_differs = a.iter().zip(&b).filter(|(x, y)| x.any != y.any).count();
