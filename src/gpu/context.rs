@@ -283,15 +283,7 @@ impl Context {
     /// copied through a staging buffer.
     pub fn upload_texture(&self, name: &str, rows: &[u8]) -> Result<Texture, GpuError> {
         let count = rows.len().div_ceil(16) as u64;
-        let limit = Texture::max_rows(self.info.max_image_dimension_2d);
-        if count > limit {
-            return Err(GpuError::TextureTooLarge {
-                what: name.to_string(),
-                rows: count,
-                limit,
-                device: self.info.name.clone(),
-            });
-        }
+        Texture::check_rows(name, count, &self.info)?;
         let texture = Texture::new(&self.shared, name, count)?;
         let mut bytes = rows.to_vec();
         // The image has at least one texel; zeros stand in for an empty table.

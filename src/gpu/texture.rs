@@ -9,6 +9,7 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 
 use super::buffer::Buffer;
+use super::instance::DeviceInfo;
 use super::shared::{DeviceMemory, Shared};
 use super::GpuError;
 
@@ -27,10 +28,19 @@ pub struct Texture {
 }
 
 impl Texture {
-    /// The most rows a texture can hold on a device whose 2D images are at most
-    /// `max_dimension` texels high.
-    pub fn max_rows(max_dimension: u32) -> u64 {
-        u64::from(max_dimension) * u64::from(TEXTURE_ROW_WIDTH)
+    /// Refuses a table of `rows` rows for `what` that `device`'s 2D images cannot hold
+    /// (4096 × maxImageDimension2D rows), naming both figures.
+    pub(crate) fn check_rows(what: &str, rows: u64, device: &DeviceInfo) -> Result<(), GpuError> {
+        let limit = u64::from(device.max_image_dimension_2d) * u64::from(TEXTURE_ROW_WIDTH);
+        if rows > limit {
+            return Err(GpuError::TextureTooLarge {
+                what: what.to_string(),
+                rows,
+                limit,
+                device: device.name.clone(),
+            });
+        }
+        Ok(())
     }
 
     /// An image for `rows` rows (at least one; at most `max_rows` of the device), in
@@ -219,5 +229,23 @@ impl Drop for Texture {
         if let Some(memory) = self.memory.take() {
             self.shared.free(memory);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_the_device_cannot_hold_is_refused_with_both_figures() {
+        let device = DeviceInfo::for_tests("test device", "test driver");
+        let limit = 4096 * u64::from(TEXTURE_ROW_WIDTH);
+        assert!(Texture::check_rows("BVH nodes", limit, &device).is_ok());
+        let error = Texture::check_rows("BVH nodes", limit + 1, &device).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "BVH nodes needs 16777217 rows of 16 bytes in one texture, but test device allows at \
+             most 16777216 (4096 × maxImageDimension2D)"
+        );
     }
 }
