@@ -638,7 +638,8 @@ fn main() -> Result<()> {
     let mut bindings = gpu_scene.bindings().to_vec();
     bindings.push(BufferBinding::whole("query_rays", &bvh_rays));
     bindings.push(BufferBinding::whole("query_hits", &bvh_hits));
-    let bvh_group = bvh_pipeline.bind_group_with_textures(0, &bindings, &gpu_scene.textures())?;
+    let bvh_group =
+        bvh_pipeline.bind_group_with_tables(0, &bindings, &gpu_scene.table_bindings())?;
     let params = QueryParams { count };
     let groups = count.div_ceil(kernels::BVH_QUERY.workgroup_size[0]);
 

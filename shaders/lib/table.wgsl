@@ -1,4 +1,4 @@
-//! Read-only tables of 16-byte rows held in `texture_2d<u32>` images (src/gpu/texture.rs) and
+//! Read-only tables of 16-byte rows held in `texture_2d<u32>` images (src/gpu/table.rs) and
 //! read with textureLoad: row i is texel (i mod 2^TABLE_ROW_SHIFT, i / 2^TABLE_ROW_SHIFT).
 //! Why textures and not storage buffers: a CPU device (lavapipe) fetches a texel with one
 //! vector load per lane, where a storage-buffer load at an offset that varies across lanes is

@@ -69,17 +69,21 @@ impl Buffer {
         })
     }
 
-    /// Copies `bytes` into a host-visible buffer.
+    /// Copies `bytes` into the start of a host-visible buffer; the rest of it becomes zeros.
     pub(crate) fn write(&mut self, bytes: &[u8]) -> Result<(), GpuError> {
+        let size = self.size as usize;
         let slice = self
             .memory
             .as_mut()
             .and_then(|m| m.allocation.mapped_slice_mut())
             .ok_or_else(|| GpuError::Allocation(format!("{} is not host visible", self.name)))?;
         let dst = slice
-            .get_mut(..bytes.len())
+            .get_mut(..size)
+            .filter(|dst| bytes.len() <= dst.len())
             .ok_or_else(|| GpuError::Allocation(format!("{} is too small", self.name)))?;
-        dst.copy_from_slice(bytes);
+        let (head, tail) = dst.split_at_mut(bytes.len());
+        head.copy_from_slice(bytes);
+        tail.fill(0);
         Ok(())
     }
 

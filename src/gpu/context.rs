@@ -14,7 +14,7 @@ use super::instance::{choose, DeviceInfo, Instance, Validation};
 use super::memory::MemoryAccount;
 use super::pipeline_cache::PipelineCache;
 use super::shared::Shared;
-use super::texture::Texture;
+use super::table::Table;
 use super::GpuError;
 
 /// A Vulkan device ready for compute work.
@@ -267,7 +267,7 @@ impl Context {
         if bytes.is_empty() {
             return Ok(buffer);
         }
-        let staging = self.staging(name, bytes)?;
+        let staging = self.staging(name, bytes, bytes.len() as u64)?;
         self.submit(&format!("uploading {name}"), |device, cb| {
             let region = [vk::BufferCopy::default().size(bytes.len() as u64)];
             // SAFETY: both buffers are alive until the submission completes (it is waited for).
@@ -279,29 +279,28 @@ impl Context {
         Ok(buffer)
     }
 
-    /// A texture holding `rows` (16 bytes each; a partial last row is padded with zeros),
+    /// A table holding `rows` (16 bytes each; a partial last row is padded with zeros),
     /// copied through a staging buffer.
-    pub fn upload_texture(&self, name: &str, rows: &[u8]) -> Result<Texture, GpuError> {
+    pub fn upload_table(&self, name: &str, rows: &[u8]) -> Result<Table, GpuError> {
         let count = rows.len().div_ceil(16) as u64;
-        Texture::check_rows(name, count, &self.info)?;
-        let texture = Texture::new(&self.shared, name, count)?;
-        let mut bytes = rows.to_vec();
+        Table::check_rows(name, count, &self.info)?;
+        let table = Table::new(&self.shared, name, count)?;
         // The image has at least one texel; zeros stand in for an empty table.
-        bytes.resize((count.max(1) * 16) as usize, 0);
-        let staging = self.staging(name, &bytes)?;
+        let staging = self.staging(name, rows, count.max(1) * 16)?;
         self.submit(&format!("uploading {name}"), |device, cb| {
             // SAFETY: the staging buffer is alive until the submission completes.
-            unsafe { texture.record_upload(device, cb, &staging) }
+            unsafe { table.record_upload(device, cb, &staging) }
         })?;
-        Ok(texture)
+        Ok(table)
     }
 
-    /// A host-visible buffer holding `bytes`, the source of an upload of `name`.
-    fn staging(&self, name: &str, bytes: &[u8]) -> Result<Buffer, GpuError> {
+    /// A host-visible buffer of `size` bytes holding `bytes` and zeros after them, the
+    /// source of an upload of `name`.
+    fn staging(&self, name: &str, bytes: &[u8], size: u64) -> Result<Buffer, GpuError> {
         let mut staging = Buffer::new(
             &self.shared,
             &format!("{name} (staging)"),
-            bytes.len() as u64,
+            size,
             vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::CpuToGpu,
         )?;

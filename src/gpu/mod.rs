@@ -10,14 +10,14 @@ mod memory;
 mod pipeline;
 mod pipeline_cache;
 mod shared;
-mod texture;
+mod table;
 
 pub use buffer::Buffer;
 pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
 pub use memory::MEMORY_LIMIT_VAR;
-pub use pipeline::{BindGroup, BufferBinding, Pipeline, TextureBinding};
-pub use texture::{Texture, TEXTURE_ROW_WIDTH};
+pub use pipeline::{BindGroup, BufferBinding, Pipeline, TableBinding};
+pub use table::{Table, TABLE_ROW_WIDTH};
 
 use ash::vk;
 
@@ -60,7 +60,7 @@ pub enum GpuError {
         device: String,
     },
     #[error("{what} needs {rows} rows of 16 bytes in one texture, but {device} allows at most {limit} (4096 × maxImageDimension2D)")]
-    TextureTooLarge {
+    TableTooLarge {
         what: String,
         rows: u64,
         limit: u64,

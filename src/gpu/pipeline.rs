@@ -9,7 +9,7 @@ use ash::vk;
 use super::buffer::Buffer;
 use super::context::{memory_barrier, Context};
 use super::shared::Shared;
-use super::texture::Texture;
+use super::table::Table;
 use super::GpuError;
 use crate::kernels::BindingKind;
 use crate::kernels::Kernel;
@@ -53,11 +53,11 @@ impl<'a> BufferBinding<'a> {
     }
 }
 
-/// A texture bound to the kernel variable `name`.
+/// A table (a texture of rows) bound to the kernel variable `name`.
 #[derive(Clone, Copy)]
-pub struct TextureBinding<'a> {
+pub struct TableBinding<'a> {
     pub name: &'static str,
-    pub texture: &'a Texture,
+    pub table: &'a Table,
 }
 
 fn descriptor_type(kind: BindingKind) -> vk::DescriptorType {
@@ -211,15 +211,15 @@ impl Pipeline {
         group: u32,
         bindings: &[BufferBinding],
     ) -> Result<BindGroup, GpuError> {
-        self.bind_group_with_textures(group, bindings, &[])
+        self.bind_group_with_tables(group, bindings, &[])
     }
 
-    /// [`Pipeline::bind_group`] for a group that also declares textures.
-    pub fn bind_group_with_textures(
+    /// [`Pipeline::bind_group`] for a group that also declares tables (textures of rows).
+    pub fn bind_group_with_tables(
         &self,
         group: u32,
         bindings: &[BufferBinding],
-        textures: &[TextureBinding],
+        tables: &[TableBinding],
     ) -> Result<BindGroup, GpuError> {
         let device = &self.shared.device;
         let set_layout = *self.set_layouts.get(group as usize).ok_or_else(|| {
@@ -235,14 +235,14 @@ impl Pipeline {
         };
         for b in self.kernel.bindings.iter().filter(|b| b.group == group) {
             if b.kind == BindingKind::Texture {
-                let given = textures
+                let given = tables
                     .iter()
                     .find(|g| g.name == b.name)
                     .ok_or_else(|| nothing_bound(b.name))?;
                 image_infos.push((
                     b.binding,
                     [vk::DescriptorImageInfo::default()
-                        .image_view(given.texture.view)
+                        .image_view(given.table.view)
                         .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
                 ));
                 continue;

@@ -66,23 +66,20 @@ impl Shared {
             0
         };
         self.memory.reserve(name, reserved)?;
-        let allocation = match self.allocator.lock() {
-            Ok(mut guard) => match guard.as_mut() {
-                Some(allocator) => allocator.allocate(&AllocationCreateDesc {
-                    name,
-                    requirements,
-                    location,
-                    linear,
-                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-                }),
-                None => Err(gpu_allocator::AllocationError::Internal(
-                    "allocator unavailable".into(),
-                )),
-            },
-            Err(_) => Err(gpu_allocator::AllocationError::Internal(
+        let mut guard = self.allocator.lock().ok();
+        let allocation = match guard.as_mut().and_then(|g| g.as_mut()) {
+            Some(allocator) => allocator.allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            }),
+            None => Err(gpu_allocator::AllocationError::Internal(
                 "allocator unavailable".into(),
             )),
         };
+        drop(guard);
         allocation
             .map(|allocation| DeviceMemory {
                 allocation,

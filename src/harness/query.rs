@@ -28,7 +28,7 @@ pub fn trace_rays(
     let mut bindings = scene.bindings().to_vec();
     bindings.push(BufferBinding::whole("query_rays", &ray_buffer));
     bindings.push(BufferBinding::whole("query_hits", &hit_buffer));
-    let group = pipeline.bind_group_with_textures(0, &bindings, &scene.textures())?;
+    let group = pipeline.bind_group_with_tables(0, &bindings, &scene.table_bindings())?;
     let params = QueryParams {
         count: rays.len() as u32,
     };

@@ -35,7 +35,7 @@ pub fn evaluate_surfaces(
     bindings.push(BufferBinding::whole("surface_queries", &query_buffer));
     bindings.push(BufferBinding::whole("surface_results", &surfaces));
     bindings.push(BufferBinding::whole("emission_results", &emissions));
-    let group = pipeline.bind_group_with_textures(0, &bindings, &scene.textures())?;
+    let group = pipeline.bind_group_with_tables(0, &bindings, &scene.table_bindings())?;
     let count = points.len() as u32;
     let groups = count.div_ceil(kernels::SURFACE_TEST.workgroup_size[0]);
     pipeline.dispatch(context, &group, bytemuck::bytes_of(&count), [groups, 1, 1])?;

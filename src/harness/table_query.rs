@@ -1,7 +1,7 @@
 //! Reads rows of a table texture back through the `table_test` kernel, so tests can check
 //! that uploading a table and addressing its rows (shaders/lib/table.wgsl) loses no bit.
 
-use crate::gpu::{BufferBinding, Context, GpuError, Pipeline, TextureBinding};
+use crate::gpu::{BufferBinding, Context, GpuError, Pipeline, TableBinding};
 use crate::kernels;
 
 /// Uploads `rows` as a table texture and returns the rows at `indices`, as the kernels see them.
@@ -11,11 +11,11 @@ pub fn read_table_rows(
     indices: &[u32],
 ) -> Result<Vec<[u32; 4]>, GpuError> {
     let pipeline = Pipeline::new(context, &kernels::TABLE_TEST)?;
-    let table = context.upload_texture("test table", bytemuck::cast_slice(rows))?;
+    let table = context.upload_table("test table", bytemuck::cast_slice(rows))?;
     let index_buffer = context.upload("table indices", bytemuck::cast_slice(indices))?;
     let out_size = (indices.len() * 16) as u64;
     let out = context.zeroed("table rows", out_size)?;
-    let group = pipeline.bind_group_with_textures(
+    let group = pipeline.bind_group_with_tables(
         0,
         &[
             BufferBinding {
@@ -26,9 +26,9 @@ pub fn read_table_rows(
             },
             BufferBinding::whole("table_rows", &out),
         ],
-        &[TextureBinding {
+        &[TableBinding {
             name: "table",
-            texture: &table,
+            table: &table,
         }],
     )?;
     let groups = (indices.len() as u32).div_ceil(kernels::TABLE_TEST.workgroup_size[0]);

@@ -2,7 +2,7 @@
 //! table textures (BVH nodes, triangle vertices) and storage buffers, and the bindings the
 //! kernels read them through.
 
-use crate::gpu::{Buffer, BufferBinding, Context, Texture, TextureBinding};
+use crate::gpu::{Buffer, BufferBinding, Context, Table, TableBinding};
 use crate::gpu_types::TEXEL_PAGES;
 use crate::kernel_features::FeatureSet;
 use crate::lower::{scene_features, textures, SceneArrays};
@@ -12,8 +12,8 @@ use super::RenderError;
 
 /// The uploaded scene.
 pub struct GpuScene {
-    pub nodes: Texture,
-    pub verts: Texture,
+    pub nodes: Table,
+    pub verts: Table,
     pub shading: Buffer,
     pub materials: Buffer,
     pub texture_refs: Buffer,
@@ -63,9 +63,9 @@ impl GpuScene {
         arrays: &SceneArrays,
         page_bytes: u64,
     ) -> Result<GpuScene, RenderError> {
-        let nodes = context.upload_texture("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
+        let nodes = context.upload_table("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
         let verts =
-            context.upload_texture("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
+            context.upload_table("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
         let texture_refs = context.upload(
@@ -167,21 +167,21 @@ impl GpuScene {
         ]
     }
 
-    /// The textures of shaders/lib/scene.wgsl.
-    pub fn textures(&self) -> [TextureBinding<'_>; 2] {
+    /// The tables of shaders/lib/scene.wgsl.
+    pub fn table_bindings(&self) -> [TableBinding<'_>; 2] {
         [
-            TextureBinding {
+            TableBinding {
                 name: "bvh_nodes",
-                texture: &self.nodes,
+                table: &self.nodes,
             },
-            TextureBinding {
+            TableBinding {
                 name: "tri_verts",
-                texture: &self.verts,
+                table: &self.verts,
             },
         ]
     }
 
-    /// The buffers of shaders/lib/scene.wgsl (its textures are `textures`).
+    /// The buffers of shaders/lib/scene.wgsl (its tables are `table_bindings`).
     pub fn bindings(&self) -> [BufferBinding<'_>; 2] {
         [
             BufferBinding::whole("tri_shading", &self.shading),

@@ -202,7 +202,7 @@ impl<'a> Session<'a> {
         ));
         scene_bindings.push(BufferBinding::whole("ray_count", &counter));
         let scene_group =
-            pipeline.bind_group_with_textures(0, &scene_bindings, &scene.textures())?;
+            pipeline.bind_group_with_tables(0, &scene_bindings, &scene.table_bindings())?;
         let band_groups = bands
             .iter()
             .zip(&work_queues)

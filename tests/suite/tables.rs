@@ -1,8 +1,8 @@
-//! Table textures (src/gpu/texture.rs, shaders/lib/table.wgsl): every row comes back bit for
+//! Table textures (src/gpu/table.rs, shaders/lib/table.wgsl): every row comes back bit for
 //! bit, at the ends of image rows, in a last partial row and in a table of one row, NaN and
 //! denormal float patterns included (a float format could canonicalise them).
 
-use bounce::gpu::TEXTURE_ROW_WIDTH;
+use bounce::gpu::TABLE_ROW_WIDTH;
 use bounce::harness::{read_table_rows, Rng};
 
 use crate::common;
@@ -28,7 +28,7 @@ fn random_rows(count: usize, seed: u64) -> Vec<[u32; 4]> {
 #[test]
 fn every_row_reads_back_exactly() {
     let context = common::gpu();
-    let width = TEXTURE_ROW_WIDTH as usize;
+    let width = TABLE_ROW_WIDTH as usize;
     for (k, count) in [1, 3, width - 1, width, width + 1, 3 * width + 5]
         .into_iter()
         .enumerate()

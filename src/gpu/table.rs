@@ -1,6 +1,6 @@
 //! A read-only table of 16-byte rows held in a 2D `R32G32B32A32_UINT` image, which kernels
 //! read with `textureLoad` (a sampled image without a sampler): row `i` is the texel at
-//! `(i mod TEXTURE_ROW_WIDTH, i / TEXTURE_ROW_WIDTH)`; shaders/lib/table.wgsl says why
+//! `(i mod TABLE_ROW_WIDTH, i / TABLE_ROW_WIDTH)`; shaders/lib/table.wgsl says why
 //! tables are textures.
 
 use std::sync::Arc;
@@ -14,26 +14,26 @@ use super::shared::{DeviceMemory, Shared};
 use super::GpuError;
 
 /// Texels per image row: `1 << TABLE_ROW_SHIFT` (shaders/lib/table.wgsl).
-pub const TEXTURE_ROW_WIDTH: u32 = 1 << crate::shader_constants::TABLE_ROW_SHIFT;
+pub const TABLE_ROW_WIDTH: u32 = 1 << crate::shader_constants::TABLE_ROW_SHIFT;
 
 const FORMAT: vk::Format = vk::Format::R32G32B32A32_UINT;
 
-pub struct Texture {
+pub struct Table {
     raw: vk::Image,
     pub(crate) view: vk::ImageView,
     memory: Option<DeviceMemory>,
-    pub rows: u64,
-    pub name: String,
+    /// Rows held (at least one).
+    rows: u64,
     shared: Arc<Shared>,
 }
 
-impl Texture {
+impl Table {
     /// Refuses a table of `rows` rows for `what` that `device`'s 2D images cannot hold
     /// (4096 × maxImageDimension2D rows), naming both figures.
     pub(crate) fn check_rows(what: &str, rows: u64, device: &DeviceInfo) -> Result<(), GpuError> {
-        let limit = u64::from(device.max_image_dimension_2d) * u64::from(TEXTURE_ROW_WIDTH);
+        let limit = u64::from(device.max_image_dimension_2d) * u64::from(TABLE_ROW_WIDTH);
         if rows > limit {
-            return Err(GpuError::TextureTooLarge {
+            return Err(GpuError::TableTooLarge {
                 what: what.to_string(),
                 rows,
                 limit,
@@ -45,10 +45,10 @@ impl Texture {
 
     /// An image for `rows` rows (at least one; at most `max_rows` of the device), in
     /// SHADER_READ_ONLY_OPTIMAL layout once `record_upload` has run.
-    pub(crate) fn new(shared: &Arc<Shared>, name: &str, rows: u64) -> Result<Texture, GpuError> {
+    pub(crate) fn new(shared: &Arc<Shared>, name: &str, rows: u64) -> Result<Table, GpuError> {
         let rows = rows.max(1);
-        let width = rows.min(u64::from(TEXTURE_ROW_WIDTH)) as u32;
-        let height = rows.div_ceil(u64::from(TEXTURE_ROW_WIDTH));
+        let width = rows.min(u64::from(TABLE_ROW_WIDTH)) as u32;
+        let height = rows.div_ceil(u64::from(TABLE_ROW_WIDTH));
         let device = &shared.device;
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
@@ -88,12 +88,11 @@ impl Texture {
             shared.free(memory);
             return Err(GpuError::vk(&format!("binding memory of {name}"), e));
         }
-        let mut texture = Texture {
+        let mut table = Table {
             raw,
             view: vk::ImageView::null(),
             memory: Some(memory),
             rows,
-            name: name.to_string(),
             shared: shared.clone(),
         };
         let view_info = vk::ImageViewCreateInfo::default()
@@ -102,17 +101,17 @@ impl Texture {
             .format(FORMAT)
             .subresource_range(color_range());
         // SAFETY: the image is valid and has memory bound; the view is destroyed in Drop.
-        texture.view = unsafe { device.create_image_view(&view_info, None) }
+        table.view = unsafe { device.create_image_view(&view_info, None) }
             .map_err(|e| GpuError::vk(&format!("creating the view of {name}"), e))?;
         shared.name_object(raw, name);
-        Ok(texture)
+        Ok(table)
     }
 
     /// Records the copy of `staging` (the rows, 16 bytes each, `rows` of them) into the image,
     /// with the layout transitions around it.
     ///
     /// # Safety
-    /// `cb` must be recording on the texture's device, and `staging` must stay alive until the
+    /// `cb` must be recording on the table's device, and `staging` must stay alive until the
     /// submission completes.
     pub(crate) unsafe fn record_upload(
         &self,
@@ -120,7 +119,7 @@ impl Texture {
         cb: vk::CommandBuffer,
         staging: &Buffer,
     ) {
-        let width = u64::from(TEXTURE_ROW_WIDTH);
+        let width = u64::from(TABLE_ROW_WIDTH);
         let full_rows = self.rows / width;
         let rest = self.rows % width;
         let mut regions = Vec::with_capacity(2);
@@ -153,24 +152,23 @@ impl Texture {
                     }),
             );
         }
-        let to_transfer = [vk::ImageMemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::empty())
-            .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .old_layout(vk::ImageLayout::UNDEFINED)
-            .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .image(self.raw)
-            .subresource_range(color_range())];
-        let to_shader = [vk::ImageMemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::SHADER_READ)
-            .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-            .new_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .image(self.raw)
-            .subresource_range(color_range())];
+        let to_transfer = [self.transition(
+            (vk::ImageLayout::UNDEFINED, vk::AccessFlags::empty()),
+            (
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+        )];
+        let to_shader = [self.transition(
+            (
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::AccessFlags::TRANSFER_WRITE,
+            ),
+            (
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::AccessFlags::SHADER_READ,
+            ),
+        )];
         // SAFETY: guaranteed by the caller.
         unsafe {
             device.cmd_pipeline_barrier(
@@ -204,6 +202,25 @@ impl Texture {
     }
 }
 
+impl Table {
+    /// The barrier that moves the whole image from one (layout, access) to another.
+    fn transition(
+        &self,
+        (old_layout, src_access): (vk::ImageLayout, vk::AccessFlags),
+        (new_layout, dst_access): (vk::ImageLayout, vk::AccessFlags),
+    ) -> vk::ImageMemoryBarrier<'static> {
+        vk::ImageMemoryBarrier::default()
+            .src_access_mask(src_access)
+            .dst_access_mask(dst_access)
+            .old_layout(old_layout)
+            .new_layout(new_layout)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .image(self.raw)
+            .subresource_range(color_range())
+    }
+}
+
 fn color_range() -> vk::ImageSubresourceRange {
     vk::ImageSubresourceRange::default()
         .aspect_mask(vk::ImageAspectFlags::COLOR)
@@ -217,7 +234,7 @@ fn color_layers() -> vk::ImageSubresourceLayers {
         .layer_count(1)
 }
 
-impl Drop for Texture {
+impl Drop for Table {
     fn drop(&mut self) {
         // SAFETY: every submission that used the image has been waited for.
         unsafe {
@@ -239,9 +256,9 @@ mod tests {
     #[test]
     fn a_table_the_device_cannot_hold_is_refused_with_both_figures() {
         let device = DeviceInfo::for_tests("test device", "test driver");
-        let limit = 4096 * u64::from(TEXTURE_ROW_WIDTH);
-        assert!(Texture::check_rows("BVH nodes", limit, &device).is_ok());
-        let error = Texture::check_rows("BVH nodes", limit + 1, &device).unwrap_err();
+        let limit = 4096 * u64::from(TABLE_ROW_WIDTH);
+        assert!(Table::check_rows("BVH nodes", limit, &device).is_ok());
+        let error = Table::check_rows("BVH nodes", limit + 1, &device).unwrap_err();
         assert_eq!(
             error.to_string(),
             "BVH nodes needs 16777217 rows of 16 bytes in one texture, but test device allows at \
