@@ -449,16 +449,14 @@ fn main() {
     let slot = dispatch.sample_index & 1u;
     var st: PathState;
     var live = false;
-    // The path in `st` has ended and is not yet in the film.
-    var finished = false;
     var rays = 0u;
     var taken = 0u;
     loop {
         if !live {
-            if finished {
+            // Every path taken before this turn has ended; the last one is not yet in the film.
+            if taken > 0u {
                 add_sample(st);
                 rays += st.rays;
-                finished = false;
             }
             // Where the device stops long loops, one path per invocation (the host sets the
             // limit, see src/render/loop_probe.rs); else as many as the queue holds.
@@ -477,10 +475,7 @@ fn main() {
         }
         if live {
             st = path_bounce(st);
-            if st.done {
-                live = false;
-                finished = true;
-            }
+            live = !st.done;
         }
     }
     if rays > 0u {

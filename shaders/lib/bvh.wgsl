@@ -193,7 +193,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     // The stack's top entries live in registers (top: the latest push), the rest in `spill`
     // (see BVH_STACK_REGISTERS).
     var top: array<u32, BVH_STACK_REGISTERS>;
-    var spill: array<u32, 64>;
+    var spill: array<u32, BVH_STACK_SIZE - BVH_STACK_REGISTERS>;
     var sp = 0u;
     var node = 0u;
     loop {
