@@ -6,6 +6,10 @@
 //! to the including file); each is pasted in once, and a line map turns every naga error
 //! location back into the original file and line.
 
+#[path = "shader_prune.rs"]
+mod prune;
+
+use std::borrow::Cow;
 use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -231,12 +235,7 @@ pub fn parse(
         }
         message
     })?;
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::IMMEDIATES,
-    )
-    .validate(&module)
-    .map_err(|e| {
+    let info = validator().validate(&module).map_err(|e| {
         let at = match e.spans().next() {
             Some((span, _)) => assembled.locate_span(*span),
             None => label.display().to_string(),
@@ -266,17 +265,7 @@ pub fn specialise(
     label: &Path,
     overrides: &[(&str, f64)],
 ) -> Result<Compiled, String> {
-    let mut constants = naga::back::PipelineConstants::default();
-    for (name, value) in overrides {
-        constants.insert((*name).to_string(), *value);
-    }
-    let entry_point = module
-        .entry_points
-        .first()
-        .map(|e| (e.stage, e.name.as_str()));
-    let (module, info) =
-        naga::back::pipeline_constants::process_overrides(module, info, entry_point, &constants)
-            .map_err(|e| format!("{}: override constants: {e}", label.display()))?;
+    let (module, info) = with_overrides(module, info, label, overrides)?;
     let (module, info) = (module.as_ref(), info.as_ref());
     let reflection = reflect(module, label)?;
     let options = naga::back::spv::Options {
@@ -306,6 +295,48 @@ pub fn specialise(
         reflection,
         files: Vec::new(),
     })
+}
+
+/// The module with `overrides` set and, when there are any, pruned of the code they turn
+/// off (shader_prune.rs), validated again.
+pub fn with_overrides<'a>(
+    module: &'a naga::Module,
+    info: &'a naga::valid::ModuleInfo,
+    label: &Path,
+    overrides: &[(&str, f64)],
+) -> Result<(Cow<'a, naga::Module>, Cow<'a, naga::valid::ModuleInfo>), String> {
+    let mut constants = naga::back::PipelineConstants::default();
+    for (name, value) in overrides {
+        constants.insert((*name).to_string(), *value);
+    }
+    let entry_point = module
+        .entry_points
+        .first()
+        .map(|e| (e.stage, e.name.as_str()));
+    let (module, info) =
+        naga::back::pipeline_constants::process_overrides(module, info, entry_point, &constants)
+            .map_err(|e| format!("{}: override constants: {e}", label.display()))?;
+    if overrides.is_empty() {
+        return Ok((module, info));
+    }
+    let mut module = module.into_owned();
+    prune::prune(&mut module);
+    let info = validator().validate(&module).map_err(|e| {
+        format!(
+            "{}: the kernel without its disabled features fails validation (an internal error): {}",
+            label.display(),
+            e.as_inner()
+        )
+    })?;
+    Ok((Cow::Owned(module), Cow::Owned(info)))
+}
+
+/// The validator every kernel passes: all checks, with immediates (push constants).
+fn validator() -> naga::valid::Validator {
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::IMMEDIATES,
+    )
 }
 
 fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
