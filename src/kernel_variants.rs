@@ -40,6 +40,16 @@ fn parsed() -> Result<&'static Parsed, String> {
         .map_err(Clone::clone)
 }
 
+/// Starts parsing the trace kernel on another thread, so that a command which will render
+/// finds it parsed by the time it knows the scene's features (the parse takes tens of
+/// milliseconds; scene loading and device creation run meanwhile).
+pub fn parse_in_background() {
+    // A parse error is reported by the `trace_kernel` call that needs the module.
+    std::thread::spawn(|| {
+        let _ = parsed();
+    });
+}
+
 /// The trace kernel compiled with exactly `features`: the build's full kernel for every
 /// feature, else a variant compiled now or earlier in this process.
 pub fn trace_kernel(features: FeatureSet) -> Result<&'static Kernel, String> {

@@ -86,6 +86,12 @@ pub enum Command {
 pub fn run(cli: Cli) -> Result<Outcome> {
     let done = |r: Result<()>| r.map(|()| Outcome::Done);
     catch_file_size_limit()?;
+    if matches!(
+        cli.command,
+        Command::Render(_) | Command::Resume(_) | Command::Bench(_)
+    ) {
+        bounce::kernel_variants::parse_in_background();
+    }
     match cli.command {
         Command::Render(args) => render_cmd::render(&args),
         Command::Resume(args) => render_cmd::resume(&args),
