@@ -98,7 +98,16 @@ fn scene_structs_match_wgsl() {
 fn surface_structs_match_wgsl() {
     let without_textures = FeatureSet(FeatureSet::all().0 & !(1 << features::TEXTURES.bit));
     let untextured = trace_kernel(without_textures).unwrap();
-    for kernel in [&TRACE, untextured, &SURFACE_TEST] {
+    // A variant keeps only what it can reach (src/shader_prune.rs): the one without textures
+    // has no texture data left to lay out.
+    for name in ["TextureRef", "TextureHeader", "TriangleTexcoords"] {
+        assert!(
+            untextured.struct_layout(name).is_none(),
+            "{}: {name} survived",
+            untextured.name
+        );
+    }
+    for kernel in [&TRACE, &SURFACE_TEST] {
         mirror!(
             kernel,
             g::TextureRef,
@@ -118,6 +127,8 @@ fn surface_structs_match_wgsl() {
             [c0, c1, c2]
         );
         mirror!(kernel, g::TrianglePacked, "TrianglePacked", [c0, c1, c2]);
+    }
+    for kernel in [&TRACE, untextured, &SURFACE_TEST] {
         mirror!(
             kernel,
             g::Surface,
