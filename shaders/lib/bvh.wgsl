@@ -182,8 +182,15 @@ fn bvh_triangle(r: BvhRayPre, p0: vec3f, p1: vec3f, p2: vec3f, tmax: f32) -> vec
 // The children are ordered with selects and the triangles of both leaf children run in one
 // loop, rather than a loop over the two children with a triangle loop in each: a CPU device
 // runs eight rays in lock step and pays for every loop and branch in the mask bookkeeping of
-// all of them (15-20% of traversal time on lavapipe). The order of tests, and so every hit,
-// is the same as src/bvh/traverse.rs computes.
+// all of them (15-20% of traversal time on lavapipe).
+//
+// Leaves are postponed: a ray whose node step found leaf children stops stepping until every
+// ray of its group has leaves or is done, and then they all test triangles together. Without
+// that, every step at which any one ray found a leaf ran the triangle loop (three texel
+// fetches per triangle, each a function call on lavapipe) for the whole group. Measured on
+// lavapipe against testing at once: 0.961 on the sky-lit outdoor scene, 0.974 on the Cornell
+// box, 0.973 on the blob field, Sponza within noise. Each ray still tests its nodes and
+// triangles in the order src/bvh/traverse.rs does, so every hit is the same.
 fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     var best = Hit(ray.tmax, 0.0, 0.0, BVH_MISS);
     let r = bvh_ray_setup(ray);
@@ -197,23 +204,61 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     var sp = 0u;
     var node = 0u;
     loop {
-        let n = bvh_node(node);
-        let sa = bvh_slab(r, n.a.lo, n.a.hi, best.t);
-        let sb = bvh_slab(r, n.b.lo, n.b.hi, best.t);
-        let hit_a = sa.x <= sa.y && n.a.index != BVH_EMPTY;
-        let hit_b = sb.x <= sb.y && n.b.index != BVH_EMPTY;
-        let swap = hit_b && (!hit_a || sb.x < sa.x);
-        // The nearer child first: (index, count, hit) of both, as selects.
-        let first_index = select(n.a.index, n.b.index, swap);
-        let first_count = select(n.a.count, n.b.count, swap);
-        let first_hit = select(hit_a, hit_b, swap);
-        let second_index = select(n.b.index, n.a.index, swap);
-        let second_count = select(n.b.count, n.a.count, swap);
-        let second_hit = select(hit_b, hit_a, swap);
-        // Leaf children visited: one loop over the nearer leaf's triangles, then the other's.
-        let len1 = select(0u, first_count, first_hit);
-        let len2 = select(0u, second_count, second_hit);
+        // Leaf children found by the last node step: (first triangle, count) of the nearer
+        // and the farther one.
+        var first_index = 0u;
+        var len1 = 0u;
+        var second_index = 0u;
+        var len2 = 0u;
+        // Descend through interior nodes until this ray has leaves to test or nothing left.
+        // A ray with leaves waits here for the others, so that the triangle loop below runs
+        // for as many rays at once as it can (Aila and Laine 2009, postponed leaves).
+        while node != BVH_EMPTY && len1 + len2 == 0u {
+            let n = bvh_node(node);
+            let sa = bvh_slab(r, n.a.lo, n.a.hi, best.t);
+            let sb = bvh_slab(r, n.b.lo, n.b.hi, best.t);
+            let hit_a = sa.x <= sa.y && n.a.index != BVH_EMPTY;
+            let hit_b = sb.x <= sb.y && n.b.index != BVH_EMPTY;
+            let swap = hit_b && (!hit_a || sb.x < sa.x);
+            // The nearer child first: (index, count, hit) of both, as selects.
+            first_index = select(n.a.index, n.b.index, swap);
+            let first_count = select(n.a.count, n.b.count, swap);
+            let first_hit = select(hit_a, hit_b, swap);
+            second_index = select(n.b.index, n.a.index, swap);
+            let second_count = select(n.b.count, n.a.count, swap);
+            let second_hit = select(hit_b, hit_a, swap);
+            len1 = select(0u, first_count, first_hit);
+            len2 = select(0u, second_count, second_hit);
+            // Interior children visited: the nearer next, the farther pushed.
+            let first_inner = first_hit && first_count == 0u;
+            let second_inner = second_hit && second_count == 0u;
+            var next = select(BVH_EMPTY, first_index, first_inner);
+            if second_inner {
+                if next == BVH_EMPTY {
+                    next = second_index;
+                } else if sp < BVH_STACK_SIZE {
+                    if sp >= BVH_STACK_REGISTERS {
+                        spill[sp - BVH_STACK_REGISTERS] = top[3];
+                    }
+                    top = array<u32, 4>(second_index, top[0], top[1], top[2]);
+                    sp += 1u;
+                }
+            }
+            if next == BVH_EMPTY && sp > 0u {
+                sp -= 1u;
+                next = top[0];
+                var refill = 0u;
+                if sp >= BVH_STACK_REGISTERS {
+                    refill = spill[sp - BVH_STACK_REGISTERS];
+                }
+                top = array<u32, 4>(top[1], top[2], top[3], refill);
+            }
+            node = next;
+        }
         let total = len1 + len2;
+        if total == 0u {
+            break;
+        }
         for (var j = 0u; j < total; j++) {
             let k = select(second_index + (j - len1), first_index + j, j < len1);
             let tv = triangle_verts(k);
@@ -231,34 +276,6 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                 }
             }
         }
-        // Interior children visited: the nearer next, the farther pushed.
-        let first_inner = first_hit && first_count == 0u;
-        let second_inner = second_hit && second_count == 0u;
-        var next = select(BVH_EMPTY, first_index, first_inner);
-        if second_inner {
-            if next == BVH_EMPTY {
-                next = second_index;
-            } else if sp < BVH_STACK_SIZE {
-                if sp >= BVH_STACK_REGISTERS {
-                    spill[sp - BVH_STACK_REGISTERS] = top[3];
-                }
-                top = array<u32, 4>(second_index, top[0], top[1], top[2]);
-                sp += 1u;
-            }
-        }
-        if next == BVH_EMPTY {
-            if sp == 0u {
-                break;
-            }
-            sp -= 1u;
-            next = top[0];
-            var refill = 0u;
-            if sp >= BVH_STACK_REGISTERS {
-                refill = spill[sp - BVH_STACK_REGISTERS];
-            }
-            top = array<u32, 4>(top[1], top[2], top[3], refill);
-        }
-        node = next;
     }
     return best;
 }
