@@ -136,3 +136,34 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
         structs: Box::leak(structs.into_boxed_slice()),
     })))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel_features::ALL;
+
+    /// Every feature's gates are in a form shader_prune.rs sees: leaving any one feature out
+    /// makes the kernel smaller than the one with everything. (A gate it cannot see still
+    /// renders right, since the driver removes the code too, but start-up pays for it.)
+    #[test]
+    fn each_feature_left_out_shrinks_the_kernel() {
+        let everything = compile(FeatureSet::all()).unwrap().spirv.len();
+        assert!(everything <= TRACE.spirv.len());
+        for feature in ALL {
+            let without = FeatureSet(FeatureSet::all().0 & !(1 << feature.bit));
+            let size = compile(without).unwrap().spirv.len();
+            println!("without {}: {size} of {everything} bytes", feature.name);
+            assert!(
+                size < everything,
+                "{}: {size} of {everything} bytes",
+                feature.name
+            );
+        }
+        let lambertian = compile(FeatureSet::EMPTY).unwrap().spirv.len();
+        println!("without every feature: {lambertian} of {everything} bytes");
+        assert!(
+            lambertian < everything / 2,
+            "{lambertian} of {everything} bytes"
+        );
+    }
+}
