@@ -3,7 +3,7 @@
 //! match). The job itself runs in job.rs.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
 
@@ -209,10 +209,14 @@ fn parse_intensity(s: &str) -> Result<f32, String> {
 }
 
 /// Loads and lowers the scene at `path` with the environment map the settings name, printing
-/// what loading changed.
+/// what loading changed. The scene's warnings come first, so that they are printed even when
+/// the map then fails to load.
 fn prepare(path: &Path, settings: &RenderSettings) -> Result<PreparedScene> {
-    let prepared = PreparedScene::load_with_environment(path, settings.environment.as_ref())?;
-    print_warnings(path, &prepared.scene.warnings);
+    let started = Instant::now();
+    let scene = bounce::scene::load(path)?;
+    print_warnings(path, &scene.warnings);
+    let prepared =
+        PreparedScene::from_scene_with_environment(scene, started, settings.environment.as_ref())?;
     if let Some(env) = &settings.environment {
         print_warnings(&env.path, &prepared.environment_warnings);
     }

@@ -87,8 +87,20 @@ impl PreparedScene {
         path: &Path,
         environment: Option<&EnvironmentSettings>,
     ) -> Result<PreparedScene, RenderError> {
-        let start = Instant::now();
+        let started = Instant::now();
         let scene = crate::scene::load(path)?;
+        PreparedScene::from_scene_with_environment(scene, started, environment)
+    }
+
+    /// Loads the environment map `environment` names (scaled by its intensity) and lowers
+    /// it with a scene already loaded. `load_started` is when loading the scene began: the
+    /// load time covers both. (A caller that loads the scene itself can report the scene's
+    /// warnings before the map's errors.)
+    pub fn from_scene_with_environment(
+        scene: Scene,
+        load_started: Instant,
+        environment: Option<&EnvironmentSettings>,
+    ) -> Result<PreparedScene, RenderError> {
         let environment = match environment {
             Some(settings) => {
                 let map = EnvironmentMap::load(&settings.path)?.scaled(settings.intensity)?;
@@ -96,7 +108,11 @@ impl PreparedScene {
             }
             None => None,
         };
-        Ok(PreparedScene::lower(scene, start.elapsed(), environment))
+        Ok(PreparedScene::lower(
+            scene,
+            load_started.elapsed(),
+            environment,
+        ))
     }
 
     /// Lowers a scene already loaded, without an environment map.

@@ -301,6 +301,37 @@ fn bad_environment_maps() {
 }
 
 #[test]
+fn scene_warnings_come_before_an_environment_error() {
+    // The scene loads with a warning; the map then fails. Both reach the user.
+    let dir = common::temp_dir("err-env-warnings");
+    let scene = write_triangle_gltf(
+        &dir,
+        "tri",
+        &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        4,
+    );
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
+    json["extensionsUsed"] = serde_json::json!(["EXT_not_a_real_extension"]);
+    std::fs::write(&scene, json.to_string()).unwrap();
+    let out = dir.join("o.png");
+    let missing = dir.join("missing.exr");
+    let mut args = render_to(&scene, &out);
+    args.extend(["--env".to_string(), missing.display().to_string()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    fails_with(&args, &["missing.exr"]);
+    let err = common::stderr(&common::bounce(&args));
+    let warning = err
+        .lines()
+        .position(|l| l.starts_with("warning:") && l.contains("EXT_not_a_real_extension"));
+    let error = err.lines().position(|l| l.starts_with("error:"));
+    assert!(
+        matches!((warning, error), (Some(w), Some(e)) if w < e),
+        "the scene's warning must precede the error: {err}"
+    );
+}
+
+#[test]
 fn bad_environment_options() {
     // Values the argument parser refuses: a usage error (exit 2, as for any bad option)
     // that names the value, and nothing written.
