@@ -43,8 +43,11 @@ const BVH_STACK_SIZE: u32 = 64u;
 // Entries below them go to a private array, which only rays with more deferred children than
 // this touch. (The shifts list the entries, so changing this is a type error until they
 // match.) Measured on lavapipe against the whole stack in the private array: 2-4% faster on
-// the Cornell box, the same on Sponza (deep trees, so spills); 8 is no faster than 4.
-const BVH_STACK_REGISTERS: u32 = 4u;
+// the Cornell box, the same on Sponza (deep trees, so spills); 8 was no faster than 4. Since
+// leaves are postponed (below), 2 beats 4: 0.968 on the Cornell box, 0.99 on the outdoor
+// scene and the blob field, Sponza the same; fewer live registers means less to save around
+// each texel fetch, which lavapipe makes a function call.
+const BVH_STACK_REGISTERS: u32 = 2u;
 
 // Smallest positive normal f32 (2^-126): direction components below it count as zero, as GPUs
 // flush such subnormals anyway; this keeps 1 / dir finite on all other axes.
@@ -238,9 +241,9 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     next = second_index;
                 } else if sp < BVH_STACK_SIZE {
                     if sp >= BVH_STACK_REGISTERS {
-                        spill[sp - BVH_STACK_REGISTERS] = top[3];
+                        spill[sp - BVH_STACK_REGISTERS] = top[1];
                     }
-                    top = array<u32, 4>(second_index, top[0], top[1], top[2]);
+                    top = array<u32, 2>(second_index, top[0]);
                     sp += 1u;
                 }
             }
@@ -251,7 +254,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                 if sp >= BVH_STACK_REGISTERS {
                     refill = spill[sp - BVH_STACK_REGISTERS];
                 }
-                top = array<u32, 4>(top[1], top[2], top[3], refill);
+                top = array<u32, 2>(top[1], refill);
             }
             node = next;
         }
