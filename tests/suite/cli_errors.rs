@@ -32,6 +32,14 @@ fn write_triangle_gltf(dir: &Path, name: &str, positions: &[[f32; 3]], mode: u32
     path
 }
 
+/// Rewrites the glTF JSON at `path` with `edit` applied.
+fn edit_json(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    edit(&mut json);
+    std::fs::write(path, serde_json::to_string(&json).unwrap()).unwrap();
+}
+
 /// Runs `bounce render` and checks it failed cleanly with a message containing `expect`.
 fn fails_with(args: &[&str], expect: &[&str]) {
     let o = common::bounce(args);
@@ -115,10 +123,9 @@ fn accessor_out_of_range() {
         &[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
         4,
     );
-    let mut json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
-    json["accessors"][0]["count"] = serde_json::json!(300);
-    std::fs::write(&scene, serde_json::to_string(&json).unwrap()).unwrap();
+    edit_json(&scene, |json| {
+        json["accessors"][0]["count"] = serde_json::json!(300)
+    });
     run_render(&scene, &dir.join("o.png"), &["tri.gltf", "accessor"]);
 }
 
@@ -310,10 +317,9 @@ fn scene_warnings_come_before_an_environment_error() {
         &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
         4,
     );
-    let mut json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&scene).unwrap()).unwrap();
-    json["extensionsUsed"] = serde_json::json!(["EXT_not_a_real_extension"]);
-    std::fs::write(&scene, json.to_string()).unwrap();
+    edit_json(&scene, |json| {
+        json["extensionsUsed"] = serde_json::json!(["EXT_not_a_real_extension"]);
+    });
     let out = dir.join("o.png");
     let missing = dir.join("missing.exr");
     let mut args = render_to(&scene, &out);
