@@ -299,7 +299,7 @@ pub fn specialise(
 
 /// The module with `overrides` set and, when there are any, pruned of the code they turn
 /// off (shader_prune.rs), validated again.
-pub fn with_overrides<'a>(
+fn with_overrides<'a>(
     module: &'a naga::Module,
     info: &'a naga::valid::ModuleInfo,
     label: &Path,

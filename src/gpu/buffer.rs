@@ -41,7 +41,11 @@ impl Buffer {
         })?;
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
-        let memory = match shared.allocate(name, requirements, location, true) {
+        let bound = shared.allocate_bound(name, requirements, location, true, |a| {
+            // SAFETY: the allocation satisfies the buffer's requirements and outlives it.
+            unsafe { device.bind_buffer_memory(raw, a.memory(), a.offset()) }
+        });
+        let memory = match bound {
             Ok(m) => m,
             Err(e) => {
                 // SAFETY: the buffer has no memory bound and is not in use.
@@ -49,16 +53,6 @@ impl Buffer {
                 return Err(e);
             }
         };
-        let allocation = &memory.allocation;
-        // SAFETY: the allocation satisfies the buffer's requirements and outlives it.
-        if let Err(e) =
-            unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) }
-        {
-            // SAFETY: as above, nothing uses the buffer yet.
-            unsafe { device.destroy_buffer(raw, None) };
-            shared.free(memory);
-            return Err(GpuError::vk(&format!("binding memory of {name}"), e));
-        }
         shared.name_object(raw, name);
         Ok(Buffer {
             raw,

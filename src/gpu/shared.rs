@@ -51,7 +51,7 @@ impl Shared {
     /// Memory for the object `name` with `requirements` at `location`, checked against the
     /// budget first. `linear`: for a buffer or a linear image (gpu-allocator keeps them apart
     /// from optimally tiled images).
-    pub fn allocate(
+    fn allocate(
         &self,
         name: &str,
         requirements: vk::MemoryRequirements,
@@ -99,7 +99,26 @@ impl Shared {
             })
     }
 
-    /// Returns memory from `allocate` (its object destroyed or never bound).
+    /// Memory from `allocate`, bound to its object by `bind` (`vkBindBufferMemory` or
+    /// `vkBindImageMemory`). When binding fails the memory is freed again; on any error the
+    /// caller still holds its unbound object and destroys it.
+    pub fn allocate_bound(
+        &self,
+        name: &str,
+        requirements: vk::MemoryRequirements,
+        location: MemoryLocation,
+        linear: bool,
+        bind: impl FnOnce(&Allocation) -> Result<(), vk::Result>,
+    ) -> Result<DeviceMemory, GpuError> {
+        let memory = self.allocate(name, requirements, location, linear)?;
+        if let Err(e) = bind(&memory.allocation) {
+            self.free(memory);
+            return Err(GpuError::vk(&format!("binding memory of {name}"), e));
+        }
+        Ok(memory)
+    }
+
+    /// Returns memory from `allocate_bound` (its object destroyed).
     pub fn free(&self, memory: DeviceMemory) {
         if let Ok(mut allocator) = self.allocator.lock() {
             if let Some(allocator) = allocator.as_mut() {

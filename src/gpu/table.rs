@@ -70,7 +70,12 @@ impl Table {
             .map_err(|e| GpuError::vk(&format!("creating image {name}"), e))?;
         // SAFETY: `raw` was just created on this device.
         let requirements = unsafe { device.get_image_memory_requirements(raw) };
-        let memory = match shared.allocate(name, requirements, MemoryLocation::GpuOnly, false) {
+        let bound =
+            shared.allocate_bound(name, requirements, MemoryLocation::GpuOnly, false, |a| {
+                // SAFETY: the allocation satisfies the image's requirements and outlives it.
+                unsafe { device.bind_image_memory(raw, a.memory(), a.offset()) }
+            });
+        let memory = match bound {
             Ok(m) => m,
             Err(e) => {
                 // SAFETY: the image has no memory bound and is not in use.
@@ -78,16 +83,6 @@ impl Table {
                 return Err(e);
             }
         };
-        let allocation = &memory.allocation;
-        // SAFETY: the allocation satisfies the image's requirements and outlives it.
-        if let Err(e) =
-            unsafe { device.bind_image_memory(raw, allocation.memory(), allocation.offset()) }
-        {
-            // SAFETY: as above, nothing uses the image yet.
-            unsafe { device.destroy_image(raw, None) };
-            shared.free(memory);
-            return Err(GpuError::vk(&format!("binding memory of {name}"), e));
-        }
         let mut table = Table {
             raw,
             view: vk::ImageView::null(),
