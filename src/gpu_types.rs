@@ -3,23 +3,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// shaders/lib/scene.wgsl `BvhChild`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct BvhChild {
-    pub lo: [f32; 3],
-    pub index: u32,
-    pub hi: [f32; 3],
-    pub count: u32,
-}
-
-/// shaders/lib/scene.wgsl `BvhNode`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct BvhNode {
-    pub a: BvhChild,
-    pub b: BvhChild,
-}
+/// shaders/lib/scene.wgsl `BvhPackedNode`: the BVH module's packed node, as uploaded.
+pub use crate::bvh::PackedNode as BvhPackedNode;
 
 /// shaders/lib/scene.wgsl `TriangleVerts`; `p0[3]` is [`TRIANGLE_ALPHA_TESTED`] or
 /// [`TRIANGLE_OPAQUE`].

@@ -2,7 +2,7 @@
 //! leaf order, their shading data and the materials. Mirrored in src/gpu_types.rs.
 #include "table.wgsl"
 
-// One child slot of a BVH2 node: its bounds and what it points at.
+// One child slot of a BVH2 node, as traversal uses it: its bounds and what it points at.
 // count > 0: a leaf holding triangles [index, index + count) of tri_verts.
 // count == 0 and index != BVH_EMPTY: an interior node, bvh_nodes[index].
 // index == BVH_EMPTY: no child (only a root whose scene fits one leaf has one).
@@ -13,11 +13,27 @@ struct BvhChild {
     count: u32,
 }
 
-// 64 bytes: both children's boxes, so one fetch decides which children a ray visits.
+// Both children's boxes, so one node step decides which children a ray visits.
 struct BvhNode {
     a: BvhChild,
     b: BvhChild,
 }
+
+// A node as stored, two table rows (src/bvh/packed.rs documents the layout and is the CPU
+// twin of bvh_node): both children's boxes on a grid local to the node, 8 bits per plane, and
+// the one index that the depth-first order does not imply.
+struct BvhPackedNode {
+    origin: vec3f,
+    // Bits 0-23: the grid's biased exponents (x, y, z); 24-27, 28-31: the children's counts.
+    info: u32,
+    // Per axis: bits 0-7 a's low plane, 8-15 b's low, 16-23 a's high, 24-31 b's high.
+    planes: vec3u,
+    index: u32,
+}
+
+// The count that marks an empty child slot, and the largest leaf count.
+const BVH_COUNT_EMPTY: u32 = 15u;
+const BVH_MAX_COUNT: u32 = 14u;
 
 // World-space vertices of one triangle; front face counter-clockwise. p0.w: 1 when the
 // triangle's material is alpha-tested (MASK or BLEND with a coverage that can be below what
@@ -71,9 +87,8 @@ struct Material {
 
 const BVH_EMPTY: u32 = 0xffffffffu;
 
-// The BVH nodes (four rows each: a.lo|a.index, a.hi|a.count, b.lo|b.index, b.hi|b.count) and
-// the triangle vertices (three rows each) are tables (lib/table.wgsl): they are what traversal
-// reads most.
+// The BVH nodes (two rows each, see BvhPackedNode) and the triangle vertices (three rows
+// each) are tables (lib/table.wgsl): they are what traversal reads most.
 @group(0) @binding(0) var bvh_nodes: texture_2d<u32>;
 @group(0) @binding(1) var tri_verts: texture_2d<u32>;
 
@@ -85,13 +100,43 @@ fn vert_row(i: u32) -> vec4f {
     return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i), 0));
 }
 
-fn bvh_child(lo: vec4u, hi: vec4u) -> BvhChild {
-    return BvhChild(bitcast<vec3f>(lo.xyz), lo.w, bitcast<vec3f>(hi.xyz), hi.w);
+fn bvh_packed_node(i: u32) -> BvhPackedNode {
+    let r0 = bvh_row(2u * i);
+    let r1 = bvh_row(2u * i + 1u);
+    return BvhPackedNode(bitcast<vec3f>(r0.xyz), r0.w, r1.xyz, r1.w);
 }
 
+// 1 ..= BVH_MAX_COUNT: a leaf.
+fn bvh_is_leaf_count(count: u32) -> bool {
+    return count - 1u < BVH_MAX_COUNT;
+}
+
+// A child slot from its count, index and quantised planes (q_lo, q_hi) on the node's grid.
+// q * step is exact, so the planes come out as on the CPU whether or not multiply and add
+// are fused.
+fn bvh_unpack_child(p: BvhPackedNode, step: vec3f, count: u32, index: u32, q_lo: vec3u, q_hi: vec3u) -> BvhChild {
+    let empty = count == BVH_COUNT_EMPTY;
+    let lo = p.origin + vec3f(q_lo) * step;
+    let hi = p.origin + vec3f(q_hi) * step;
+    return BvhChild(lo, select(index, BVH_EMPTY, empty), hi, select(count, 0u, empty));
+}
+
+// Node i, decoded as PackedNode::unpack does: child a, when interior, is node i + 1, when a
+// leaf starts at index; child b is index when a is interior, node i + 1 when b is interior
+// behind a leaf, and the triangles right after a's when both are leaves.
 fn bvh_node(i: u32) -> BvhNode {
-    let base = i * 4u;
-    return BvhNode(bvh_child(bvh_row(base), bvh_row(base + 1u)), bvh_child(bvh_row(base + 2u), bvh_row(base + 3u)));
+    let p = bvh_packed_node(i);
+    let ca = (p.info >> 24u) & 15u;
+    let cb = p.info >> 28u;
+    let a_index = select(p.index, i + 1u, ca == 0u);
+    let both_leaves = bvh_is_leaf_count(ca) && bvh_is_leaf_count(cb);
+    let b_index = select(select(p.index, p.index + ca, both_leaves), i + 1u, cb == 0u && ca != 0u);
+    // The grid steps 2^e: f32s with the stored biased exponents and no mantissa.
+    let step = bitcast<vec3f>(((vec3u(p.info) >> vec3u(0u, 8u, 16u)) & vec3u(255u)) << vec3u(23u));
+    let byte = vec3u(255u);
+    let a = bvh_unpack_child(p, step, ca, a_index, p.planes & byte, (p.planes >> vec3u(16u)) & byte);
+    let b = bvh_unpack_child(p, step, cb, b_index, (p.planes >> vec3u(8u)) & byte, p.planes >> vec3u(24u));
+    return BvhNode(a, b);
 }
 
 fn triangle_verts(i: u32) -> TriangleVerts {

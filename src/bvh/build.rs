@@ -10,7 +10,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::flatten::{flatten, BuildNode};
-use super::{Aabb, Bvh, MAX_DEPTH, MAX_LEAF_SIZE};
+use super::{Aabb, Bvh, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
 
 /// Bins per axis.
 const BINS: usize = 16;
@@ -58,10 +58,12 @@ fn build_bounded(triangles: &[[Vec3; 3]], max_depth: usize) -> Bvh {
     } else {
         Some(build_node(&prims, &mut order, 0, 0))
     };
-    Bvh {
-        nodes: flatten(root.as_ref()),
-        order,
-    }
+    let nodes = flatten(root.as_ref())
+        .par_iter()
+        .enumerate()
+        .map(|(i, node)| PackedNode::pack(node, i as u32))
+        .collect();
+    Bvh { nodes, order }
 }
 
 /// Builds the subtree over `idx`, which starts at `start` in the final leaf order. `depth` is the
@@ -354,7 +356,7 @@ mod tests {
             .map(|i| tri(if i % 2 == 0 { 0.0 } else { 100.0 } + i as f32 * 0.01))
             .collect();
         let bvh = build(&tris);
-        let root = bvh.nodes[0];
+        let root = bvh.node(0).unwrap();
         let (a, b) = (root.children[0].bounds(), root.children[1].bounds());
         assert!(
             a.max.x < 1.0 && b.min.x > 99.0 || b.max.x < 1.0 && a.min.x > 99.0,
@@ -371,8 +373,9 @@ mod tests {
             .collect();
         let bvh = build(&tris);
         assert_eq!(bvh.nodes.len(), 1);
-        assert_eq!(bvh.nodes[0].children[0].count, 4);
-        assert_eq!(bvh.nodes[0].children[1], super::super::Child::NONE);
+        let root = bvh.node(0).unwrap();
+        assert_eq!(root.children[0].count, 4);
+        assert_eq!(root.children[1], super::super::Child::NONE);
     }
 
     mod structure {
@@ -447,8 +450,12 @@ mod tests {
             let mut rng = Rng::new(12);
             let mut tris = soup(5000, &mut rng);
             for (i, t) in tris.iter_mut().enumerate() {
-                // Soup coordinates reach 1.2: this spans most of the finite f32 range.
-                let scale = if i % 2 == 0 { 2.5e38 } else { 1e-30 };
+                // Soup coordinates reach 1.2: this spans the whole range a scene may have.
+                let scale = if i % 2 == 0 {
+                    super::super::super::MAX_COORDINATE / 1.2
+                } else {
+                    1e-30
+                };
                 *t = t.map(|p| p * scale);
             }
             let bvh = build(&tris);

@@ -1,5 +1,5 @@
 //! The bounding volume hierarchy over the scene's triangles: a binned-SAH builder, the flat
-//! node layout the GPU reads, and the CPU traversal that GPU results are tested against.
+//! packed node layout the GPU reads, and the CPU traversal that GPU results are tested against.
 //!
 //! `shaders/lib/bvh.wgsl` is this module's twin: it traverses the same nodes with the same
 //! arithmetic, operation for operation, so that both agree on which triangle a ray hits.
@@ -7,6 +7,7 @@
 mod aabb;
 mod build;
 mod flatten;
+mod packed;
 mod ray;
 mod stats;
 mod traverse;
@@ -20,6 +21,7 @@ mod wgsl_tests;
 pub use aabb::Aabb;
 pub use build::build;
 pub use glam::Vec3;
+pub use packed::{PackedNode, MAX_COORDINATE};
 pub use ray::{Hit, Ray};
 pub use stats::BvhStats;
 pub use triangle::{intersect_brute_force, intersect_triangle};
@@ -82,6 +84,7 @@ impl Child {
 }
 
 /// A two-wide node: both children's boxes, so that one fetch decides which children a ray visits.
+/// The builder's full-precision form, and what [`PackedNode::unpack`] decodes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct Node {
@@ -89,11 +92,21 @@ pub struct Node {
 }
 
 /// A flattened BVH. `nodes[0]` is the root; nodes are stored depth first (a node's first
-/// interior child directly follows it). `order[k]` is the original index of the k-th triangle in
-/// leaf order, so leaves address `order` and the GPU's triangle array is `order` applied to the
-/// scene's triangles.
+/// interior child directly follows it), packed as the GPU reads them; [`Bvh::node`] decodes
+/// one. `order[k]` is the original index of the k-th triangle in leaf order, so leaves address
+/// `order` and the GPU's triangle array is `order` applied to the scene's triangles.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bvh {
-    pub nodes: Vec<Node>,
+    pub nodes: Vec<PackedNode>,
     pub order: Vec<u32>,
+}
+
+impl Bvh {
+    /// Node `index` with its boxes as the GPU decodes them (every box contains what the
+    /// builder bounded), or None past the end.
+    pub fn node(&self, index: u32) -> Option<Node> {
+        self.nodes
+            .get(index as usize)
+            .map(|packed| packed.unpack(index))
+    }
 }

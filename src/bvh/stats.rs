@@ -28,7 +28,7 @@ impl Bvh {
         let mut depth = 0;
         let mut max_leaf_size = 0;
         let mut cost = 0.0f64;
-        let root_area = self.nodes.first().map_or(0.0, |n| node_area(n.children));
+        let root_area = self.node(0).map_or(0.0, |n| node_area(n.children));
         let weight = |area: f64| {
             if root_area > 0.0 {
                 area / root_area
@@ -36,10 +36,10 @@ impl Bvh {
                 1.0
             }
         };
-        let mut stack = vec![(0usize, 1usize)];
+        let mut stack = vec![(0u32, 1usize)];
         let mut visited = 0;
         while let Some((index, level)) = stack.pop() {
-            let Some(node) = self.nodes.get(index) else {
+            let Some(node) = self.node(index) else {
                 continue;
             };
             visited += 1;
@@ -54,7 +54,7 @@ impl Bvh {
                     max_leaf_size = max_leaf_size.max(c.count as usize);
                     cost += weight(c.bounds().surface_area_f64()) * f64::from(c.count);
                 } else if c.is_interior() {
-                    stack.push((c.index as usize, level + 1));
+                    stack.push((c.index, level + 1));
                 }
             }
         }

@@ -243,8 +243,9 @@ pub fn random_rays(tris: &[[Vec3; 3]], n: usize, rng: &mut Rng) -> Vec<Ray> {
 
 /// Checks every structural promise of a built tree and returns its depth: `order` is a
 /// permutation; leaves hold 1..=MAX_LEAF_SIZE triangles and tile the leaf order exactly once;
-/// every box contains what is below it; every node is reached exactly once, the first interior
-/// child of a node directly follows it, and no path is longer than MAX_DEPTH nodes.
+/// every box (as decoded from the packed nodes) contains every triangle below it; every node
+/// is reached exactly once, the first interior child of a node directly follows it, and no
+/// path is longer than MAX_DEPTH nodes.
 pub fn validate(bvh: &Bvh, tris: &[[Vec3; 3]]) -> usize {
     let n = tris.len();
     let mut seen = vec![false; n];
@@ -257,37 +258,33 @@ pub fn validate(bvh: &Bvh, tris: &[[Vec3; 3]]) -> usize {
     let mut covered = vec![false; n];
     let mut reached = vec![false; bvh.nodes.len()];
     let mut depth = 0;
-    let mut stack = vec![(0usize, 1usize)];
-    while let Some((index, level)) = stack.pop() {
-        assert!(!reached[index], "node {index} reached twice");
-        reached[index] = true;
+    // (node, depth, the boxes of the slots on the path to it)
+    let mut stack = vec![(0u32, 1usize, Vec::<Aabb>::new())];
+    while let Some((index, level, above)) = stack.pop() {
+        assert!(!reached[index as usize], "node {index} reached twice");
+        reached[index as usize] = true;
         depth = depth.max(level);
-        let node = bvh.nodes[index];
+        let node = bvh.node(index).expect("node index in range");
         let mut first_interior = true;
         for c in node.children {
+            let mut path = above.clone();
+            path.push(c.bounds());
             if c.count > 0 {
                 assert!(c.count as usize <= MAX_LEAF_SIZE, "leaf of {}", c.count);
                 for k in c.index..c.index + c.count {
                     assert!(!covered[k as usize], "leaf position {k} twice");
                     covered[k as usize] = true;
                     let tb = Aabb::from_triangle(&tris[bvh.order[k as usize] as usize]);
-                    assert!(c.bounds().contains(&tb), "leaf box misses a triangle");
+                    for b in &path {
+                        assert!(b.contains(&tb), "a box misses a triangle below it");
+                    }
                 }
             } else if c.index != super::EMPTY {
-                let child = bvh.nodes[c.index as usize];
-                let inner = child.children[0]
-                    .bounds()
-                    .union(&child.children[1].bounds());
-                assert_eq!(
-                    c.bounds(),
-                    inner,
-                    "interior box is not its children's union"
-                );
                 if first_interior {
-                    assert_eq!(c.index as usize, index + 1, "not depth first");
+                    assert_eq!(c.index, index + 1, "not depth first");
                     first_interior = false;
                 }
-                stack.push((c.index as usize, level + 1));
+                stack.push((c.index, level + 1, path));
             } else {
                 assert_eq!(c, super::Child::NONE);
             }

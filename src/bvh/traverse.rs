@@ -35,7 +35,7 @@ impl Bvh {
         let mut sp = 0usize;
         let mut node = 0u32;
         let mut visits = 0usize;
-        while let Some(n) = self.nodes.get(node as usize) {
+        while let Some(n) = self.node(node) {
             visits += 1;
             if visits > self.nodes.len() {
                 break;
@@ -114,7 +114,9 @@ mod tests {
     use super::super::test_meshes::{
         coincident, grid_cube, grid_plane, icosphere, random_rays, soup, Rng,
     };
-    use super::super::{build, intersect_brute_force, intersect_triangle, Hit};
+    use super::super::{
+        build, intersect_brute_force, intersect_triangle, Child, Hit, Node, PackedNode,
+    };
     use super::*;
 
     /// Casts `rays` with the BVH and brute force and demands the same answer: the same triangle
@@ -343,14 +345,19 @@ mod tests {
         let mut bvh = build(&soup(100, &mut Rng::new(8)));
         // Indices past the triangle array: skipped.
         assert_eq!(bvh.intersect(&tris, &ray), None);
-        // A cycle: every interior slot points back at the root.
-        for n in &mut bvh.nodes {
-            for c in &mut n.children {
-                c.count = 0;
-                c.index = 0;
-                c.min = [-10.0; 3];
-                c.max = [10.0; 3];
-            }
+        // Cycles: every node's second child is the root (its first is the next node, as the
+        // layout implies).
+        for (i, n) in bvh.nodes.iter_mut().enumerate() {
+            let everything = |index| Child {
+                min: [-10.0; 3],
+                index,
+                max: [10.0; 3],
+                count: 0,
+            };
+            let node = Node {
+                children: [everything(i as u32 + 1), everything(0)],
+            };
+            *n = PackedNode::pack(&node, i as u32);
         }
         assert_eq!(bvh.intersect(&tris, &ray), None);
         let _ = bvh.stats();

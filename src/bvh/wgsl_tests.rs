@@ -1,5 +1,6 @@
 //! Checks `shaders/lib/bvh.wgsl` against this module: it parses and validates with naga, its
-//! constants are the Rust ones bit for bit, and scene.wgsl's node layout is `Child`/`Node`'s.
+//! constants are the Rust ones bit for bit, and scene.wgsl's decoded node layout is
+//! `Child`/`Node`'s.
 
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{Expression, Literal, Module, TypeInner};

@@ -3,7 +3,7 @@
 //! light table and the environment map's tables, all on the CPU; and the kernel features
 //! those arrays need.
 
-use crate::bvh::{self, Bvh};
+use crate::bvh::Bvh;
 use crate::gpu_types as g;
 use crate::kernel_features::FeatureSet;
 use crate::scene::{
@@ -15,7 +15,7 @@ use super::lights::LightArrays;
 
 /// The host-side arrays, in exactly the layout the kernels read.
 pub struct SceneArrays {
-    pub nodes: Vec<g::BvhNode>,
+    pub nodes: Vec<g::BvhPackedNode>,
     pub verts: Vec<g::TriangleVerts>,
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
@@ -61,15 +61,6 @@ impl SceneArrays {
             + bytes(&self.lights.alias)
             + bytes(&self.lights.tri_light_pmf)
             + env
-    }
-}
-
-fn child(c: &bvh::Child) -> g::BvhChild {
-    g::BvhChild {
-        lo: c.min,
-        index: c.index,
-        hi: c.max,
-        count: c.count,
     }
 }
 
@@ -212,14 +203,7 @@ impl SceneArrays {
         bvh: &Bvh,
         environment: Option<(EnvironmentSettings, EnvironmentArrays)>,
     ) -> SceneArrays {
-        let nodes = bvh
-            .nodes
-            .iter()
-            .map(|n| g::BvhNode {
-                a: child(&n.children[0]),
-                b: child(&n.children[1]),
-            })
-            .collect();
+        let nodes = bvh.nodes.clone();
         let vertex_colors = scene.attributes.colors.is_some();
         let tested: Vec<bool> = scene
             .materials

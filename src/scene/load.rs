@@ -530,6 +530,14 @@ fn emit(
     if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
         return Err(format!("vertex {i} is {p} in world space, not finite"));
     }
+    // The BVH's quantised boxes bound coordinates up to MAX_COORDINATE.
+    let limit = crate::bvh::MAX_COORDINATE;
+    let beyond = |p: &Vec3| p.abs().max_element() > limit;
+    if let Some((i, p)) = positions.iter().enumerate().find(|(_, p)| beyond(p)) {
+        return Err(format!(
+            "vertex {i} is {p} in world space, beyond the ±{limit:e} bounce can bound"
+        ));
+    }
     let normals: Option<Vec<Vec3>> = g.normals.as_ref().map(|ns| {
         ns.iter()
             .map(|&n| (normal_matrix * n).normalize_or_zero())

@@ -47,6 +47,27 @@ fn random_soup(count: usize) -> PreparedScene {
     PreparedScene::from_scene(scene, Default::default())
 }
 
+/// Three stacked copies of one big triangle: splitting them cannot save work, so the tree is
+/// one node whose first slot is a leaf and whose second is empty.
+fn one_leaf() -> PreparedScene {
+    let t = [
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
+    let tris = (0..3)
+        .map(|i| t.map(|p| p + Vec3::Z * (0.1 * i as f32)))
+        .collect();
+    let mut scene = common::scene_of_triangles(tris);
+    scene.warnings.clear();
+    let prepared = PreparedScene::from_scene(scene, Default::default());
+    let root = prepared.bvh.node(0).unwrap();
+    assert_eq!(prepared.bvh.nodes.len(), 1);
+    assert_eq!(root.children.map(|c| c.count), [3, 0]);
+    assert_eq!(root.children[1], bvh::Child::NONE);
+    prepared
+}
+
 /// Compares GPU, CPU BVH and (for the first `brute` rays) brute force.
 fn compare(prepared: &PreparedScene, rays: &[Ray], brute: usize) {
     let context = common::gpu();
@@ -102,6 +123,7 @@ fn gpu_cpu_and_brute_force_agree_on_random_rays() {
             PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap(),
         ),
         ("soup", random_soup(3000)),
+        ("one leaf", one_leaf()),
     ];
     for (k, (_, prepared)) in scenes.iter().enumerate() {
         let rays = random_rays(prepared, 20_000, 1 + k as u64);

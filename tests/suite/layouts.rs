@@ -59,8 +59,12 @@ fn scene_structs_match_wgsl() {
         .chain(specialised_traces())
         .collect();
     for kernel in traces.iter().copied().chain([&BVH_QUERY]) {
-        mirror!(kernel, g::BvhChild, "BvhChild", [lo, index, hi, count]);
-        mirror!(kernel, g::BvhNode, "BvhNode", [a, b]);
+        mirror!(
+            kernel,
+            g::BvhPackedNode,
+            "BvhPackedNode",
+            [origin, info, planes, index]
+        );
         mirror!(kernel, g::TriangleVerts, "TriangleVerts", [p0, p1, p2]);
     }
     for kernel in traces.iter().copied().chain([&SURFACE_TEST]) {

@@ -216,6 +216,27 @@ fn position_overflowing_in_world_space() {
 }
 
 #[test]
+fn position_beyond_what_the_bvh_bounds() {
+    let dir = fixture::temp_dir("beyond");
+    let mut doc = Doc::default();
+    // Finite, but 2e37 after the node's scale: past the quantised boxes' reach.
+    let p = doc.vec3(&[Vec3::ZERO, Vec3::new(2e36, 0.0, 0.0), Vec3::Y]);
+    let rest = format!(
+        r#""meshes":[{{"name":"Box","primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],
+           "nodes":[{{"name":"far","mesh":0,"scale":[10,1,1]}}],"scenes":[{{"nodes":[0]}}]"#
+    );
+    let path = fixture::write(&dir, "far", &doc, &rest, Container::DataUri);
+    expect_error(
+        &path,
+        &[
+            "mesh 'Box' primitive 0 (in node 'far')",
+            "vertex 1",
+            "beyond the ±1e37 bounce can bound",
+        ],
+    );
+}
+
+#[test]
 fn only_lines_means_no_triangles() {
     let dir = fixture::temp_dir("onlylines");
     let mut doc = Doc::default();
