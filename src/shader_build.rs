@@ -33,7 +33,7 @@ pub enum BindingKind {
     ReadOnlyStorage,
     /// `var<storage, read_write>`.
     Storage,
-    /// `texture_2d<u32>` read with `textureLoad` (a sampled image without a sampler).
+    /// `texture_storage_2d<rgba32uint, read>` read with `textureLoad` (a table, src/gpu/table.rs).
     Texture,
 }
 
@@ -388,15 +388,15 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                     naga::TypeInner::Image {
                         dim: naga::ImageDimension::D2,
                         arrayed: false,
-                        class: naga::ImageClass::Sampled {
-                            kind: naga::ScalarKind::Uint,
-                            multi: false,
+                        class: naga::ImageClass::Storage {
+                            format: naga::StorageFormat::Rgba32Uint,
+                            access: naga::StorageAccess::LOAD,
                         },
                     }
                 );
                 let (Some(binding), true) = (&var.binding, float_2d) else {
                     return Err(format!(
-                        "{}: `{name}`: the only handles supported are bound `texture_2d<u32>`s",
+                        "{}: `{name}`: the only handles supported are bound `texture_storage_2d<rgba32uint, read>`s",
                         path.display()
                     ));
                 };

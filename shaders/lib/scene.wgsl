@@ -89,15 +89,15 @@ const BVH_EMPTY: u32 = 0xffffffffu;
 
 // The BVH nodes (two rows each, see BvhPackedNode) and the triangle vertices (three rows
 // each) are tables (lib/table.wgsl): they are what traversal reads most.
-@group(0) @binding(0) var bvh_nodes: texture_2d<u32>;
-@group(0) @binding(1) var tri_verts: texture_2d<u32>;
+@group(0) @binding(0) var bvh_nodes: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(1) var tri_verts: texture_storage_2d<rgba32uint, read>;
 
 fn bvh_row(i: u32) -> vec4u {
-    return textureLoad(bvh_nodes, table_texel(i), 0);
+    return textureLoad(bvh_nodes, table_texel(i));
 }
 
 fn vert_row(i: u32) -> vec4f {
-    return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i), 0));
+    return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i)));
 }
 
 fn bvh_packed_node(i: u32) -> BvhPackedNode {

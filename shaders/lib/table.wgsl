@@ -1,10 +1,18 @@
-//! Read-only tables of 16-byte rows held in `texture_2d<u32>` images (src/gpu/table.rs) and
-//! read with textureLoad: row i is texel (i mod 2^TABLE_ROW_SHIFT, i / 2^TABLE_ROW_SHIFT).
-//! Why textures and not storage buffers: a CPU device (lavapipe) fetches a texel with one
-//! vector load per lane, where a storage-buffer load at an offset that varies across lanes is
-//! a masked, bounds-checked scalar load per 32-bit word and lane. Measured on lavapipe, BVH
-//! nodes and triangle vertices in tables made the Cornell box render 1.19× faster. Rows hold
-//! raw bits (an integer format): floats and indices come back exactly, NaN patterns included.
+//! Read-only tables of 16-byte rows held in `texture_storage_2d<rgba32uint, read>` images
+//! (src/gpu/table.rs) and read with textureLoad: row i is texel (i mod 2^TABLE_ROW_SHIFT,
+//! i / 2^TABLE_ROW_SHIFT). Rows hold raw bits (an integer format): floats and indices come
+//! back exactly, NaN patterns included.
+//!
+//! Why images and not storage buffers: a CPU device (lavapipe) loads a texel with one vector
+//! load per lane, where a storage-buffer load at an offset that varies across lanes is a
+//! masked, bounds-checked scalar load per 32-bit word and lane. Measured on lavapipe, BVH
+//! nodes and triangle vertices in tables made the Cornell box render 1.19× faster.
+//!
+//! Why storage images and not sampled ones: lavapipe reads both through a function call, but
+//! a sampled image's fetch takes a level of detail per lane, so it loads each lane's mip
+//! level size and offset before the texel; a storage image has one level. Measured on
+//! lavapipe (Mesa 25.0.7) against sampled images: 0.81 of the time on the Cornell box, 0.83 on
+//! the sky-lit outdoor scene, with identical images.
 
 // log2 of the texels per image row: 4096, the widest 2D image every Vulkan device supports.
 const TABLE_ROW_SHIFT: u32 = 12u;

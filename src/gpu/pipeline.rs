@@ -63,7 +63,7 @@ pub struct TableBinding<'a> {
 fn descriptor_type(kind: BindingKind) -> vk::DescriptorType {
     match kind {
         BindingKind::ReadOnlyStorage | BindingKind::Storage => vk::DescriptorType::STORAGE_BUFFER,
-        BindingKind::Texture => vk::DescriptorType::SAMPLED_IMAGE,
+        BindingKind::Texture => vk::DescriptorType::STORAGE_IMAGE,
     }
 }
 
@@ -243,7 +243,7 @@ impl Pipeline {
                     b.binding,
                     [vk::DescriptorImageInfo::default()
                         .image_view(given.table.view)
-                        .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)],
+                        .image_layout(vk::ImageLayout::GENERAL)],
                 ));
                 continue;
             }
@@ -264,7 +264,7 @@ impl Pipeline {
                 .ty(vk::DescriptorType::STORAGE_BUFFER)
                 .descriptor_count(infos.len().max(1) as u32),
             vk::DescriptorPoolSize::default()
-                .ty(vk::DescriptorType::SAMPLED_IMAGE)
+                .ty(vk::DescriptorType::STORAGE_IMAGE)
                 .descriptor_count(image_infos.len().max(1) as u32),
         ];
         // SAFETY: valid device and create infos; the pool is destroyed with the BindGroup.
@@ -303,7 +303,7 @@ impl Pipeline {
                 vk::WriteDescriptorSet::default()
                     .dst_set(set)
                     .dst_binding(*binding)
-                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
                     .image_info(info)
             }));
             device.update_descriptor_sets(&writes, &[]);

@@ -1,7 +1,7 @@
-//! A read-only table of 16-byte rows held in a 2D `R32G32B32A32_UINT` image, which kernels
-//! read with `textureLoad` (a sampled image without a sampler): row `i` is the texel at
+//! A read-only table of 16-byte rows held in a 2D `R32G32B32A32_UINT` storage image, which
+//! kernels read with `textureLoad` (a read-only storage texture): row `i` is the texel at
 //! `(i mod TABLE_ROW_WIDTH, i / TABLE_ROW_WIDTH)`; shaders/lib/table.wgsl says why
-//! tables are textures.
+//! tables are storage images.
 
 use std::sync::Arc;
 
@@ -44,7 +44,7 @@ impl Table {
     }
 
     /// An image for `rows` rows (at least one; at most `max_rows` of the device), in
-    /// SHADER_READ_ONLY_OPTIMAL layout once `record_upload` has run.
+    /// GENERAL layout (the one storage images are read in) once `record_upload` has run.
     pub(crate) fn new(shared: &Arc<Shared>, name: &str, rows: u64) -> Result<Table, GpuError> {
         let rows = rows.max(1);
         let width = rows.min(u64::from(TABLE_ROW_WIDTH)) as u32;
@@ -62,7 +62,7 @@ impl Table {
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(vk::ImageTiling::OPTIMAL)
-            .usage(vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST)
+            .usage(vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: valid device and create info; the image is destroyed in Drop.
@@ -159,10 +159,7 @@ impl Table {
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 vk::AccessFlags::TRANSFER_WRITE,
             ),
-            (
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                vk::AccessFlags::SHADER_READ,
-            ),
+            (vk::ImageLayout::GENERAL, vk::AccessFlags::SHADER_READ),
         )];
         // SAFETY: guaranteed by the caller.
         unsafe {
