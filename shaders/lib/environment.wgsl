@@ -10,6 +10,8 @@
 //! `rotation` about +Y, counter-clockwise seen from above: a world direction d is looked up
 //! at R_y(-rotation) d.
 
+#include "table.wgsl"
+
 const ENV_PI: f32 = 3.14159265358979;
 
 struct Environment {
@@ -25,8 +27,9 @@ struct Environment {
     _pad2: u32,
 }
 
-// Texel (x, y) at x + y * width: linear radiance (rgb), w unused.
-@group(0) @binding(14) var<storage, read> env_texels: array<vec4f>;
+// Texel (x, y) at row x + y * width: linear radiance (rgb), w unused. A table
+// (lib/table.wgsl), as a lookup's four texels are at offsets that vary across lanes.
+@group(0) @binding(14) var env_texels: texture_storage_2d<rgba32uint, read>;
 // The sampling tables: the marginal CDF over rows (height + 1 entries, 0 .. 1), then for
 // each row y its conditional CDF over columns (width + 1 entries) at height + 1 + y * (width + 1).
 @group(0) @binding(15) var<storage, read> env_cdf: array<f32>;
@@ -85,7 +88,8 @@ fn env_texel(env: Environment, x: i32, y: i32) -> vec3f {
     // Columns wrap around the seam; rows clamp at the poles.
     let xw = ((x % w) + w) % w;
     let yc = clamp(y, 0, i32(env.height) - 1);
-    return env_texels[u32(xw) + u32(yc) * env.width].xyz;
+    let row = u32(xw) + u32(yc) * env.width;
+    return bitcast<vec4f>(textureLoad(env_texels, table_texel(row))).xyz;
 }
 
 // Bilinear radiance at lat-long coordinates uv.

@@ -33,7 +33,8 @@ pub struct GpuScene {
     pub warnings: Vec<String>,
     /// The kernel features the scene's data needs (`scene_features`).
     features: FeatureSet,
-    pub env_texels: Buffer,
+    /// The environment map's texels, a table (one row of zeros without a map).
+    pub env_texels: Table,
     pub env_cdf: Buffer,
     /// Size, selection probability and settings of the environment map, if any.
     pub environment: Option<UploadedEnvironment>,
@@ -111,7 +112,7 @@ impl GpuScene {
         // Without a map the kernel never reads these; they only have to be bindable.
         let (env_texels, env_cdf, environment) = match &arrays.environment {
             Some((settings, env)) => (
-                context.upload("environment map", bytemuck::cast_slice(&env.texels))?,
+                context.upload_table("environment map", bytemuck::cast_slice(&env.texels))?,
                 context.upload("environment tables", bytemuck::cast_slice(&env.cdf))?,
                 Some(UploadedEnvironment {
                     settings: settings.clone(),
@@ -121,7 +122,7 @@ impl GpuScene {
                 }),
             ),
             None => (
-                context.zeroed("no environment map", 16)?,
+                context.upload_table("no environment map", &[])?,
                 context.zeroed("no environment tables", 16)?,
                 None,
             ),
@@ -156,19 +157,19 @@ impl GpuScene {
         self.features
     }
 
-    /// The bindings of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl.
-    pub fn light_bindings(&self) -> [BufferBinding<'_>; 5] {
+    /// The buffers of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl (the map's
+    /// texels are in `table_bindings`).
+    pub fn light_bindings(&self) -> [BufferBinding<'_>; 4] {
         [
             BufferBinding::whole("lights", &self.lights),
             BufferBinding::whole("light_alias", &self.light_alias),
             BufferBinding::whole("tri_light_pmf", &self.tri_light_pmf),
-            BufferBinding::whole("env_texels", &self.env_texels),
             BufferBinding::whole("env_cdf", &self.env_cdf),
         ]
     }
 
-    /// The tables of shaders/lib/scene.wgsl.
-    pub fn table_bindings(&self) -> [TableBinding<'_>; 2] {
+    /// The tables of shaders/lib/scene.wgsl and shaders/lib/environment.wgsl.
+    pub fn table_bindings(&self) -> [TableBinding<'_>; 3] {
         [
             TableBinding {
                 name: "bvh_nodes",
@@ -177,6 +178,10 @@ impl GpuScene {
             TableBinding {
                 name: "tri_verts",
                 table: &self.verts,
+            },
+            TableBinding {
+                name: "env_texels",
+                table: &self.env_texels,
             },
         ]
     }

@@ -7,8 +7,9 @@ use std::path::{Path, PathBuf};
 
 use crate::output::read_exr;
 
-/// Most texels kept on the device: 4096 x 2048 RGBA32F is 128 MiB, the storage-buffer range
-/// every Vulkan device supports. Larger maps are box-filtered down, with a warning.
+/// Most texels kept on the device: 4096 x 2048 RGBA32F (128 MiB) fits the texel table on
+/// every Vulkan device (4096 x 4096 image texels) and its sampling tables (32 MiB) the storage-
+/// buffer range. Larger maps are box-filtered down, with a warning.
 pub const MAX_ENV_TEXELS: usize = 4096 * 2048;
 
 /// What the user asked for: the map and how to place it.

@@ -7,7 +7,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline};
+use bounce::gpu::{Buffer, BufferBinding, Context, Pipeline, Table, TableBinding};
 use bounce::gpu_types::Environment;
 use bounce::harness::TempFile;
 use bounce::kernels::ENV_TEST;
@@ -36,7 +36,7 @@ const EVALUATE: u32 = 1;
 /// A map on the device, rotated by `degrees`, for the test kernel.
 struct DeviceMap {
     env: Environment,
-    texels: Buffer,
+    texels: Table,
     cdf: Buffer,
 }
 
@@ -54,7 +54,7 @@ impl DeviceMap {
                 ..Environment::default()
             },
             texels: context
-                .upload("env texels", bytemuck::cast_slice(&arrays.texels))
+                .upload_table("env texels", bytemuck::cast_slice(&arrays.texels))
                 .unwrap(),
             cdf: context
                 .upload("env cdf", bytemuck::cast_slice(&arrays.cdf))
@@ -81,12 +81,18 @@ impl DeviceMap {
             )
             .unwrap();
         let group = pipeline
-            .bind(&[
-                BufferBinding::whole("env_results", &results),
-                BufferBinding::whole("env_directions", &dirs),
-                BufferBinding::whole("env_texels", &self.texels),
-                BufferBinding::whole("env_cdf", &self.cdf),
-            ])
+            .bind_group_with_tables(
+                0,
+                &[
+                    BufferBinding::whole("env_results", &results),
+                    BufferBinding::whole("env_directions", &dirs),
+                    BufferBinding::whole("env_cdf", &self.cdf),
+                ],
+                &[TableBinding {
+                    name: "env_texels",
+                    table: &self.texels,
+                }],
+            )
             .unwrap();
         let params = Params {
             env: self.env,
