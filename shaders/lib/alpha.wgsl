@@ -52,7 +52,7 @@ fn alpha_hash(ray: Ray, prim: u32) -> f32 {
 // Whether the candidate hit of `ray` on alpha-tested triangle prim at (bary_u, bary_v) counts
 // (the hook of bvh.wgsl). Only called for triangles the host marked alpha-tested.
 fn alpha_accepts(prim: u32, bary_u: f32, bary_v: f32, ray: Ray) -> bool {
-    let m = bitcast<u32>(tri_shading[prim].n0.w);
+    let m = triangle_material(prim);
     let mode = (materials[m].flags >> MATERIAL_ALPHA_SHIFT) & 3u;
     if mode == ALPHA_MASK {
         return alpha_at(m, prim, bary_u, bary_v) >= materials[m].alpha_cutoff;
@@ -67,7 +67,7 @@ fn alpha_accepts(prim: u32, bary_u: f32, bary_v: f32, ray: Ray) -> bool {
 // opaque one: 1 or 0 by the MASK test, alpha for BLEND, the mean of what a ray that meets the
 // point sees (next-event estimation then agrees with BSDF samples that find the emitter).
 fn alpha_coverage(prim: u32, bary_u: f32, bary_v: f32) -> f32 {
-    let m = bitcast<u32>(tri_shading[prim].n0.w);
+    let m = triangle_material(prim);
     let mode = (materials[m].flags >> MATERIAL_ALPHA_SHIFT) & 3u;
     let alpha = alpha_at(m, prim, bary_u, bary_v);
     if mode == ALPHA_MASK {

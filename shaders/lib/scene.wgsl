@@ -87,10 +87,12 @@ struct Material {
 
 const BVH_EMPTY: u32 = 0xffffffffu;
 
-// The BVH nodes (two rows each, see BvhPackedNode) and the triangle vertices (three rows
-// each) are tables (lib/table.wgsl): they are what traversal reads most.
+// The BVH nodes (two rows each, see BvhPackedNode), the triangle vertices and their shading
+// data (three rows each) are tables (lib/table.wgsl): traversal reads the first two most,
+// and every hit reads all three, each lane at its own offset.
 @group(0) @binding(0) var bvh_nodes: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(1) var tri_verts: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(2) var tri_shading: texture_storage_2d<rgba32uint, read>;
 
 fn bvh_row(i: u32) -> vec4u {
     return textureLoad(bvh_nodes, table_texel(i));
@@ -139,9 +141,22 @@ fn bvh_node(i: u32) -> BvhNode {
     return BvhNode(a, b);
 }
 
+fn shading_row(i: u32) -> vec4f {
+    return bitcast<vec4f>(textureLoad(tri_shading, table_texel(i)));
+}
+
+fn triangle_shading(i: u32) -> TriangleShading {
+    let base = i * 3u;
+    return TriangleShading(shading_row(base), shading_row(base + 1u), shading_row(base + 2u));
+}
+
+// The material index of triangle i (TriangleShading.n0.w), one row read.
+fn triangle_material(i: u32) -> u32 {
+    return bitcast<u32>(shading_row(i * 3u).w);
+}
+
 fn triangle_verts(i: u32) -> TriangleVerts {
     let base = i * 3u;
     return TriangleVerts(vert_row(base), vert_row(base + 1u), vert_row(base + 2u));
 }
-@group(0) @binding(2) var<storage, read> tri_shading: array<TriangleShading>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;

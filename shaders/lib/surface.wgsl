@@ -51,8 +51,9 @@ struct TrianglePacked {
     c2: vec2u,
 }
 
-// Per leaf-order triangle: UV set 0, then (when the array is twice as long) UV set 1.
+// Per leaf-order triangle: UV set 0 (empty without UVs) and set 1 (empty without a second set).
 @group(0) @binding(22) var<storage, read> tri_texcoords: array<TriangleTexcoords>;
+@group(0) @binding(26) var<storage, read> tri_texcoords_1: array<TriangleTexcoords>;
 // COLOR_0 as RGBA unorm16.
 @group(0) @binding(23) var<storage, read> tri_colors: array<TrianglePacked>;
 // World-space tangent xyz and handedness w as snorm16 (w = ±1; zero: no tangent frame).
@@ -116,12 +117,10 @@ fn unpack_snorm4(p: vec2u) -> vec4f {
 // The UVs of both sets at the hit, xy: set 0, zw: set 1 (zeros where the scene has none).
 fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
     var out = vec4f(0.0);
-    let count = arrayLength(&tri_texcoords);
-    if prim < count {
+    if prim < arrayLength(&tri_texcoords) {
         out = vec4f(interpolate_uv(tri_texcoords[prim], bary), 0.0, 0.0);
-        let triangles = arrayLength(&tri_shading);
-        if count >= 2u * triangles {
-            out = vec4f(out.xy, interpolate_uv(tri_texcoords[triangles + prim], bary));
+        if prim < arrayLength(&tri_texcoords_1) {
+            out = vec4f(out.xy, interpolate_uv(tri_texcoords_1[prim], bary));
         }
     }
     return out;
@@ -187,7 +186,7 @@ fn anisotropy_world(n: vec3f, tangent: vec4f, d: vec2f, rotation: vec2f) -> vec3
 // The emitted radiance of triangle prim at barycentrics (bary_u, bary_v) (the weights of its
 // second and third vertices); its front face emits, its back face does not.
 fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
-    let material = materials[bitcast<u32>(tri_shading[prim].n0.w)];
+    let material = materials[triangle_material(prim)];
     var emission = material.emission.xyz;
     if FEATURE_TEXTURES {
         if ((material.texture_mask >> SLOT_EMISSIVE) & 1u) != 0u {
@@ -212,7 +211,7 @@ fn hit_tangent(prim: u32, bary: vec3f) -> vec4f {
 // weights of its second and third vertices). geometric_normal: the triangle's unit face
 // normal (front side), which stands in where the vertex normals cancel out.
 fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
-    let shading = tri_shading[prim];
+    let shading = triangle_shading(prim);
     let material = materials[bitcast<u32>(shading.n0.w)];
     let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
 

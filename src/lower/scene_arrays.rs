@@ -20,8 +20,10 @@ pub struct SceneArrays {
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
     pub texture_refs: Vec<g::TextureRef>,
-    /// UV set 0 per leaf-order triangle, then set 1 when the scene has it; empty without UVs.
+    /// UV set 0 per leaf-order triangle; empty without UVs.
     pub texcoords: Vec<g::TriangleTexcoords>,
+    /// UV set 1 per leaf-order triangle; empty where the scene has no second set.
+    pub texcoords_1: Vec<g::TriangleTexcoords>,
     /// COLOR_0 as unorm16 per leaf-order triangle; empty without colours.
     pub colors: Vec<g::TrianglePacked>,
     /// Tangents as snorm16 per leaf-order triangle; empty without tangents.
@@ -54,6 +56,7 @@ impl SceneArrays {
             + bytes(&self.materials)
             + bytes(&self.texture_refs)
             + bytes(&self.texcoords)
+            + bytes(&self.texcoords_1)
             + bytes(&self.colors)
             + bytes(&self.tangents)
             + texels
@@ -235,27 +238,33 @@ impl SceneArrays {
             });
         }
         let attributes = &scene.attributes;
-        // Set 1 needs set 0 before it (the kernel finds set 1 at `count + prim`).
-        let mut texcoords = Vec::new();
+        // Set 1 needs set 0 (the kernel looks for set 1 only where set 0 is there).
         let sets = match &attributes.texcoords {
             [None, None] => 0,
             [_, None] => 1,
             [_, Some(_)] => 2,
         };
-        for set in 0..sets {
-            texcoords.extend(bvh.order.iter().map(|&original| {
-                let corners = attributes.texcoords[set]
-                    .as_ref()
-                    .and_then(|t| t.get(original as usize))
-                    .copied()
-                    .unwrap_or_default();
-                g::TriangleTexcoords {
-                    c0: corners[0].to_array(),
-                    c1: corners[1].to_array(),
-                    c2: corners[2].to_array(),
-                }
-            }));
-        }
+        let texcoords_of = |set: usize| -> Vec<g::TriangleTexcoords> {
+            if set >= sets {
+                return Vec::new();
+            }
+            bvh.order
+                .iter()
+                .map(|&original| {
+                    let corners = attributes.texcoords[set]
+                        .as_ref()
+                        .and_then(|t| t.get(original as usize))
+                        .copied()
+                        .unwrap_or_default();
+                    g::TriangleTexcoords {
+                        c0: corners[0].to_array(),
+                        c1: corners[1].to_array(),
+                        c2: corners[2].to_array(),
+                    }
+                })
+                .collect()
+        };
+        let (texcoords, texcoords_1) = (texcoords_of(0), texcoords_of(1));
         let in_leaf_order = |column: &Option<Vec<[glam::Vec4; 3]>>, pack: fn(f32, f32) -> u32| {
             column.as_ref().map_or_else(Vec::new, |values| {
                 bvh.order
@@ -279,6 +288,7 @@ impl SceneArrays {
             materials,
             texture_refs,
             texcoords,
+            texcoords_1,
             colors,
             tangents,
             textures: scene.textures.clone(),

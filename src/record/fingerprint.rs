@@ -19,9 +19,11 @@ pub fn scene_fingerprint(arrays: &SceneArrays) -> String {
     ];
     // Textures and vertex attributes count only where a scene has them, so the fingerprint
     // of a scene without them is what it always was.
+    // Both UV sets as one run of bytes, as they were stored before they were split.
+    let texcoords = [a.texcoords.as_slice(), a.texcoords_1.as_slice()].concat();
     let optional: [&[u8]; 4] = [
         bytemuck::cast_slice(&a.texture_refs),
-        bytemuck::cast_slice(&a.texcoords),
+        bytemuck::cast_slice(&texcoords),
         bytemuck::cast_slice(&a.colors),
         bytemuck::cast_slice(&a.tangents),
     ];

@@ -14,13 +14,14 @@ use super::RenderError;
 pub struct GpuScene {
     pub nodes: Table,
     pub verts: Table,
-    pub shading: Buffer,
+    pub shading: Table,
     pub materials: Buffer,
     pub texture_refs: Buffer,
     pub texture_headers: Buffer,
     /// Exactly [`TEXEL_PAGES`] buffers; unused pages are minimal placeholders.
     pub texel_pages: Vec<Buffer>,
     pub texcoords: Buffer,
+    pub texcoords_1: Buffer,
     pub colors: Buffer,
     pub tangents: Buffer,
     /// The BSDF's directional-albedo tables (crate::ggx_albedo), for energy compensation.
@@ -67,7 +68,8 @@ impl GpuScene {
         let nodes = context.upload_table("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
         let verts =
             context.upload_table("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
-        let shading = context.upload("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
+        let shading =
+            context.upload_table("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
         let texture_refs = context.upload(
             "texture references",
@@ -96,6 +98,10 @@ impl GpuScene {
         let texcoords = context.upload(
             "triangle texcoords",
             bytemuck::cast_slice(&arrays.texcoords),
+        )?;
+        let texcoords_1 = context.upload(
+            "triangle texcoords (set 1)",
+            bytemuck::cast_slice(&arrays.texcoords_1),
         )?;
         let colors = context.upload("triangle colours", bytemuck::cast_slice(&arrays.colors))?;
         let tangents =
@@ -136,6 +142,7 @@ impl GpuScene {
             texture_headers,
             texel_pages,
             texcoords,
+            texcoords_1,
             colors,
             tangents,
             ggx_albedo,
@@ -169,7 +176,7 @@ impl GpuScene {
     }
 
     /// The tables of shaders/lib/scene.wgsl and shaders/lib/environment.wgsl.
-    pub fn table_bindings(&self) -> [TableBinding<'_>; 3] {
+    pub fn table_bindings(&self) -> [TableBinding<'_>; 4] {
         [
             TableBinding {
                 name: "bvh_nodes",
@@ -180,6 +187,10 @@ impl GpuScene {
                 table: &self.verts,
             },
             TableBinding {
+                name: "tri_shading",
+                table: &self.shading,
+            },
+            TableBinding {
                 name: "env_texels",
                 table: &self.env_texels,
             },
@@ -187,11 +198,8 @@ impl GpuScene {
     }
 
     /// The buffers of shaders/lib/scene.wgsl (its tables are `table_bindings`).
-    pub fn bindings(&self) -> [BufferBinding<'_>; 2] {
-        [
-            BufferBinding::whole("tri_shading", &self.shading),
-            BufferBinding::whole("materials", &self.materials),
-        ]
+    pub fn bindings(&self) -> [BufferBinding<'_>; 1] {
+        [BufferBinding::whole("materials", &self.materials)]
     }
 
     /// The bindings of shaders/lib/textures.wgsl and shaders/lib/surface.wgsl.
@@ -201,6 +209,7 @@ impl GpuScene {
             BufferBinding::whole("texture_refs", &self.texture_refs),
             BufferBinding::whole("texture_headers", &self.texture_headers),
             BufferBinding::whole("tri_texcoords", &self.texcoords),
+            BufferBinding::whole("tri_texcoords_1", &self.texcoords_1),
             BufferBinding::whole("tri_colors", &self.colors),
             BufferBinding::whole("tri_tangents", &self.tangents),
             BufferBinding::whole("ggx_albedo_table", &self.ggx_albedo),

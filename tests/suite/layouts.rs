@@ -196,6 +196,15 @@ fn surface_bindings_start_at_16() {
         TRACE.bindings.len() <= 32,
         "lavapipe allows 32 storage buffers per stage"
     );
+    let tables = TRACE
+        .bindings
+        .iter()
+        .filter(|b| b.kind == BindingKind::Texture)
+        .count();
+    assert!(
+        tables <= 4,
+        "Vulkan guarantees 4 storage images per stage, not {tables}"
+    );
     // Every specialisation keeps the interface (at most it reads fewer bindings), so one
     // binding code serves all of them, and each is a kernel of its own.
     let specialised = specialised_traces();
@@ -321,7 +330,7 @@ fn bindings_are_reflected() {
     let film = TRACE.binding("film").expect("film binding");
     assert_eq!(film.kind, BindingKind::Storage);
     let shading = TRACE.binding("tri_shading").expect("tri_shading binding");
-    assert_eq!(shading.kind, BindingKind::ReadOnlyStorage);
+    assert_eq!(shading.kind, BindingKind::Texture);
     let nodes = TRACE.binding("bvh_nodes").expect("bvh_nodes binding");
     assert_eq!(nodes.kind, BindingKind::Texture);
     assert_eq!(TRACE.workgroup_size, [64, 1, 1]);
