@@ -5,6 +5,7 @@
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{Expression, Literal, Module, TypeInner};
 
+use super::packed::{COUNT_EMPTY, MAX_COUNT};
 use super::ray::{DIR_EPS, SLAB_SCALE};
 use super::{Child, Node, EMPTY, STACK_SIZE};
 
@@ -120,6 +121,8 @@ fn wgsl_constants_match_rust() {
     assert_eq!(u32_of("BVH_MISS"), EMPTY);
     assert_eq!(u32_of("BVH_EMPTY"), EMPTY);
     assert_eq!(u32_of("BVH_STACK_SIZE") as usize, STACK_SIZE);
+    assert_eq!(u32_of("BVH_COUNT_EMPTY"), COUNT_EMPTY);
+    assert_eq!(u32_of("BVH_MAX_COUNT"), MAX_COUNT);
 }
 
 #[test]

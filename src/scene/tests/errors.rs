@@ -196,43 +196,33 @@ fn nan_position() {
     );
 }
 
-#[test]
-fn position_overflowing_in_world_space() {
-    let dir = fixture::temp_dir("overflow");
+/// A mesh whose vertex 1 is `far`, in a node named `node` scaled by 10 along x: the world-space
+/// position must be refused with `expected` in the message.
+fn world_space_vertex_is_refused(node: &str, far: Vec3, expected: &str) {
+    let dir = fixture::temp_dir(node);
     let mut doc = Doc::default();
-    let p = doc.vec3(&[Vec3::ZERO, Vec3::new(3e38, 0.0, 0.0), Vec3::Y]);
+    let p = doc.vec3(&[Vec3::ZERO, far, Vec3::Y]);
     let rest = format!(
         r#""meshes":[{{"name":"Box","primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],
-           "nodes":[{{"name":"big","mesh":0,"scale":[10,1,1]}}],"scenes":[{{"nodes":[0]}}]"#
+           "nodes":[{{"name":"{node}","mesh":0,"scale":[10,1,1]}}],"scenes":[{{"nodes":[0]}}]"#
     );
-    let path = fixture::write(&dir, "inf", &doc, &rest, Container::DataUri);
-    expect_error(
-        &path,
-        &[
-            "mesh 'Box' primitive 0 (in node 'big')",
-            "world space, not finite",
-        ],
-    );
+    let path = fixture::write(&dir, node, &doc, &rest, Container::DataUri);
+    let object = format!("mesh 'Box' primitive 0 (in node '{node}')");
+    expect_error(&path, &[&object, "vertex 1", expected]);
+}
+
+#[test]
+fn position_overflowing_in_world_space() {
+    world_space_vertex_is_refused("big", Vec3::new(3e38, 0.0, 0.0), "world space, not finite");
 }
 
 #[test]
 fn position_beyond_what_the_bvh_bounds() {
-    let dir = fixture::temp_dir("beyond");
-    let mut doc = Doc::default();
     // Finite, but 2e37 after the node's scale: past the quantised boxes' reach.
-    let p = doc.vec3(&[Vec3::ZERO, Vec3::new(2e36, 0.0, 0.0), Vec3::Y]);
-    let rest = format!(
-        r#""meshes":[{{"name":"Box","primitives":[{{"attributes":{{"POSITION":{p}}}}}]}}],
-           "nodes":[{{"name":"far","mesh":0,"scale":[10,1,1]}}],"scenes":[{{"nodes":[0]}}]"#
-    );
-    let path = fixture::write(&dir, "far", &doc, &rest, Container::DataUri);
-    expect_error(
-        &path,
-        &[
-            "mesh 'Box' primitive 0 (in node 'far')",
-            "vertex 1",
-            "beyond the ±1e37 bounce can bound",
-        ],
+    world_space_vertex_is_refused(
+        "far",
+        Vec3::new(2e36, 0.0, 0.0),
+        "beyond the ±1e37 bounce can bound",
     );
 }
 
