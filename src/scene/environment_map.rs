@@ -66,6 +66,12 @@ pub enum EnvironmentError {
 
 /// An error and its sources, "outer: inner: ...", so the root cause (e.g. "No such file or
 /// directory") reaches the user.
+/// The causes below `error`, which itself only says that `path` cannot be read (the map's
+/// own error says that, with the path, once).
+fn causes_below(error: &dyn std::error::Error) -> String {
+    error.source().map_or_else(|| error.to_string(), causes)
+}
+
 fn causes(error: &dyn std::error::Error) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
@@ -98,7 +104,7 @@ impl EnvironmentMap {
         };
         let (width, height, texels) = match extension.as_deref() {
             Some("exr") => {
-                let (image, _) = read_exr(path).map_err(|e| read_error(causes(&e)))?;
+                let (image, _) = read_exr(path).map_err(|e| read_error(causes_below(&e)))?;
                 (image.width, image.height, image.pixels)
             }
             Some("hdr") => {
@@ -291,10 +297,15 @@ mod tests {
     fn unknown_formats_and_missing_files_are_clear_errors() {
         let png = EnvironmentMap::load(Path::new("sky.png")).unwrap_err();
         assert!(png.to_string().contains(".exr or .hdr"), "{png}");
-        let missing = EnvironmentMap::load(Path::new("/nonexistent/sky.hdr")).unwrap_err();
-        assert!(
-            missing.to_string().contains("/nonexistent/sky.hdr"),
-            "{missing}"
-        );
+        for path in ["/nonexistent/sky.hdr", "/nonexistent/sky.exr"] {
+            let missing = EnvironmentMap::load(Path::new(path))
+                .unwrap_err()
+                .to_string();
+            // The path and the verb once each, then the cause.
+            assert!(missing.starts_with(path), "{missing}");
+            assert_eq!(missing.matches(path).count(), 1, "{missing}");
+            assert_eq!(missing.matches("cannot read").count(), 1, "{missing}");
+            assert!(missing.contains("No such file or directory"), "{missing}");
+        }
     }
 }
