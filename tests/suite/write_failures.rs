@@ -1,6 +1,6 @@
 //! Writes that fail: a file-size limit (what `ulimit -f` sets, here through `prlimit`), a
-//! full disk (a 64 KiB tmpfs the test mounts, where it may) and a directory removed while a
-//! render runs. Each failure must be one line naming the file and
+//! full disk (a 64 KiB tmpfs the test mounts, where it may), a directory the writer may not
+//! write into (EACCES) and a directory removed while a render runs. Each failure must be one line naming the file and
 //! the cause, leave the previous file as it was and no temporary file behind; a failed
 //! snapshot must not stop the render, and a failed final write exits with code 1.
 //!
@@ -68,6 +68,67 @@ fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
     assert_eq!(errors.len(), 1, "{err}");
     assert!(
         errors[0].contains("merged.exr") && errors[0].contains("File too large"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&merged).unwrap(), b"the previous image");
+    assert_eq!(
+        files_in(&dir),
+        ["a.exr", "b.exr", "merged.exr"],
+        "a temporary file was left"
+    );
+}
+
+/// Runs `bounce args` as a user who may not write into `dir`. As root, which no permission
+/// stops, through `setpriv` as the unprivileged `nobody` (uid 65534); otherwise as this user
+/// with `dir` made read-only for the run. None (and a note why) where neither can be done.
+fn bounce_without_write_permission(dir: &Path, args: &[&str]) -> Option<std::process::Output> {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let bin = env!("CARGO_BIN_EXE_bounce");
+    // The test created `dir`, so its owner is the user the tests run as.
+    if std::fs::metadata(dir).unwrap().uid() == 0 {
+        let run = Command::new("setpriv")
+            .args([
+                "--reuid=65534",
+                "--regid=65534",
+                "--clear-groups",
+                "--",
+                bin,
+            ])
+            .args(args)
+            .output();
+        return match run {
+            Ok(o) => Some(o),
+            Err(e) => {
+                eprintln!("skipped: running as root and setpriv (util-linux) is unusable: {e}");
+                None
+            }
+        };
+    }
+    let set_mode = |mode| std::fs::set_permissions(dir, std::fs::Permissions::from_mode(mode));
+    set_mode(0o555).unwrap();
+    let o = Command::new(bin).args(args).output();
+    set_mode(0o755).unwrap();
+    Some(o.expect("run bounce"))
+}
+
+#[test]
+fn a_write_into_a_directory_without_permission_is_an_error_and_keeps_the_old_file() {
+    let dir = common::temp_dir("write-fail-eacces");
+    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
+    render_part(&a, "0..2");
+    render_part(&b, "2..4");
+    let merged = dir.join("merged.exr");
+    std::fs::write(&merged, b"the previous image").unwrap();
+    let Some(o) = bounce_without_write_permission(&dir, &["merge", s(&a), s(&b), "-o", s(&merged)])
+    else {
+        return;
+    };
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(
+        errors[0].contains("merged.exr") && errors[0].contains("Permission denied"),
         "{err}"
     );
     assert_eq!(std::fs::read(&merged).unwrap(), b"the previous image");
