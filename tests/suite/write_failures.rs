@@ -86,23 +86,29 @@ fn bounce_without_write_permission(dir: &Path, args: &[&str]) -> Option<std::pro
     let bin = env!("CARGO_BIN_EXE_bounce");
     // The test created `dir`, so its owner is the user the tests run as.
     if std::fs::metadata(dir).unwrap().uid() == 0 {
-        let run = Command::new("setpriv")
-            .args([
-                "--reuid=65534",
-                "--regid=65534",
-                "--clear-groups",
-                "--",
-                bin,
-            ])
-            .args(args)
-            .output();
-        return match run {
-            Ok(o) => Some(o),
-            Err(e) => {
-                eprintln!("skipped: running as root and setpriv (util-linux) is unusable: {e}");
-                None
-            }
+        let as_nobody = |args: &[&str]| {
+            Command::new("setpriv")
+                .args([
+                    "--reuid=65534",
+                    "--regid=65534",
+                    "--clear-groups",
+                    "--",
+                    bin,
+                ])
+                .args(args)
+                .output()
         };
+        // nobody must be able to run the binary at all (a checkout under /root is not).
+        match as_nobody(&["--version"]) {
+            Ok(o) if o.status.success() => {}
+            other => {
+                eprintln!(
+                    "skipped: as root, and nobody cannot run {bin} through setpriv: {other:?}"
+                );
+                return None;
+            }
+        }
+        return Some(as_nobody(args).expect("run setpriv"));
     }
     let set_mode = |mode| std::fs::set_permissions(dir, std::fs::Permissions::from_mode(mode));
     set_mode(0o555).unwrap();
