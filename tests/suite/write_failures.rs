@@ -9,7 +9,7 @@
 //! count against the same limit, so a limit small enough for a test image, set before the
 //! driver has made them, stops the driver itself.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -47,14 +47,43 @@ fn render_part(out: &Path, range: &str) {
     crate::progressive::render_sample_range(&scene, range, out, &[]);
 }
 
-#[test]
-fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
-    let dir = common::temp_dir("write-fail-size");
+/// Two parts to merge in `dir` (samples 0..2 and 2..4), and the merge's output path, where a
+/// previous file already is: (a, b, merged).
+fn merge_inputs(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
     let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
     render_part(&a, "0..2");
     render_part(&b, "2..4");
     let merged = dir.join("merged.exr");
-    std::fs::write(&merged, b"the previous image").unwrap();
+    std::fs::write(&merged, PREVIOUS).unwrap();
+    (a, b, merged)
+}
+
+/// What merge_inputs leaves at the output path.
+const PREVIOUS: &[u8] = b"the previous image";
+
+/// The merge into `dir`/merged.exr failed as a write must: exit code 1, one error line
+/// naming the file and `cause`, the previous file intact, no temporary file left.
+fn assert_merge_write_failed(o: &std::process::Output, dir: &Path, cause: &str) {
+    let err = common::stderr(o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let errors = lines_with(&err, "error:");
+    assert_eq!(errors.len(), 1, "{err}");
+    assert!(
+        errors[0].contains("merged.exr") && errors[0].contains(cause),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("merged.exr")).unwrap(), PREVIOUS);
+    assert_eq!(
+        files_in(dir),
+        ["a.exr", "b.exr", "merged.exr"],
+        "a temporary file was left"
+    );
+}
+
+#[test]
+fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
+    let dir = common::temp_dir("write-fail-size");
+    let (a, b, merged) = merge_inputs(&dir);
     // The merged 32 x 32 EXR is well over 2 KiB. Without a SIGXFSZ handler the signal would
     // kill bounce part way through the write.
     let o = Command::new("prlimit")
@@ -62,20 +91,7 @@ fn a_write_past_the_file_size_limit_is_an_error_and_keeps_the_old_file() {
         .args([s(&a), s(&b), "-o", s(&merged)])
         .output()
         .expect("run prlimit (util-linux)");
-    let err = common::stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    let errors = lines_with(&err, "error:");
-    assert_eq!(errors.len(), 1, "{err}");
-    assert!(
-        errors[0].contains("merged.exr") && errors[0].contains("File too large"),
-        "{err}"
-    );
-    assert_eq!(std::fs::read(&merged).unwrap(), b"the previous image");
-    assert_eq!(
-        files_in(&dir),
-        ["a.exr", "b.exr", "merged.exr"],
-        "a temporary file was left"
-    );
+    assert_merge_write_failed(&o, &dir, "File too large");
 }
 
 /// Runs `bounce args` as a user who may not write into `dir`. As root, which no permission
@@ -120,29 +136,11 @@ fn bounce_without_write_permission(dir: &Path, args: &[&str]) -> Option<std::pro
 #[test]
 fn a_write_into_a_directory_without_permission_is_an_error_and_keeps_the_old_file() {
     let dir = common::temp_dir("write-fail-eacces");
-    let (a, b) = (dir.join("a.exr"), dir.join("b.exr"));
-    render_part(&a, "0..2");
-    render_part(&b, "2..4");
-    let merged = dir.join("merged.exr");
-    std::fs::write(&merged, b"the previous image").unwrap();
-    let Some(o) = bounce_without_write_permission(&dir, &["merge", s(&a), s(&b), "-o", s(&merged)])
-    else {
-        return;
-    };
-    let err = common::stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    let errors = lines_with(&err, "error:");
-    assert_eq!(errors.len(), 1, "{err}");
-    assert!(
-        errors[0].contains("merged.exr") && errors[0].contains("Permission denied"),
-        "{err}"
-    );
-    assert_eq!(std::fs::read(&merged).unwrap(), b"the previous image");
-    assert_eq!(
-        files_in(&dir),
-        ["a.exr", "b.exr", "merged.exr"],
-        "a temporary file was left"
-    );
+    let (a, b, merged) = merge_inputs(&dir);
+    let args = ["merge", s(&a), s(&b), "-o", s(&merged)];
+    if let Some(o) = bounce_without_write_permission(&dir, &args) {
+        assert_merge_write_failed(&o, &dir, "Permission denied");
+    }
 }
 
 /// Starts a 32 x 32 Cornell box render of `spp` samples to `out`, with a snapshot of it and
