@@ -383,7 +383,7 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                     .push((binding.group, binding.binding, name, kind));
             }
             naga::AddressSpace::Handle => {
-                let float_2d = matches!(
+                let is_table = matches!(
                     module.types[var.ty].inner,
                     naga::TypeInner::Image {
                         dim: naga::ImageDimension::D2,
@@ -394,7 +394,7 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                         },
                     }
                 );
-                let (Some(binding), true) = (&var.binding, float_2d) else {
+                let (Some(binding), true) = (&var.binding, is_table) else {
                     return Err(format!(
                         "{}: `{name}`: the only handles supported are bound `texture_storage_2d<rgba32uint, read>`s",
                         path.display()

@@ -39,8 +39,9 @@ pub const MAX_LEAF_SIZE: usize = 8;
 /// Entries in the traversal stack, on the CPU and in `bvh.wgsl`.
 pub const STACK_SIZE: usize = 64;
 
-/// One child slot, laid out as the GPU reads it (`BvhChild` in `shaders/lib/scene.wgsl`; a
-/// test checks the offsets against naga's layout).
+/// One child slot, in full precision: what the builder makes and what a packed node decodes to
+/// (`BvhChild` in `shaders/lib/scene.wgsl` is its twin; a test checks the offsets against
+/// naga's layout, so the two stay one struct).
 ///
 /// - `count > 0`: a leaf holding the triangles `order[index .. index + count]`;
 /// - `count == 0 && index != EMPTY`: the interior node `nodes[index]`;

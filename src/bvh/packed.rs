@@ -33,6 +33,9 @@ pub const MAX_COUNT: u32 = 14;
 /// The count that marks an empty child slot.
 pub const COUNT_EMPTY: u32 = 15;
 
+// Every leaf the builder makes has a count the layout can say.
+const _: () = assert!(super::MAX_LEAF_SIZE as u32 <= MAX_COUNT);
+
 /// The largest magnitude of a coordinate the quantised boxes can bound: a node's extent
 /// (at most twice this) must fit in 255 steps of at most 2^120. Scenes are refused beyond it.
 pub const MAX_COORDINATE: f32 = 1.0e37;

@@ -261,10 +261,10 @@ impl Pipeline {
         }
         let sizes = [
             vk::DescriptorPoolSize::default()
-                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .ty(descriptor_type(BindingKind::Storage))
                 .descriptor_count(infos.len().max(1) as u32),
             vk::DescriptorPoolSize::default()
-                .ty(vk::DescriptorType::STORAGE_IMAGE)
+                .ty(descriptor_type(BindingKind::Texture))
                 .descriptor_count(image_infos.len().max(1) as u32),
         ];
         // SAFETY: valid device and create infos; the pool is destroyed with the BindGroup.
@@ -295,7 +295,7 @@ impl Pipeline {
                     vk::WriteDescriptorSet::default()
                         .dst_set(set)
                         .dst_binding(*binding)
-                        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                        .descriptor_type(descriptor_type(BindingKind::Storage))
                         .buffer_info(info)
                 })
                 .collect();
@@ -303,7 +303,7 @@ impl Pipeline {
                 vk::WriteDescriptorSet::default()
                     .dst_set(set)
                     .dst_binding(*binding)
-                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .descriptor_type(descriptor_type(BindingKind::Texture))
                     .image_info(info)
             }));
             device.update_descriptor_sets(&writes, &[]);

@@ -40,8 +40,9 @@ fn edit_json(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     std::fs::write(path, serde_json::to_string(&json).unwrap()).unwrap();
 }
 
-/// Runs `bounce render` and checks it failed cleanly with a message containing `expect`.
-fn fails_with(args: &[&str], expect: &[&str]) {
+/// Runs bounce with `args` and checks it failed cleanly (exit 1, one error line, no panic)
+/// with a message containing every `expect`; returns its stderr.
+fn fails_with(args: &[&str], expect: &[&str]) -> String {
     let o = common::bounce(args);
     let err = common::stderr(&o);
     assert_eq!(
@@ -59,6 +60,7 @@ fn fails_with(args: &[&str], expect: &[&str]) {
             "args {args:?}: {err:?} does not mention {e:?}"
         );
     }
+    err
 }
 
 fn render_to(scene: &Path, out: &Path) -> Vec<String> {
@@ -325,8 +327,7 @@ fn scene_warnings_come_before_an_environment_error() {
     let mut args = render_to(&scene, &out);
     args.extend(["--env".to_string(), missing.display().to_string()]);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails_with(&args, &["missing.exr"]);
-    let err = common::stderr(&common::bounce(&args));
+    let err = fails_with(&args, &["missing.exr"]);
     let warning = err
         .lines()
         .position(|l| l.starts_with("warning:") && l.contains("EXT_not_a_real_extension"));
