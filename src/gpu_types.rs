@@ -172,7 +172,7 @@ pub struct SurfaceQuery {
     pub _pad: u32,
 }
 
-/// shaders/trace.wgsl `FrameParams`: what stays fixed for a whole render.
+/// shaders/lib/path.wgsl `FrameParams`: what stays fixed for a whole render.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct FrameParams {
@@ -219,7 +219,7 @@ pub struct Environment {
 
 // `FrameParams::sampling` (MIS, BSDF sampling only, light sampling only) and
 // `FrameParams::flags` (AOVs, adaptive sampling, the Sobol sampler, a hidden environment,
-// no energy compensation). Defined in shaders/trace.wgsl.
+// no energy compensation). Defined in shaders/lib/path.wgsl.
 pub use crate::shader_constants::{
     FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
     SAMPLING_BSDF, SAMPLING_LIGHT, SAMPLING_MIS,

@@ -20,7 +20,7 @@
 //! - Random numbers are passed in, never drawn: u in [0, 1)^2 places the direction and, where
 //!   the lobe chooses between branches (reflection or transmission, or a mixture's lobes),
 //!   u_lobe in [0, 1) chooses. The caller owns the sequence (the path's Sobol or PCG
-//!   dimensions in trace.wgsl), so a sample is a function of its arguments.
+//!   dimensions in lib/path.wgsl), so a sample is a function of its arguments.
 #include "sampling.wgsl"
 
 struct BsdfSample {

@@ -6,7 +6,7 @@
 //! dimension. A 2D call yields a pair of a padded 2D Sobol set (dimensions 2k and 2k + 1 when
 //! every call is 2D): the first two Sobol dimensions, scrambled independently per call, which is
 //! a (0,2)-sequence. A 1D call yields the scrambled van der Corput sequence. What each dimension
-//! means to the path tracer is documented in trace.wgsl.
+//! means to the path tracer is documented in lib/path.wgsl.
 //!
 //! Per call, with key = hash(pixel_hash, dimension) (paper, sec. 5 and 6):
 //!   1. the sample index is shuffled by a nested uniform (Owen) scramble of its bits, so

@@ -6,7 +6,7 @@
 //! next dimension. A 2D call yields one pair of a padded 2D Sobol set: the first two Sobol
 //! dimensions (a (0,2)-sequence), with their own index shuffle and scrambles per call. A 1D
 //! call yields the scrambled van der Corput sequence. The path tracer's use of the dimensions
-//! is documented in shaders/trace.wgsl.
+//! is documented in shaders/lib/path.wgsl.
 
 /// The integer hash of shaders/lib/rng.wgsl (PCG hash; Jarzynski & Olano 2020). A bijection
 /// on u32.

@@ -1,0 +1,439 @@
+//! One path of the path tracer, a vertex at a time, shared by the kernels that run paths
+//! (trace.wgsl runs each path to its end in one invocation; the wavefront kernels run it in
+//! stages). Paths are iterative (no recursion): at every vertex a light is sampled
+//! (next-event estimation) and combined with a sample of the glTF material
+//! (lib/gltf_layers.wgsl: clearcoat and sheen over the BSDF of lib/gltf_bsdf.wgsl) by multiple
+//! importance sampling with the power heuristic (Veach 1997, ch. 9); inside volumes light is
+//! absorbed by Beer-Lambert; the environment (a map, importance sampled as one of the lights,
+//! or a constant background) is added on escape; Russian roulette starts at the third bounce
+//! (pbrt-v4 ch. 13). Materials are evaluated at each hit by `surface_at` (lib/surface.wgsl) and
+//! handed to the BSDF in the shading frame of the side the ray arrived from
+//! (lib/shading_frame.wgsl). Besides the radiance sum a path's sample adds to the per-channel
+//! second moment (for noise estimates and adaptive sampling) and, when asked, to first-hit
+//! AOVs (albedo, normal, depth).
+//!
+//! Here: the frame parameters and the film, the path's state and sampler, `path_start` (the
+//! camera ray), `path_scatter` (one vertex) and `add_sample`. Tracing is the caller's:
+//! `path_scatter` takes the closest hit of the path's ray and hands back the shadow ray it
+//! wants traced. A kernel that includes this file declares `dispatch`, with the band's first
+//! row in `dispatch.row_start` (the film bindings start there).
+#include "scene.wgsl"
+#include "surface.wgsl"
+#include "rng.wgsl"
+#include "bvh.wgsl"
+#include "camera.wgsl"
+#include "gltf_layers.wgsl"
+#include "shading_frame.wgsl"
+#include "offset.wgsl"
+#include "lights.wgsl"
+#include "sobol.wgsl"
+#include "features.wgsl"
+
+// FrameParams.flags bits.
+const FLAG_AOVS: u32 = 1u;
+const FLAG_ADAPTIVE: u32 = 2u;
+const FLAG_SOBOL: u32 = 4u;
+// Camera rays that escape see black instead of the environment (it still lights the scene).
+const FLAG_ENV_HIDDEN: u32 = 8u;
+// The specification's single-scattering BSDF (PbrParams.energy_compensation 0).
+const FLAG_NO_ENERGY_COMPENSATION: u32 = 16u;
+
+// FrameParams.sampling: how paths find light.
+const SAMPLING_MIS: u32 = 0u;
+const SAMPLING_BSDF: u32 = 1u;
+const SAMPLING_LIGHT: u32 = 2u;
+
+struct FrameParams {
+    camera_origin: vec4f,
+    camera_right: vec4f,
+    camera_up: vec4f,
+    camera_forward: vec4f,
+    // rgb: radiance of the constant environment (used when there is no environment map).
+    background: vec4f,
+    width: u32,
+    height: u32,
+    max_bounces: u32,
+    seed: u32,
+    flags: u32,
+    light_count: u32,
+    sampling: u32,
+    // > 0: the most any channel of one sample may contribute (biased firefly control).
+    clamp: f32,
+    env: Environment,
+}
+
+// What changes between dispatches: the sample every pixel of the band takes, and the band
+// (rows [row_start, row_start + row_count)); the per-pixel film bindings start at row_start.
+
+// Group 0 holds what is the same for every band, bound once per render: the scene (its
+// bindings are declared by the libraries), these frame parameters, the adaptive mask and the
+// ray counter. Group 1 holds each band's slice of the film (and what the kernel keeps per
+// band besides).
+@group(0) @binding(4) var<storage, read> frame: FrameParams;
+// Per pixel of the whole image, with FLAG_ADAPTIVE: 0 = converged, skip.
+@group(0) @binding(9) var<storage, read> active_mask: array<u32>;
+// Rays traced, as a 64-bit count: [0] low word, [1] high word (for rays/s in the summary).
+@group(0) @binding(10) var<storage, read_write> ray_count: array<atomic<u32>, 2>;
+// Per pixel of this band: rgb = sum of sample radiance, a = number of samples.
+@group(1) @binding(0) var<storage, read_write> film: array<vec4f>;
+// Per pixel of this band: rgb = sum of squared sample radiance (w unused).
+@group(1) @binding(1) var<storage, read_write> moments: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: rgb = sum of first-hit albedo, a = sum of depth.
+@group(1) @binding(2) var<storage, read_write> aov_albedo_depth: array<vec4f>;
+// Per pixel of this band, with FLAG_AOVS: xyz = sum of first-hit shading normals.
+@group(1) @binding(3) var<storage, read_write> aov_normal: array<vec4f>;
+
+// Russian roulette starts once this many scattering events have happened.
+const RR_START_BOUNCE: u32 = 2u;
+
+// The power heuristic with beta = 2 (Veach 1997, eq. 9.13) for one sample of each strategy.
+fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let a = pdf_a * pdf_a;
+    let b = pdf_b * pdf_b;
+    return select(0.0, a / (a + b), a + b > 0.0);
+}
+
+fn max3(v: vec3f) -> f32 {
+    return max(v.x, max(v.y, v.z));
+}
+
+fn is_finite3(v: vec3f) -> bool {
+    // NaN fails every comparison; the bound excludes infinities.
+    return all(abs(v) <= vec3f(3.0e38));
+}
+
+// The random numbers of one path sample: Owen-scrambled Sobol (FLAG_SOBOL) or the PCG stream.
+// Dimension layout (one dimension per call): 2D pixel jitter; 2D lens sample (only with a
+// thin lens); then at every vertex that
+// scatters: 1D light choice and 2D light sample (when lights are sampled), 1D BSDF lobe
+// choice and 2D BSDF sample, and from the third bounce on 1D Russian roulette.
+struct PathSampler {
+    sobol: Sampler,
+    rng: Rng,
+    use_sobol: bool,
+}
+
+// A kernel with one sampler's feature only sets up and runs that one.
+fn path_sampler(pixel: u32, sample_index: u32) -> PathSampler {
+    var s: PathSampler;
+    s.use_sobol = (frame.flags & FLAG_SOBOL) != 0u;
+    if FEATURE_SOBOL {
+        s.sobol = sampler_for_sample(pixel, sample_index, frame.seed);
+    }
+    if FEATURE_INDEPENDENT {
+        s.rng = rng_for_sample(pixel, sample_index, frame.seed);
+    }
+    return s;
+}
+
+// The run-time choice, where the kernel has both samplers.
+fn uses_sobol(s: ptr<function, PathSampler>) -> bool {
+    return FEATURE_SOBOL && (!FEATURE_INDEPENDENT || (*s).use_sobol);
+}
+
+// The generators work on local copies: naga 31's SPIR-V writer fails on pointers to members
+// reached through a pointer parameter.
+fn next_1d(s: ptr<function, PathSampler>) -> f32 {
+    if uses_sobol(s) {
+        var sobol = (*s).sobol;
+        let value = sampler_next_1d(&sobol);
+        (*s).sobol = sobol;
+        return value;
+    }
+    var rng = (*s).rng;
+    let value = rng_next_f32(&rng);
+    (*s).rng = rng;
+    return value;
+}
+
+fn next_2d(s: ptr<function, PathSampler>) -> vec2f {
+    if uses_sobol(s) {
+        var sobol = (*s).sobol;
+        let value = sampler_next_2d(&sobol);
+        (*s).sobol = sobol;
+        return value;
+    }
+    var rng = (*s).rng;
+    let value = rng_next_2d(&rng);
+    (*s).rng = rng;
+    return value;
+}
+
+// What a ray leaving the scene in direction `dir` brings back, weighted against next-event
+// estimation having sampled the environment map when a BSDF sample (pdf bsdf_pdf) found it.
+fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) -> vec3f {
+    if bounce == 0u && (frame.flags & FLAG_ENV_HIDDEN) != 0u {
+        return vec3f(0.0);
+    }
+    if !FEATURE_ENVIRONMENT_MAP || frame.env.width == 0u {
+        return frame.background.xyz;
+    }
+    var weight = 1.0;
+    if bounce > 0u && use_lights && frame.env.pmf > 0.0 {
+        if frame.sampling == SAMPLING_LIGHT {
+            weight = 0.0;
+        } else {
+            weight = power_heuristic(bsdf_pdf, frame.env.pmf * env_pdf(frame.env, dir));
+        }
+    }
+    return env_radiance(frame.env, dir) * weight;
+}
+
+// One path in flight: everything a bounce reads from the bounces before it.
+struct PathState {
+    pixel: vec2u,
+    rng: PathSampler,
+    ray: Ray,
+    bounce: u32,
+    throughput: vec3f,
+    // Radiance gathered so far.
+    sum: vec3f,
+    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
+    bsdf_pdf: f32,
+    // Absorption coefficient of the volume the ray travels through (KHR_materials_volume;
+    // zero outside every volume). Volumes do not nest: leaving one returns to the outside.
+    absorption: vec3f,
+    // Product of eta^2 over the refractions so far: transmitted radiance is scaled by 1/eta^2,
+    // which Russian roulette must not mistake for lost energy (pbrt-v4's etaScale).
+    eta_scale: f32,
+    // First hit: base colour, world-space shading normal facing the camera, distance from
+    // the camera. All zero when the camera ray escapes.
+    albedo: vec3f,
+    normal: vec3f,
+    depth: f32,
+    rays: u32,
+    // The path has ended; its sample is ready.
+    done: bool,
+}
+
+// A path of sample `sample_index` through `pixel`, with its camera ray.
+fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
+    var st: PathState;
+    st.pixel = pixel;
+    var rng = path_sampler(pixel.y * frame.width + pixel.x, sample_index);
+    let size = vec2u(frame.width, frame.height);
+    let camera = Camera(frame.camera_origin, frame.camera_right, frame.camera_up, frame.camera_forward);
+    let jitter = next_2d(&rng);
+    // The lens takes the next dimension only where there is one, so pinhole renders keep
+    // their sample sequence.
+    var lens = vec2f(0.0);
+    if camera_has_lens(camera) {
+        lens = next_2d(&rng);
+    }
+    st.ray = camera_ray(camera, pixel, size, jitter, lens);
+    st.rng = rng;
+    st.bounce = 0u;
+    st.throughput = vec3f(1.0);
+    st.sum = vec3f(0.0);
+    st.bsdf_pdf = 0.0;
+    st.absorption = vec3f(0.0);
+    st.eta_scale = 1.0;
+    st.albedo = vec3f(0.0);
+    st.normal = vec3f(0.0);
+    st.depth = 0.0;
+    st.rays = 0u;
+    st.done = false;
+    return st;
+}
+
+// The path, ended.
+fn path_ended(state: PathState, rng: PathSampler) -> PathState {
+    var st = state;
+    st.rng = rng;
+    st.done = true;
+    return st;
+}
+
+// The shadow ray of a vertex's next-event estimate and what it adds to the path's sum if it
+// reaches the light unblocked.
+struct ShadowTest {
+    ray: Ray,
+    contribution: vec3f,
+    // There is a ray to trace: a light sample that the BSDF does not give zero.
+    pending: bool,
+}
+
+// A path after one vertex, and its shadow test. The caller traces the shadow ray and adds the
+// contribution before the path's next vertex (or its end) adds anything: the sum is then the
+// same as if the test had been made in place.
+struct Scattered {
+    state: PathState,
+    shadow: ShadowTest,
+}
+
+fn scattered(st: PathState, shadow: ShadowTest) -> Scattered {
+    return Scattered(st, shadow);
+}
+
+// Scatters the path at `hit`, what its ray found: light found there is added to the sum, a
+// light is sampled (the shadow test is handed back), and the next ray is set up, or the path
+// ends (`done`). (By value, with the sampler in a local variable: naga 31's SPIR-V writer
+// fails on pointers to struct members.)
+fn path_scatter(state: PathState, hit: Hit) -> Scattered {
+    var st = state;
+    var rng = st.rng;
+    let ray = st.ray;
+    let bounce = st.bounce;
+    var throughput = st.throughput;
+    let bsdf_pdf = st.bsdf_pdf;
+    let absorption = st.absorption;
+    let use_lights = frame.light_count > 0u && frame.sampling != SAMPLING_BSDF;
+    var shadow: ShadowTest;
+    shadow.pending = false;
+    st.rays += 1u;
+    if hit.prim == BVH_MISS {
+        // A ray that escapes from inside a volume left a mesh that was not closed: it is
+        // not attenuated (its length is unbounded).
+        st.sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
+        return scattered(path_ended(st, rng), shadow);
+    }
+    if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
+        throughput *= exp(-absorption * (hit.t * length(ray.dir)));
+    }
+    let verts = triangle_verts(hit.prim);
+    let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
+    let surface = surface_at(hit.prim, hit.u, hit.v, ng);
+    let front = dot(ray.dir, ng) < 0.0;
+    // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
+    // sample, it is weighted against next-event estimation having found it.
+    if FEATURE_AREA_LIGHTS && front && any(surface.emission > vec3f(0.0)) {
+        var weight = 1.0;
+        if bounce > 0u && use_lights {
+            if frame.sampling == SAMPLING_LIGHT {
+                weight = 0.0;
+            } else {
+                let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, hit.t);
+                weight = power_heuristic(bsdf_pdf, light_pdf);
+            }
+        }
+        st.sum += throughput * surface.emission * weight;
+    }
+    // Unlit (KHR_materials_unlit): the surface shows its base colour and scatters nothing.
+    if FEATURE_UNLIT && (surface.flags & MATERIAL_UNLIT) != 0u {
+        st.sum += throughput * surface.base_color;
+        if FEATURE_AOVS && bounce == 0u {
+            st.albedo = surface.base_color;
+            st.normal = select(-ng, ng, front);
+            st.depth = hit.t * length(ray.dir);
+        }
+        return scattered(path_ended(st, rng), shadow);
+    }
+    // Every surface scatters on both sides: work on the side the ray came from.
+    let side = select(-1.0, 1.0, front);
+    let n_geo = ng * side;
+    let w = 1.0 - hit.u - hit.v;
+    var n_shade = surface.normal * side;
+    if !is_finite3(n_shade) {
+        n_shade = n_geo;
+    }
+    if dot(n_shade, n_geo) < 0.0 {
+        n_shade = -n_shade;
+    }
+    n_shade = facing_shading_normal(n_shade, -ray.dir);
+    let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+    if FEATURE_AOVS && bounce == 0u {
+        st.albedo = surface.base_color;
+        st.normal = n_shade;
+        // Distance from the pinhole, or from the view plane of an orthographic camera.
+        let orthographic = frame.camera_forward.w > 0.0;
+        let plane_depth = dot(p - frame.camera_origin.xyz, frame.camera_forward.xyz);
+        st.depth = select(distance(p, frame.camera_origin.xyz), plane_depth, orthographic);
+    }
+    if bounce >= frame.max_bounces {
+        return scattered(path_ended(st, rng), shadow);
+    }
+    let to_world = frame_from_normal(n_shade);
+    let wo = -ray.dir * to_world;
+    let energy_compensation = (frame.flags & FLAG_NO_ENERGY_COMPENSATION) == 0u;
+    let material = pbr_params(surface, to_world, side, front, energy_compensation);
+    if use_lights {
+        // Next-event estimation: one light, chosen by power, tested with a shadow ray.
+        let choice = next_1d(&rng);
+        let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
+        let wi_local = ls.wi * to_world;
+        let cos_geo = dot(ls.wi, n_geo);
+        // The shading and the geometric normal must agree on the side wi is on.
+        if ls.pdf > 0.0 && wi_local.z * cos_geo > 0.0 {
+            let f = material_eval(material, wo, wi_local);
+            // Stop just short of the light so its own triangle does not shadow it.
+            let shadow_origin = offset_ray_origin(p, select(-n_geo, n_geo, cos_geo > 0.0));
+            let shadow_ray = Ray(shadow_origin, ls.wi, ls.distance * (1.0 - 1e-4));
+            st.rays += 1u;
+            if any(f > vec3f(0.0)) {
+                var weight = 1.0;
+                if !ls.is_delta && frame.sampling == SAMPLING_MIS {
+                    weight = power_heuristic(ls.pdf, material_pdf(material, wo, wi_local));
+                }
+                // Beer-Lambert along the shadow ray when it stays inside a volume.
+                let transmittance = exp(-absorption * ls.distance);
+                shadow.ray = shadow_ray;
+                shadow.contribution = throughput * transmittance * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
+                shadow.pending = true;
+            }
+        }
+    }
+    let u_lobe = next_1d(&rng);
+    let s = material_sample(material, wo, u_lobe, next_2d(&rng));
+    if s.pdf <= 0.0 {
+        return scattered(path_ended(st, rng), shadow);
+    }
+    let wi = onto_side(to_world * s.wi, s.wi.z, n_geo);
+    let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
+    throughput *= s.weight;
+    // Crossing the boundary of a volume: entering through its front face, leaving through
+    // its back face (a thin-walled surface bounds none).
+    if FEATURE_TRANSMISSION && s.wi.z < 0.0 && material.thin_walled == 0u {
+        st.absorption = select(vec3f(0.0), volume_absorption(surface), front);
+        st.eta_scale *= material.eta * material.eta;
+    }
+    st.bsdf_pdf = s.pdf;
+    if bounce >= RR_START_BOUNCE {
+        let survive = min(max3(throughput) * st.eta_scale, 1.0);
+        if next_1d(&rng) >= survive {
+            return scattered(path_ended(st, rng), shadow);
+        }
+        throughput /= survive;
+    }
+    st.throughput = throughput;
+    st.ray = Ray(origin, wi, 3.0e38);
+    st.bounce = bounce + 1u;
+    st.rng = rng;
+    return scattered(st, shadow);
+}
+
+// The path's sample radiance: a NaN or infinite sample would poison the pixel for good, so it
+// is dropped; with a clamp, scaled (not clipped, so the sample keeps its colour).
+fn path_radiance(st: PathState) -> vec3f {
+    var radiance = select(vec3f(0.0), st.sum, is_finite3(st.sum));
+    if frame.clamp > 0.0 {
+        radiance *= min(1.0, frame.clamp / max(max3(radiance), 1e-30));
+    }
+    return radiance;
+}
+
+// Adds a finished path's sample to its pixel's sums. Each pixel takes one path per dispatch,
+// and each dispatch adds onto the stored sums, so the sums are the same however the
+// dispatches are grouped into batches.
+fn add_sample(st: PathState) {
+    let index = (st.pixel.y - dispatch.row_start) * frame.width + st.pixel.x;
+    let radiance = path_radiance(st);
+    let before = film[index];
+    film[index] = vec4f(before.xyz + radiance, before.w + 1.0);
+    moments[index] = vec4f(moments[index].xyz + radiance * radiance, 0.0);
+    if FEATURE_AOVS && (frame.flags & FLAG_AOVS) != 0u {
+        aov_albedo_depth[index] += vec4f(st.albedo, st.depth);
+        aov_normal[index] = vec4f(aov_normal[index].xyz + st.normal, 0.0);
+    }
+}
+
+// Adds `rays` to the render's ray count, once per invocation (an atomic per path would
+// cost more than it counts).
+fn count_rays(rays: u32) {
+    if rays > 0u {
+        // 64-bit add: carry into the high word when the low word wraps.
+        let old = atomicAdd(&ray_count[0], rays);
+        if old > 0xffffffffu - rays {
+            atomicAdd(&ray_count[1], 1u);
+        }
+    }
+}
