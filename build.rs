@@ -1,9 +1,10 @@
 //! Compiles every kernel in shaders/ (one `@compute fn main` per file) to SPIR-V with naga
 //! and writes `kernels.rs` into OUT_DIR: the SPIR-V, and the bindings, workgroup size,
 //! immediate size and struct layouts reflected from the module. A shader error fails the build
-//! with the WGSL file and line. The trace kernel's assembled source is written there too: the
-//! library specialises it to a scene's features at run time (src/kernel_variants.rs), and the
-//! build checks that its `FEATURE_*` constants are exactly the list in src/kernel_features.rs.
+//! with the WGSL file and line. The assembled source of each kernel specialised at run time
+//! (the trace kernel and the wavefront stages) is written there too: the library specialises it
+//! to a scene's features (src/kernel_variants.rs), and the build checks that its `FEATURE_*`
+//! constants are exactly the list in src/kernel_features.rs.
 //! Every scalar `const` of the kernels goes into `shader_constants.rs` (src/shader_constants.rs
 //! includes it), so the host's flags, slots and enums come from the WGSL instead of a copy;
 //! a name declared with two values fails the build.
@@ -19,8 +20,11 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// The kernel that is specialised at run time.
-const SPECIALISED: &str = "trace";
+/// The kernels specialised at run time: the trace kernel, and the wavefront kernels that run
+/// its paths in stages (test builds only, see src/harness/wavefront.rs).
+fn is_specialised(stem: &str) -> bool {
+    stem == "trace" || stem.starts_with("wavefront_")
+}
 
 /// The kernels a render runs; every other kernel in shaders/ is a test kernel, built into the
 /// library only with the `test-harness` feature.
@@ -45,7 +49,7 @@ fn main() {
     let mut constants = BTreeMap::new();
     for path in &kernels {
         let stem = path.file_stem().unwrap().to_string_lossy().to_string();
-        match compile(path, stem == SPECIALISED, &out_dir) {
+        match compile(path, is_specialised(&stem), &out_dir) {
             Ok((compiled, files, declared)) => {
                 if let Err(message) = collect_constants(&mut constants, declared, path) {
                     errors.push(message);
@@ -160,8 +164,8 @@ fn write_kernel(out: &mut String, stem: &str, spv: &Path, r: &shader_build::Refl
 }
 
 /// Compiles the kernel at `path` with its `override` constants at their defaults, and returns
-/// it with the files it was assembled from and its scalar constants. The kernel that is `specialisable` also has its
-/// assembled source written for run-time specialisation, after a check that its feature
+/// it with the files it was assembled from and its scalar constants. A kernel that is
+/// `specialisable` also has its assembled source written for run-time specialisation, after a check that its feature
 /// constants are the ones src/kernel_features.rs lists.
 fn compile(
     path: &Path,
@@ -181,11 +185,12 @@ fn compile(
     let compiled = shader_build::specialise(&module, &info, path, &[])?;
     if specialisable {
         check_features(&module, path)?;
+        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
         std::fs::write(
-            out_dir.join(format!("{SPECIALISED}.assembled.wgsl")),
+            out_dir.join(format!("{stem}.assembled.wgsl")),
             &assembled.source,
         )
-        .map_err(|e| format!("writing the assembled {SPECIALISED} kernel: {e}"))?;
+        .map_err(|e| format!("writing the assembled {stem} kernel: {e}"))?;
     }
     Ok((compiled, assembled.files, constants))
 }

@@ -23,21 +23,41 @@ use crate::shader_build;
 /// The trace kernel with its includes pasted in, as build.rs assembled and validated it.
 const TRACE_SOURCE: &str = include_str!(concat!(env!("OUT_DIR"), "/trace.assembled.wgsl"));
 
+/// A kernel that can be specialised: the build's kernel with every feature, and the source it
+/// was compiled from (with its includes pasted in).
+#[derive(Clone, Copy)]
+pub struct Specialisable {
+    pub full: &'static Kernel,
+    pub source: &'static str,
+}
+
+/// The trace kernel.
+pub const TRACE_KERNEL: Specialisable = Specialisable {
+    full: &TRACE,
+    source: TRACE_SOURCE,
+};
+
 type Parsed = (naga::Module, naga::valid::ModuleInfo);
 
-fn parsed() -> Result<&'static Parsed, String> {
-    static PARSED: OnceLock<Result<Parsed, String>> = OnceLock::new();
-    PARSED
-        .get_or_init(|| {
+/// `kernel`'s source parsed and validated, once per process.
+fn parsed(kernel: Specialisable) -> Result<&'static Parsed, String> {
+    type Cache = Mutex<BTreeMap<&'static str, &'static Result<Parsed, String>>>;
+    static PARSED: OnceLock<Cache> = OnceLock::new();
+    let cache = PARSED.get_or_init(Default::default);
+    let lookup = || {
+        // A panic elsewhere while the lock was held leaves the map as valid as before.
+        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+        *map.entry(kernel.full.name).or_insert_with(|| {
             let assembled = shader_build::Assembled {
-                source: TRACE_SOURCE.to_string(),
+                source: kernel.source.to_string(),
                 origins: Vec::new(),
                 files: Vec::new(),
             };
-            shader_build::parse(&assembled, Path::new("trace.wgsl"))
+            let path = format!("{}.wgsl", kernel.full.name);
+            Box::leak(Box::new(shader_build::parse(&assembled, Path::new(&path))))
         })
-        .as_ref()
-        .map_err(Clone::clone)
+    };
+    lookup().as_ref().map_err(Clone::clone)
 }
 
 /// Starts parsing the trace kernel on another thread, so that a command which will render
@@ -46,31 +66,37 @@ fn parsed() -> Result<&'static Parsed, String> {
 pub fn parse_in_background() {
     // A parse error is reported by the `trace_kernel` call that needs the module.
     std::thread::spawn(|| {
-        let _ = parsed();
+        let _ = parsed(TRACE_KERNEL);
     });
 }
 
-/// The trace kernel compiled with exactly `features`: the build's full kernel for every
-/// feature, else a variant compiled now or earlier in this process.
+/// The trace kernel compiled with exactly `features`.
 pub fn trace_kernel(features: FeatureSet) -> Result<&'static Kernel, String> {
-    if features == FeatureSet::all() {
-        return Ok(&TRACE);
-    }
-    static VARIANTS: Mutex<BTreeMap<FeatureSet, &'static Kernel>> = Mutex::new(BTreeMap::new());
-    // A panic elsewhere while the lock was held leaves the map as valid as before.
-    let mut variants = VARIANTS.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(kernel) = variants.get(&features) {
-        return Ok(kernel);
-    }
-    let kernel = compile(features)?;
-    variants.insert(features, kernel);
-    Ok(kernel)
+    specialised(TRACE_KERNEL, features)
 }
 
-/// A short name of the variant for messages and debug names: `trace` and the features it
-/// lacks, e.g. `trace-no-textures-no-sheen`.
-pub fn variant_name(features: FeatureSet) -> String {
-    let mut name = String::from("trace");
+/// `kernel` compiled with exactly `features`: the build's full kernel for every feature, else
+/// a variant compiled now or earlier in this process.
+pub fn specialised(kernel: Specialisable, features: FeatureSet) -> Result<&'static Kernel, String> {
+    if features == FeatureSet::all() {
+        return Ok(kernel.full);
+    }
+    type Variants = Mutex<BTreeMap<(&'static str, FeatureSet), &'static Kernel>>;
+    static VARIANTS: Variants = Mutex::new(BTreeMap::new());
+    let key = (kernel.full.name, features);
+    // Not held while compiling: a parse of another kernel may need the lock meanwhile.
+    if let Some(variant) = VARIANTS.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return Ok(variant);
+    }
+    let variant = compile(kernel, features)?;
+    let mut variants = VARIANTS.lock().unwrap_or_else(|e| e.into_inner());
+    Ok(*variants.entry(key).or_insert(variant))
+}
+
+/// A short name of the variant for messages and debug names: the kernel's name and the
+/// features it lacks, e.g. `trace-no-textures-no-sheen`.
+pub fn variant_name(kernel: &str, features: FeatureSet) -> String {
+    let mut name = String::from(kernel);
     for feature in crate::kernel_features::ALL {
         if !features.contains(*feature) {
             name.push_str("-no-");
@@ -80,24 +106,25 @@ pub fn variant_name(features: FeatureSet) -> String {
     name
 }
 
-fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
-    let (module, info) = parsed()?;
+fn compile(kernel: Specialisable, features: FeatureSet) -> Result<&'static Kernel, String> {
+    let (module, info) = parsed(kernel)?;
+    let full = kernel.full;
     let overrides: Vec<(&str, f64)> = features.overrides().collect();
-    let name = variant_name(features);
+    let name = variant_name(full.name, features);
     let compiled = shader_build::specialise(module, info, Path::new(&name), &overrides)?;
     let r = &compiled.reflection;
     // The variant's interface is the full kernel's, less bindings it no longer reads.
-    if r.workgroup_size != TRACE.workgroup_size || r.immediate_size != TRACE.immediate_size {
+    if r.workgroup_size != full.workgroup_size || r.immediate_size != full.immediate_size {
         return Err(format!(
-            "{name}: workgroup size or immediates differ from the full trace kernel's"
+            "{name}: workgroup size or immediates differ from the full {} kernel's",
+            full.name
         ));
     }
     let bindings: Vec<Binding> = r
         .bindings
         .iter()
         .map(|(group, binding, var, kind)| {
-            TRACE
-                .bindings
+            full.bindings
                 .iter()
                 .find(|b| b.name == var)
                 .filter(|b| b.group == *group && b.binding == *binding && b.kind == *kind)
@@ -109,8 +136,7 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
         .structs
         .iter()
         .map(|(struct_name, size, members)| {
-            TRACE
-                .struct_layout(struct_name)
+            full.struct_layout(struct_name)
                 .filter(|full| {
                     full.size == *size
                         && full.members.len() == members.len()
@@ -130,8 +156,8 @@ fn compile(features: FeatureSet) -> Result<&'static Kernel, String> {
     Ok(Box::leak(Box::new(Kernel {
         name: Box::leak(name.into_boxed_str()),
         spirv: Box::leak(bytes.into_boxed_slice()),
-        workgroup_size: TRACE.workgroup_size,
-        immediate_size: TRACE.immediate_size,
+        workgroup_size: full.workgroup_size,
+        immediate_size: full.immediate_size,
         bindings: Box::leak(bindings.into_boxed_slice()),
         structs: Box::leak(structs.into_boxed_slice()),
     })))
@@ -147,11 +173,14 @@ mod tests {
     /// renders right, since the driver removes the code too, but start-up pays for it.)
     #[test]
     fn each_feature_left_out_shrinks_the_kernel() {
-        let everything = compile(FeatureSet::all()).unwrap().spirv.len();
+        let everything = compile(TRACE_KERNEL, FeatureSet::all())
+            .unwrap()
+            .spirv
+            .len();
         assert!(everything <= TRACE.spirv.len());
         for feature in ALL {
             let without = FeatureSet(FeatureSet::all().0 & !(1 << feature.bit));
-            let size = compile(without).unwrap().spirv.len();
+            let size = compile(TRACE_KERNEL, without).unwrap().spirv.len();
             println!("without {}: {size} of {everything} bytes", feature.name);
             assert!(
                 size < everything,
@@ -159,7 +188,10 @@ mod tests {
                 feature.name
             );
         }
-        let lambertian = compile(FeatureSet::EMPTY).unwrap().spirv.len();
+        let lambertian = compile(TRACE_KERNEL, FeatureSet::EMPTY)
+            .unwrap()
+            .spirv
+            .len();
         println!("without every feature: {lambertian} of {everything} bytes");
         assert!(
             lambertian < everything / 2,

@@ -97,6 +97,68 @@ pub fn kernel_features(
         .with(f::INDEPENDENT, settings.sampler == SamplerKind::Independent)
 }
 
+/// The frame parameters of a render of `state`'s image with `settings`, seen by `camera`.
+pub(crate) fn frame_params(
+    scene: &GpuScene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    state: &FilmState,
+) -> Result<FrameParams, RenderError> {
+    let (width, height) = (state.width, state.height);
+    let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
+    let [b0, b1, b2] = settings.background;
+    let env = environment_params(scene, settings)?;
+    let mut flags = 0;
+    if state.aovs.is_some() {
+        flags |= FLAG_AOVS;
+    }
+    if state.active.is_some() {
+        flags |= FLAG_ADAPTIVE;
+    }
+    if settings.sampler == SamplerKind::Sobol {
+        flags |= FLAG_SOBOL;
+    }
+    if settings.environment.as_ref().is_some_and(|e| !e.visible) {
+        flags |= FLAG_ENV_HIDDEN;
+    }
+    if !settings.energy_compensation {
+        flags |= FLAG_NO_ENERGY_COMPENSATION;
+    }
+    Ok(FrameParams {
+        camera_origin: origin,
+        camera_right: right,
+        camera_up: up,
+        camera_forward: forward,
+        background: [b0, b1, b2, 0.0],
+        width,
+        height,
+        max_bounces: settings.max_bounces,
+        seed: settings.seed,
+        flags,
+        light_count: scene.light_count,
+        sampling: settings.sampling.gpu_value(),
+        clamp: settings.clamp.unwrap_or(0.0),
+        env,
+    })
+}
+
+/// What binding group 0 of the kernels that run paths (shaders/lib/path.wgsl) holds, less the
+/// scene's tables: the scene, the frame parameters, the adaptive mask and the ray counter.
+pub(crate) fn scene_group_bindings<'b>(
+    scene: &'b GpuScene,
+    frame: &'b Buffer,
+    active_mask: &'b Buffer,
+    ray_count: &'b Buffer,
+) -> Vec<BufferBinding<'b>> {
+    let mut bindings = scene.bindings().to_vec();
+    bindings.extend(scene.surface_bindings());
+    bindings.extend(scene.light_bindings());
+    bindings.push(BufferBinding::whole("frame", frame));
+    bindings.push(BufferBinding::whole("active_mask", active_mask));
+    bindings.push(BufferBinding::whole("ray_count", ray_count));
+    bindings
+}
+
 /// `buffer`'s rows of `band`, bound to `name`.
 fn banded<'b>(
     name: &'static str,
@@ -125,41 +187,7 @@ impl<'a> Session<'a> {
         let features = kernel_features(scene, settings, state);
         let kernel = kernel_variants::trace_kernel(features).map_err(GpuError::Kernel)?;
         let pipeline = Pipeline::new(context, kernel)?;
-        let [origin, right, up, forward] = camera.gpu_vectors(width as f32 / height as f32);
-        let [b0, b1, b2] = settings.background;
-        let env = environment_params(scene, settings)?;
-        let mut flags = 0;
-        if state.aovs.is_some() {
-            flags |= FLAG_AOVS;
-        }
-        if state.active.is_some() {
-            flags |= FLAG_ADAPTIVE;
-        }
-        if settings.sampler == SamplerKind::Sobol {
-            flags |= FLAG_SOBOL;
-        }
-        if settings.environment.as_ref().is_some_and(|e| !e.visible) {
-            flags |= FLAG_ENV_HIDDEN;
-        }
-        if !settings.energy_compensation {
-            flags |= FLAG_NO_ENERGY_COMPENSATION;
-        }
-        let frame = FrameParams {
-            camera_origin: origin,
-            camera_right: right,
-            camera_up: up,
-            camera_forward: forward,
-            background: [b0, b1, b2, 0.0],
-            width,
-            height,
-            max_bounces: settings.max_bounces,
-            seed: settings.seed,
-            flags,
-            light_count: scene.light_count,
-            sampling: settings.sampling.gpu_value(),
-            clamp: settings.clamp.unwrap_or(0.0),
-            env,
-        };
+        let frame = frame_params(scene, camera, settings, state)?;
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
         // A fresh render starts from zeros: clear on the device instead of copying them over.
         let fresh = state.samples_done == 0;
@@ -192,15 +220,12 @@ impl<'a> Session<'a> {
             .collect::<Result<Vec<_>, _>>()?;
         // Group 0, bound once: the scene, the frame parameters, the adaptive mask and the
         // ray counter. Group 1, one per band: its slice of the film and its work queue.
-        let mut scene_bindings = scene.bindings().to_vec();
-        scene_bindings.extend(scene.surface_bindings());
-        scene_bindings.extend(scene.light_bindings());
-        scene_bindings.push(BufferBinding::whole("frame", &frame_buffer));
-        scene_bindings.push(BufferBinding::whole(
-            "active_mask",
+        let scene_bindings = scene_group_bindings(
+            scene,
+            &frame_buffer,
             active.as_ref().unwrap_or(&placeholder),
-        ));
-        scene_bindings.push(BufferBinding::whole("ray_count", &counter));
+            &counter,
+        );
         let scene_group =
             pipeline.bind_group_with_tables(0, &scene_bindings, &scene.table_bindings())?;
         let band_groups = bands

@@ -30,4 +30,5 @@ mod shading_frame;
 mod specialisation;
 mod tables;
 mod textures;
+mod wavefront;
 mod write_failures;

@@ -1,0 +1,29 @@
+//! Wavefront stage 4 (see lib/wavefront.wgsl): the shadow rays of this round. An unblocked
+//! one adds its contribution to its path's sum, and a path that ended at this round's vertex
+//! adds its sample to the film.
+#include "lib/wavefront.wgsl"
+
+@compute @workgroup_size(64, 1, 1)
+fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
+    // Extend and shade have read this round's ray queue; the next round fills it again.
+    if id.x == 0u {
+        atomicStore(&queue_lengths[ray_queue()], 0u);
+    }
+    let count = atomicLoad(&queue_lengths[SHADOW_QUEUE]);
+    let stride = groups.x * 64u;
+    var rays = 0u;
+    for (var slot = id.x; slot < count; slot += stride) {
+        let path = queued_path(SHADOW_QUEUE, slot);
+        let shadow = shadows[path];
+        var st = load_path(paths[path]);
+        if !trace_any(shadow.ray) {
+            st.sum += shadow.contribution;
+            paths[path].sum = st.sum;
+        }
+        if st.done {
+            add_sample(st);
+            rays += st.rays;
+        }
+    }
+    count_rays(rays);
+}
