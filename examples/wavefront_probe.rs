@@ -4,19 +4,20 @@
 //! device, both specialised to the scene's features.
 //!
 //!     cargo run --release --example wavefront_probe -- [SCENE] [--env FILE.exr] [--size N]
-//!         [--spp N] [--runs N] [--groups N]
+//!         [--spp N] [--runs N] [--groups N] [--one-class]
 //!
 //! Defaults: the bundled Cornell box, 256x256, 16 spp, 16 bounces, 3 runs. Each run renders
 //! the scene once each way in one process, alternating; the probe reports the median
 //! samples/s of each after its first sample (kernel compile excluded) and how far the two
-//! images are apart.
+//! images are apart. `--one-class` shades every material with one kernel (the scene's, as the
+//! trace kernel does) instead of one kernel per material class.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
 use bounce::gpu::Context;
-use bounce::harness::Wavefront;
+use bounce::harness::{Wavefront, WavefrontOptions};
 use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
 use bounce::scene::EnvironmentSettings;
 
@@ -27,6 +28,7 @@ struct Args {
     spp: u32,
     runs: usize,
     groups: Option<u32>,
+    one_class: bool,
 }
 
 fn parse_args() -> Result<Args> {
@@ -37,6 +39,7 @@ fn parse_args() -> Result<Args> {
         spp: 16,
         runs: 3,
         groups: None,
+        one_class: false,
     };
     let mut it = std::env::args().skip(1);
     while let Some(arg) = it.next() {
@@ -47,6 +50,7 @@ fn parse_args() -> Result<Args> {
             "--spp" => args.spp = value()?.parse()?,
             "--runs" => args.runs = value()?.parse()?,
             "--groups" => args.groups = Some(value()?.parse()?),
+            "--one-class" => args.one_class = true,
             flag if flag.starts_with("--") => bail!("unknown option {flag}"),
             _ => args.scene = arg.into(),
         }
@@ -64,15 +68,29 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// The wavefront's steady rate: the first sample alone (it pays for the pipelines' first
 /// use), then the rest in passes of a few samples each.
+/// What one wavefront render measured.
+struct WavefrontRun {
+    samples_per_s: f64,
+    pixels: Vec<[f32; 4]>,
+    groups: u32,
+    classes: usize,
+}
+
 fn wavefront_run(
     context: &Context,
+    prepared: &PreparedScene,
     scene: &GpuScene,
     camera: &render::Camera,
     settings: &RenderSettings,
     args: &Args,
-) -> Result<(f64, Vec<[f32; 4]>, u32)> {
+) -> Result<WavefrontRun> {
     let size = (args.size, args.size);
-    let wavefront = Wavefront::new(context, scene, camera, settings, size, args.groups)?;
+    let arrays = &prepared.arrays;
+    let options = WavefrontOptions {
+        groups: args.groups,
+        split_by_material: !args.one_class,
+    };
+    let wavefront = Wavefront::new(context, arrays, scene, camera, settings, size, options)?;
     wavefront.pass(0, 1)?;
     let start = Instant::now();
     let mut done = 1;
@@ -84,7 +102,12 @@ fn wavefront_run(
     let took = start.elapsed();
     let film = wavefront.film(args.spp)?;
     let samples = f64::from(args.size * args.size) * f64::from(args.spp - 1);
-    Ok((rate(samples, took), film.image().pixels, wavefront.groups()))
+    Ok(WavefrontRun {
+        samples_per_s: rate(samples, took),
+        pixels: film.image().pixels,
+        groups: wavefront.groups(),
+        classes: wavefront.classes(),
+    })
 }
 
 fn rate(samples: f64, took: Duration) -> f64 {
@@ -108,7 +131,7 @@ fn main() -> Result<()> {
     let scene = GpuScene::upload(&context, &prepared.arrays)?;
     let (mut mega, mut wave) = (Vec::new(), Vec::new());
     let mut images = None;
-    let mut groups = 0;
+    let (mut groups, mut classes) = (0, 0);
     for _ in 0..args.runs {
         let (image, stats) = render::render(
             &context,
@@ -121,10 +144,10 @@ fn main() -> Result<()> {
         let pixels = f64::from(stats.width * stats.height);
         let steady = stats.wall.saturating_sub(stats.first_sample);
         mega.push(rate(stats.samples as f64 - pixels, steady));
-        let (sps, wave_pixels, g) = wavefront_run(&context, &scene, &camera, &settings, &args)?;
-        wave.push(sps);
-        groups = g;
-        images = Some((image.pixels, wave_pixels));
+        let run = wavefront_run(&context, &prepared, &scene, &camera, &settings, &args)?;
+        wave.push(run.samples_per_s);
+        (groups, classes) = (run.groups, run.classes);
+        images = Some((image.pixels, run.pixels));
     }
     let (mega_image, wave_image) = images.context("--runs must be at least 1")?;
     let identical = mega_image
@@ -155,7 +178,7 @@ fn main() -> Result<()> {
         .struct_layout("StoredPath")
         .map_or(0, |s| s.size);
     println!(
-        "wavefront   {w:>12.0} samples/s ({groups} workgroups per stage, {path_bytes} bytes of state per path)"
+        "wavefront   {w:>12.0} samples/s ({groups} workgroups per stage, {classes} material classes, {path_bytes} bytes of state per path)"
     );
     println!("wavefront / megakernel: {:.3}", w / m);
     println!(

@@ -5,9 +5,13 @@
 
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
-    // Extend and shade have read this round's ray queue; the next round fills it again.
+    // Extend and shade have read this round's ray queue and the class queues; the next round
+    // fills them again.
     if id.x == 0u {
         atomicStore(&queue_lengths[ray_queue()], 0u);
+        for (var shade_class = 0u; shade_class < dispatch.classes; shade_class++) {
+            atomicStore(&queue_lengths[FIRST_CLASS_QUEUE + shade_class], 0u);
+        }
     }
     let count = atomicLoad(&queue_lengths[SHADOW_QUEUE]);
     let stride = groups.x * 64u;

@@ -4,17 +4,19 @@
 //! state stored in a device buffer between stages (Laine et al. 2013, "Megakernels
 //! considered harmful"):
 //!
-//! - generate: every pixel of the band that takes samples starts its path: queue 0.
-//! - extend: the closest hit of every queued path's ray.
-//! - shade: `path_scatter` at that hit; the path goes on the other ray queue unless it ended,
-//!   and its light sample on the shadow queue.
+//! - generate: every pixel of the band that takes samples starts its path: ray queue 0.
+//! - extend: the closest hit of every queued path's ray; the path joins the queue of the
+//!   material class it hit (class 0 for a miss).
+//! - shade, once per class: `path_scatter` at that hit, in a kernel specialised to the
+//!   class's material features; the path goes on the other ray queue unless it ended, and its
+//!   light sample on the shadow queue.
 //! - shadow: the shadow rays; unblocked ones add their contribution; ended paths add their
 //!   sample to the film.
 //!
-//! The host records generate and then max_bounces + 1 rounds of extend, shade and shadow for
-//! each sample, the round number in `dispatch.bounce`. The ray queues alternate by round.
-//! Every stage's invocations step through their queue with the grid's stride, so the host can
-//! dispatch one fixed grid without knowing the queue's length.
+//! The host records generate and then max_bounces + 1 rounds of extend, shade (per class) and
+//! shadow for each sample, the round number in `dispatch.bounce`. The ray queues alternate by
+//! round. Every stage's invocations step through their queue with the grid's stride, so the
+//! host can dispatch one fixed grid without knowing the queue's length.
 #include "path.wgsl"
 
 // The immediates of every wavefront dispatch.
@@ -24,6 +26,10 @@ struct WavefrontDispatch {
     row_count: u32,
     // The round: bounce b's rays are extended and shaded in round b.
     bounce: u32,
+    // The material class a shade dispatch shades (its queue is FIRST_CLASS_QUEUE + it).
+    material_class: u32,
+    // How many classes there are.
+    classes: u32,
 }
 
 // A path between stages: `PathState` in a form a storage buffer holds (no bools).
@@ -55,8 +61,10 @@ struct StoredShadow {
     contribution: vec3f,
 }
 
-// The index of the shadow queue in `queues` and `queue_lengths`; the ray queues are 0 and 1.
+// Queues by index in `queues` and `queue_lengths`: the ray queues are 0 and 1, then the
+// shadow queue, then one per material class.
 const SHADOW_QUEUE: u32 = 2u;
+const FIRST_CLASS_QUEUE: u32 = 3u;
 
 var<immediate> dispatch: WavefrontDispatch;
 // Per pixel of the band (the path's index is its pixel's in the band): its path,
@@ -64,12 +72,14 @@ var<immediate> dispatch: WavefrontDispatch;
 @group(1) @binding(5) var<storage, read_write> paths: array<StoredPath>;
 @group(1) @binding(6) var<storage, read_write> hits: array<Hit>;
 @group(1) @binding(7) var<storage, read_write> shadows: array<StoredShadow>;
-// Three queues of path indices, each as long as the band has pixels: the ray queues 0 and 1,
-// then the shadow queue.
+// The queues of path indices, each as long as the band has pixels.
 @group(1) @binding(8) var<storage, read_write> queues: array<u32>;
 // How many paths each queue holds. Zero before the band's first dispatch; each is zeroed by
 // the stage after the last one to read it (see extend and shadow).
-@group(1) @binding(9) var<storage, read_write> queue_lengths: array<atomic<u32>, 3>;
+@group(1) @binding(9) var<storage, read_write> queue_lengths: array<atomic<u32>>;
+// Per material: its class (src/harness/wavefront.rs groups materials by the features their
+// shading needs).
+@group(1) @binding(10) var<storage, read> material_class: array<u32>;
 
 fn band_pixels() -> u32 {
     return dispatch.row_count * frame.width;

@@ -16,4 +16,4 @@ pub use query::trace_rays;
 pub use surface_query::evaluate_surfaces;
 pub use table_query::read_table_rows;
 pub use test_support::{temp_dir, Rng, TempDir, TempFile};
-pub use wavefront::Wavefront;
+pub use wavefront::{Wavefront, WavefrontOptions};

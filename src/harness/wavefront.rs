@@ -2,7 +2,9 @@
 //! megakernel): the same paths (shaders/lib/path.wgsl), run as generate / extend / shade /
 //! shadow stages with the path state and ray queues in device buffers (see
 //! shaders/lib/wavefront.wgsl). Each stage is specialised to the scene's features as the
-//! trace kernel is, so a Lambertian scene's shade stage holds only its lobes.
+//! trace kernel is, and shading is split by material class: the materials that need the same
+//! lobes share a shade kernel specialised to them, so a Lambertian surface in a scene with
+//! glass is shaded by a kernel without the glass.
 //!
 //! It renders one film band (the whole image) with the render's settings, but without AOVs or
 //! adaptive sampling, and is not a back end of `render`: `examples/wavefront_probe.rs` times
@@ -12,9 +14,10 @@ use std::time::Duration;
 
 use crate::film::FilmState;
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, GpuError, Pipeline};
-use crate::kernel_features::FeatureSet;
+use crate::kernel_features::{self as f, Feature, FeatureSet};
 use crate::kernel_variants::{self, Specialisable};
 use crate::kernels::{self, Kernel};
+use crate::lower::{material_features, used_materials, SceneArrays};
 use crate::render::{kernel_features, Camera, GpuScene, RenderError, RenderSettings};
 
 const STAGES: [Specialisable; 4] = [
@@ -47,6 +50,8 @@ struct StageDispatch {
     row_start: u32,
     row_count: u32,
     bounce: u32,
+    class: u32,
+    classes: u32,
 }
 
 /// One stage's pipeline and its two binding groups.
@@ -56,9 +61,32 @@ struct Stage {
     band_group: BindGroup,
 }
 
+/// How the stages run.
+#[derive(Clone, Copy, Debug)]
+pub struct WavefrontOptions {
+    /// Workgroups of every dispatch (default: see `default_groups`).
+    pub groups: Option<u32>,
+    /// One shade kernel per material class (else one for the whole scene, as the trace
+    /// kernel has).
+    pub split_by_material: bool,
+}
+
+impl Default for WavefrontOptions {
+    fn default() -> Self {
+        WavefrontOptions {
+            groups: None,
+            split_by_material: true,
+        }
+    }
+}
+
 pub struct Wavefront<'a> {
     context: &'a Context,
-    stages: Vec<Stage>,
+    generate: Stage,
+    extend: Stage,
+    /// One per material class.
+    shade: Vec<Stage>,
+    shadow: Stage,
     width: u32,
     height: u32,
     max_bounces: u32,
@@ -86,28 +114,40 @@ fn default_groups(context: &Context, pixels: u32, group_size: u32) -> u32 {
 }
 
 impl<'a> Wavefront<'a> {
-    /// Sets up the stages for a `width` x `height` render of `scene` with `settings` (its AOVs
-    /// and noise target are ignored), every stage dispatched with `groups` workgroups
-    /// (default: see `default_groups`).
+    /// Sets up the stages for a `width` x `height` render of `scene` (uploaded from `arrays`)
+    /// with `settings` (its AOVs and noise target are ignored).
     pub fn new(
         context: &'a Context,
+        arrays: &SceneArrays,
         scene: &GpuScene,
         camera: &Camera,
         settings: &RenderSettings,
         (width, height): (u32, u32),
-        groups: Option<u32>,
+        options: WavefrontOptions,
     ) -> Result<Wavefront<'a>, RenderError> {
         let state = FilmState::new(width, height, false, false);
         let features: FeatureSet = kernel_features(scene, settings, &state);
-        let kernels: Vec<&'static Kernel> = STAGES
-            .iter()
-            .map(|stage| kernel_variants::specialised(*stage, features))
-            .collect::<Result<_, _>>()
-            .map_err(GpuError::Kernel)?;
+        let (classes, class_of_material) = if options.split_by_material {
+            material_classes(arrays, features)
+        } else {
+            (vec![features], vec![0; arrays.materials.len()])
+        };
+        let specialised = |stage: Specialisable, features| {
+            kernel_variants::specialised(stage, features).map_err(GpuError::Kernel)
+        };
+        let [generate, extend, shade, shadow] = STAGES;
+        let mut kernels = vec![
+            specialised(generate, features)?,
+            specialised(extend, features)?,
+            specialised(shadow, features)?,
+        ];
+        for class in &classes {
+            kernels.push(specialised(shade, *class)?);
+        }
         let frame = crate::render::frame_params(scene, camera, settings, &state)?;
         let pixels = width * height;
         let path_size = struct_size(kernels[0], "StoredPath")?;
-        let shadow_size = struct_size(kernels[3], "StoredShadow")?;
+        let shadow_size = struct_size(kernels[2], "StoredShadow")?;
         let pixel_count = u64::from(pixels);
         let frame_buffer = context.upload("frame parameters", bytemuck::bytes_of(&frame))?;
         let film = context.zeroed("film", pixel_count * 16)?;
@@ -117,8 +157,11 @@ impl<'a> Wavefront<'a> {
         let paths = context.zeroed("wavefront paths", pixel_count * path_size)?;
         let hits = context.zeroed("wavefront hits", pixel_count * 16)?;
         let shadows = context.zeroed("wavefront shadow tests", pixel_count * shadow_size)?;
-        let queues = context.zeroed("wavefront queues", 3 * pixel_count * 4)?;
-        let queue_lengths = context.zeroed("wavefront queue lengths", 12)?;
+        let queue_count = 3 + classes.len() as u64;
+        let queues = context.zeroed("wavefront queues", queue_count * pixel_count * 4)?;
+        let queue_lengths = context.zeroed("wavefront queue lengths", queue_count * 4)?;
+        let material_class =
+            context.upload("material classes", bytemuck::cast_slice(&class_of_material))?;
         let scene_bindings =
             crate::render::scene_group_bindings(scene, &frame_buffer, &placeholder, &counter);
         let band_bindings = [
@@ -131,8 +174,9 @@ impl<'a> Wavefront<'a> {
             BufferBinding::whole("shadows", &shadows),
             BufferBinding::whole("queues", &queues),
             BufferBinding::whole("queue_lengths", &queue_lengths),
+            BufferBinding::whole("material_class", &material_class),
         ];
-        let stages = kernels
+        let mut stages = kernels
             .iter()
             .map(|kernel| {
                 let pipeline = Pipeline::new(context, kernel)?;
@@ -147,13 +191,22 @@ impl<'a> Wavefront<'a> {
             })
             .collect::<Result<Vec<_>, GpuError>>()?;
         let group_size = kernels[0].workgroup_size[0];
+        let shade = stages.split_off(3);
+        let [generate, extend, shadow]: [Stage; 3] = stages
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("three stages before the shade stages"));
         Ok(Wavefront {
             context,
-            stages,
+            generate,
+            extend,
+            shade,
+            shadow,
             width,
             height,
             max_bounces: settings.max_bounces,
-            groups: groups.unwrap_or_else(|| default_groups(context, pixels, group_size)),
+            groups: options
+                .groups
+                .unwrap_or_else(|| default_groups(context, pixels, group_size)),
             film,
             moments,
             counter,
@@ -165,6 +218,7 @@ impl<'a> Wavefront<'a> {
                 shadows,
                 queues,
                 queue_lengths,
+                material_class,
             ],
         })
     }
@@ -174,23 +228,33 @@ impl<'a> Wavefront<'a> {
         self.groups
     }
 
+    /// The material classes, each shaded by its own kernel.
+    pub fn classes(&self) -> usize {
+        self.shade.len()
+    }
+
     /// Adds samples [sample_start, sample_start + count) to every pixel in one submission:
-    /// per sample, generate and then max_bounces + 1 rounds of extend, shade and shadow.
+    /// per sample, generate and then max_bounces + 1 rounds of extend, shade (per material
+    /// class) and shadow.
     /// Returns the submission's wall time.
     pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
         let mut steps: Vec<(&Stage, StageDispatch)> = Vec::new();
         for sample_index in sample_start..sample_start + count {
-            let at = |bounce| StageDispatch {
+            let at = |bounce, class| StageDispatch {
                 sample_index,
                 row_start: 0,
                 row_count: self.height,
                 bounce,
+                class,
+                classes: self.shade.len() as u32,
             };
-            steps.push((&self.stages[0], at(0)));
+            steps.push((&self.generate, at(0, 0)));
             for bounce in 0..=self.max_bounces {
-                for stage in &self.stages[1..] {
-                    steps.push((stage, at(bounce)));
+                steps.push((&self.extend, at(bounce, 0)));
+                for (class, stage) in self.shade.iter().enumerate() {
+                    steps.push((stage, at(bounce, class as u32)));
                 }
+                steps.push((&self.shadow, at(bounce, 0)));
             }
         }
         let grid = [self.groups, 1, 1];
@@ -233,6 +297,41 @@ impl<'a> Wavefront<'a> {
             bytemuck::pod_collect_to_vec(&self.context.download(&self.counter)?[..8]);
         Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
     }
+}
+
+/// The features a material class decides: the lobes and the unlit path. Every other feature
+/// is the scene's in every shade kernel: textures and area lights are read by light sampling
+/// at every vertex, and the volume a path is inside outlasts the material that let it in.
+const CLASS_FEATURES: [Feature; 5] = [f::GLOSSY, f::CLEARCOAT, f::SHEEN, f::ANISOTROPY, f::UNLIT];
+
+/// The shade kernels' feature sets (in a fixed order) and each material's class among them:
+/// the scene's `features`, less the class features its used materials do not need. Unused
+/// materials are in class 0, and so are misses.
+fn material_classes(arrays: &SceneArrays, features: FeatureSet) -> (Vec<FeatureSet>, Vec<u32>) {
+    let class_bits = CLASS_FEATURES.iter().fold(0, |bits, f| bits | 1 << f.bit);
+    let used = used_materials(arrays);
+    let needs: Vec<Option<FeatureSet>> = arrays
+        .materials
+        .iter()
+        .zip(&used)
+        .map(|(m, &used)| {
+            used.then(|| FeatureSet(features.0 & (!class_bits | material_features(m).0)))
+        })
+        .collect();
+    let mut classes: Vec<FeatureSet> = needs.iter().flatten().copied().collect();
+    classes.sort();
+    classes.dedup();
+    if classes.is_empty() {
+        classes.push(features);
+    }
+    let class_of = needs
+        .iter()
+        .map(|need| {
+            need.and_then(|n| classes.iter().position(|c| *c == n))
+                .unwrap_or(0) as u32
+        })
+        .collect();
+    (classes, class_of)
 }
 
 fn struct_size(kernel: &Kernel, name: &str) -> Result<u64, GpuError> {

@@ -12,4 +12,4 @@ pub mod textures;
 pub use emission_mean::emissive_texture_mean;
 pub use environment::EnvironmentArrays;
 pub use lights::{alias_table, LightArrays};
-pub use scene_arrays::{scene_features, SceneArrays};
+pub use scene_arrays::{material_features, scene_features, used_materials, SceneArrays};

@@ -305,28 +305,17 @@ impl SceneArrays {
 /// the same path as the full one. The tests are written so that NaN keeps a feature in.
 pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
     use crate::kernel_features as f;
-    // Only the materials triangles use: the importer appends a default material (metallic 1,
-    // so glossy) that most scenes never reference.
-    let mut used = vec![false; arrays.materials.len()];
-    for s in &arrays.shading {
-        if let Some(u) = used.get_mut(s.n0[3].to_bits() as usize) {
-            *u = true;
-        }
-    }
-    let materials: Vec<&g::Material> = arrays
+    let used = used_materials(arrays);
+    let materials = arrays
         .materials
         .iter()
         .zip(&used)
-        .filter_map(|(m, &u)| u.then_some(m))
-        .collect();
-    let any = |test: &dyn Fn(&g::Material) -> bool| materials.iter().any(|m| test(m));
-    // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
-    let positive = |x: f32| x > 0.0 || x.is_nan();
+        .filter(|(_, &u)| u)
+        .map(|(m, _)| material_features(m))
+        .fold(FeatureSet::EMPTY, |all, m| FeatureSet(all.0 | m.0));
     let lights = &arrays.lights.lights;
     let has_light = |kinds: &[u32]| lights.iter().any(|l| kinds.contains(&l.kind));
-    FeatureSet::EMPTY
-        // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
-        .with(f::TEXTURES, any(&|m| m.texture_mask != 0))
+    materials
         .with(
             f::ALPHA_TEST,
             arrays
@@ -334,26 +323,44 @@ pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
                 .iter()
                 .any(|v| v.p0[3] == g::TRIANGLE_ALPHA_TESTED),
         )
-        // shaders/lib/gltf_bsdf.wgsl `pbr_is_lambertian`.
-        .with(
-            f::GLOSSY,
-            any(&|m| positive(m.metallic) || positive(m.specular[3]) || positive(m.transmission)),
-        )
-        .with(f::TRANSMISSION, any(&|m| positive(m.transmission)))
-        .with(f::CLEARCOAT, any(&|m| positive(m.clearcoat)))
-        .with(
-            f::SHEEN,
-            any(&|m| m.sheen[..3].iter().any(|c| positive(*c))),
-        )
-        .with(f::ANISOTROPY, any(&|m| positive(m.anisotropy[0])))
-        .with(f::UNLIT, any(&|m| m.flags & g::MATERIAL_UNLIT != 0))
-        .with(
-            f::AREA_LIGHTS,
-            has_light(&[g::LIGHT_AREA]) || any(&|m| m.emission[..3].iter().any(|c| *c != 0.0)),
-        )
+        .with(f::AREA_LIGHTS, has_light(&[g::LIGHT_AREA]))
         .with(
             f::PUNCTUAL_LIGHTS,
             has_light(&[g::LIGHT_POINT, g::LIGHT_SPOT, g::LIGHT_DIRECTIONAL]),
         )
         .with(f::ENVIRONMENT_MAP, arrays.environment.is_some())
+}
+
+/// Per material: whether a triangle uses it. (The importer appends a default material,
+/// metallic 1 and so glossy, that most scenes never reference.)
+pub fn used_materials(arrays: &SceneArrays) -> Vec<bool> {
+    let mut used = vec![false; arrays.materials.len()];
+    for s in &arrays.shading {
+        if let Some(u) = used.get_mut(s.n0[3].to_bits() as usize) {
+            *u = true;
+        }
+    }
+    used
+}
+
+/// The kernel features shading a surface of material `m` can reach (an emissive material
+/// needs the area-light code, which finds and weighs the emission).
+pub fn material_features(m: &g::Material) -> FeatureSet {
+    use crate::kernel_features as f;
+    // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
+    let positive = |x: f32| x > 0.0 || x.is_nan();
+    FeatureSet::EMPTY
+        // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
+        .with(f::TEXTURES, m.texture_mask != 0)
+        // shaders/lib/gltf_bsdf.wgsl `pbr_is_lambertian`.
+        .with(
+            f::GLOSSY,
+            positive(m.metallic) || positive(m.specular[3]) || positive(m.transmission),
+        )
+        .with(f::TRANSMISSION, positive(m.transmission))
+        .with(f::CLEARCOAT, positive(m.clearcoat))
+        .with(f::SHEEN, m.sheen[..3].iter().any(|c| positive(*c)))
+        .with(f::ANISOTROPY, positive(m.anisotropy[0]))
+        .with(f::UNLIT, m.flags & g::MATERIAL_UNLIT != 0)
+        .with(f::AREA_LIGHTS, m.emission[..3].iter().any(|c| *c != 0.0))
 }

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use bounce::film::FilmState;
-use bounce::harness::Wavefront;
+use bounce::harness::{Wavefront, WavefrontOptions};
 use bounce::render::{self, GpuScene, PreparedScene, RenderSettings, SamplerKind, Sampling};
 use bounce::scene::EnvironmentSettings;
 
@@ -30,7 +30,9 @@ fn bits(values: &[[f32; 4]]) -> Vec<u32> {
 
 /// Renders `scene` both ways with `settings` and compares the sums and ray counts; `groups`
 /// workgroups per wavefront stage (few, so that every invocation steps through its queue).
-fn check(scene: PathBuf, settings: &RenderSettings, groups: u32) {
+/// The wavefront runs twice: with a shade kernel per material class (`classes` of them) and
+/// with one for the scene.
+fn check(scene: PathBuf, settings: &RenderSettings, groups: u32, classes: usize) {
     let prepared =
         PreparedScene::load_with_environment(&scene, settings.environment.as_ref()).unwrap();
     let context = common::gpu();
@@ -46,31 +48,47 @@ fn check(scene: PathBuf, settings: &RenderSettings, groups: u32) {
         &mut render::Quiet,
     )
     .unwrap();
-    let wavefront =
-        Wavefront::new(&context, &gpu_scene, &camera, settings, size, Some(groups)).unwrap();
-    // Split unevenly into passes: the sums must not depend on it.
-    wavefront.pass(0, 1).unwrap();
-    wavefront.pass(1, settings.spp - 1).unwrap();
-    let wave = wavefront.film(settings.spp).unwrap();
     let name = scene.display();
     assert!(
         mega.film.iter().any(|p| p[0] + p[1] + p[2] > 0.0),
         "{name}: the reference image is black"
     );
-    assert!(
-        bits(&wave.film) == bits(&mega.film),
-        "{name}: the wavefront's radiance sums differ from the trace kernel's"
-    );
-    assert!(
-        bits(&wave.moments) == bits(&mega.moments),
-        "{name}: the wavefront's second moments differ from the trace kernel's"
-    );
-    assert_eq!(wavefront.rays().unwrap(), stats.rays, "{name}: rays traced");
+    for split_by_material in [true, false] {
+        let options = WavefrontOptions {
+            groups: Some(groups),
+            split_by_material,
+        };
+        let arrays = &prepared.arrays;
+        let wavefront = Wavefront::new(
+            &context, arrays, &gpu_scene, &camera, settings, size, options,
+        )
+        .unwrap();
+        let shade_kernels = if split_by_material { classes } else { 1 };
+        assert_eq!(
+            wavefront.classes(),
+            shade_kernels,
+            "{name}: material classes"
+        );
+        // Split unevenly into passes: the sums must not depend on it.
+        wavefront.pass(0, 1).unwrap();
+        wavefront.pass(1, settings.spp - 1).unwrap();
+        let wave = wavefront.film(settings.spp).unwrap();
+        let name = format!("{name} ({shade_kernels} shade kernels)");
+        assert!(
+            bits(&wave.film) == bits(&mega.film),
+            "{name}: the wavefront's radiance sums differ from the trace kernel's"
+        );
+        assert!(
+            bits(&wave.moments) == bits(&mega.moments),
+            "{name}: the wavefront's second moments differ from the trace kernel's"
+        );
+        assert_eq!(wavefront.rays().unwrap(), stats.rays, "{name}: rays traced");
+    }
 }
 
 #[test]
 fn wavefront_renders_the_cornell_box_as_the_trace_kernel_does() {
-    check(common::scene_path("cornell-box.gltf"), &settings(4), 3);
+    check(common::scene_path("cornell-box.gltf"), &settings(4), 3, 1);
 }
 
 #[test]
@@ -83,7 +101,7 @@ fn wavefront_renders_glass_under_the_sky_as_the_trace_kernel_does() {
         environment: Some(sky),
         ..settings(3)
     };
-    check(common::scene_path("outdoor-glass.gltf"), &settings, 2);
+    check(common::scene_path("outdoor-glass.gltf"), &settings, 2, 2);
 }
 
 #[test]
@@ -99,26 +117,33 @@ fn wavefront_renders_with_each_sampler_and_strategy_as_the_trace_kernel_does() {
             max_bounces: 5,
             ..settings(3)
         };
-        check(common::scene_path("blob-field.glb"), &settings, 4);
+        check(common::scene_path("blob-field.glb"), &settings, 4, 1);
     }
 }
 
+/// Sample models: textures and alpha tests (one class), and clearcoat beside plain
+/// materials (several classes).
 #[test]
-fn wavefront_renders_textures_and_alpha_as_the_trace_kernel_does() {
+fn wavefront_renders_textured_alpha_tested_and_clearcoated_models_as_the_trace_kernel_does() {
     let Some(assets) = common::gltf_assets() else {
         println!("skipped: no glTF sample models");
         return;
     };
-    let scene = assets.join("AlphaBlendModeTest/AlphaBlendModeTest.glb");
-    if !scene.is_file() {
-        println!("skipped: {} not found", scene.display());
-        return;
+    for (model, classes) in [
+        ("AlphaBlendModeTest/AlphaBlendModeTest.glb", 1),
+        ("ClearCoatTest/ClearCoatTest.glb", 2),
+    ] {
+        let scene = assets.join(model);
+        if !scene.is_file() {
+            println!("skipped: {} not found", scene.display());
+            continue;
+        }
+        // The models have no lights: a white background lights them, as the command line's
+        // default lighting would.
+        let settings = RenderSettings {
+            background: [1.0; 3],
+            ..settings(2)
+        };
+        check(scene, &settings, 3, classes);
     }
-    // The model has no lights: a white background lights it, as the command line's default
-    // lighting would.
-    let settings = RenderSettings {
-        background: [1.0; 3],
-        ..settings(2)
-    };
-    check(scene, &settings, 3);
 }
