@@ -17,7 +17,7 @@ use ash::vk;
 use bounce::gpu::{BufferBinding, Context, Pipeline};
 use bounce::gpu_types::{QueryHit, QueryParams, QueryRay};
 use bounce::kernels;
-use bounce::render::{GpuScene, PreparedScene};
+use bounce::render::PreparedScene;
 
 /// The probe's kernel; the ray and hit structs come from `QUERY_IO`, which `bvh_query` shares.
 const RAY_QUERY_KERNEL: &str = r#"
@@ -629,7 +629,7 @@ fn main() -> Result<()> {
     // bounce's side runs through its own backend (its BVH reads nodes and vertices from
     // table textures), on a second logical device of the same physical device.
     let context = Context::new(None)?;
-    let gpu_scene = GpuScene::upload(&context, arrays)?;
+    let gpu_scene = prepared.upload(&context)?;
     let bvh_pipeline = Pipeline::new(&context, &kernels::BVH_QUERY)?;
     let ray_bytes: &[u8] = bytemuck::cast_slice(&rays);
     let hit_size = (rays.len() * std::mem::size_of::<QueryHit>()) as u64;

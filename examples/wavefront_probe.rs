@@ -128,7 +128,7 @@ fn main() -> Result<()> {
         .with_context(|| args.scene.display().to_string())?;
     let context = Context::new(None)?;
     let (camera, size) = prepared.camera(&settings)?;
-    let scene = GpuScene::upload(&context, &prepared.arrays)?;
+    let scene = prepared.upload(&context)?;
     let (mut mega, mut wave) = (Vec::new(), Vec::new());
     let mut images = None;
     let (mut groups, mut classes) = (0, 0);

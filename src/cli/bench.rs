@@ -10,7 +10,7 @@ use anyhow::{Context as _, Result};
 
 use super::{format_duration, si};
 use bounce::gpu::Context;
-use bounce::render::{self, Camera, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, Camera, PreparedScene, RenderSettings};
 use bounce::scene::EnvironmentSettings;
 
 #[derive(clap::Args, Debug)]
@@ -197,7 +197,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             if let View::Inside = case.view {
                 camera = inside_camera(&prepared.scene.bounds);
             }
-            let gpu_scene = GpuScene::upload(&context, &prepared.arrays)?;
+            let gpu_scene = prepared.upload(&context)?;
             let (_, stats) = render::render(
                 &context,
                 &gpu_scene,

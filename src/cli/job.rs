@@ -15,9 +15,7 @@ use bounce::film::FilmState;
 use bounce::gpu::Context;
 use bounce::output::{self, Format};
 use bounce::record::RenderRecord;
-use bounce::render::{
-    self, GpuScene, Observer, PreparedScene, RenderError, RenderSettings, StopReason,
-};
+use bounce::render::{self, Observer, PreparedScene, RenderError, RenderSettings, StopReason};
 
 /// Everything a render job needs besides the device: the record of what to render and where
 /// the results go, the scene, and how the command runs it.
@@ -183,7 +181,7 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
         &record.settings,
         record.size,
     )?;
-    let gpu_scene = GpuScene::upload(&context, &job.prepared.arrays)?;
+    let gpu_scene = job.prepared.upload(&context)?;
     super::print_warnings(&record.scene_path, &gpu_scene.warnings);
     let (state, stats) = std::thread::scope(|scope| -> Result<_> {
         let mut observer = CliObserver {

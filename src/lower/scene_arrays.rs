@@ -12,6 +12,7 @@ use crate::scene::{
 
 use super::environment::EnvironmentArrays;
 use super::lights::LightArrays;
+use super::textures::{self, PackError, PackedTextures};
 
 /// The host-side arrays, in exactly the layout the kernels read.
 pub struct SceneArrays {
@@ -39,6 +40,18 @@ pub struct SceneArrays {
 }
 
 impl SceneArrays {
+    /// The scene's textures packed into texel pages of at most `page_bytes` (see
+    /// [`textures::page_bytes`]): the last lowering step, the one that needs a fact about the
+    /// device.
+    pub fn pack_textures(&self, page_bytes: u64) -> Result<PackedTextures, PackError> {
+        textures::pack(
+            &self.textures,
+            &self.images,
+            &self.image_is_srgb,
+            page_bytes,
+        )
+    }
+
     /// The device memory the scene's buffers take once uploaded (texel pages hold the same
     /// texels as `images`), for refusing a scene that cannot fit before uploading any of it.
     pub fn device_bytes(&self) -> u64 {

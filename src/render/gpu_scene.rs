@@ -1,11 +1,12 @@
-//! The scene on the device: the lowered arrays (`lower::SceneArrays`) uploaded once into
-//! table textures (BVH nodes, triangle vertices) and storage buffers, and the bindings the
-//! kernels read them through.
+//! The scene on the device: the lowered arrays (`lower::SceneArrays`, their textures packed
+//! into pages for the device) uploaded once into table textures (BVH nodes, triangle
+//! vertices) and storage buffers, and the bindings the kernels read them through.
 
 use crate::gpu::{Buffer, BufferBinding, Context, Table, TableBinding};
 use crate::gpu_types::TEXEL_PAGES;
 use crate::kernel_features::FeatureSet;
-use crate::lower::{scene_features, textures, SceneArrays};
+use crate::lower::textures::PackedTextures;
+use crate::lower::{scene_features, SceneArrays};
 use crate::scene::EnvironmentSettings;
 
 use super::RenderError;
@@ -30,7 +31,7 @@ pub struct GpuScene {
     pub light_alias: Buffer,
     pub tri_light_pmf: Buffer,
     pub light_count: u32,
-    /// Things the upload changed (downscaled textures), for the user.
+    /// What packing the textures changed (downscaled textures), for the user.
     pub warnings: Vec<String>,
     /// The kernel features the scene's data needs (`scene_features`).
     features: FeatureSet,
@@ -48,22 +49,13 @@ pub struct UploadedEnvironment {
     pub pmf: f32,
 }
 
-/// Texel pages stay below this even where the device allows more, so a page is an allocation
-/// every driver can make.
-const MAX_PAGE_BYTES: u64 = 1 << 31;
-
 impl GpuScene {
-    pub fn upload(context: &Context, arrays: &SceneArrays) -> Result<GpuScene, RenderError> {
-        let page_bytes = context.info().max_storage_buffer_range.min(MAX_PAGE_BYTES);
-        GpuScene::upload_with_page_limit(context, arrays, page_bytes)
-    }
-
-    /// [`GpuScene::upload`] with texel pages of at most `page_bytes` (at most the device's
-    /// storage range): lets tests spread few textures over several pages.
-    pub fn upload_with_page_limit(
+    /// Uploads `arrays`, with their textures packed as `textures` (see
+    /// [`SceneArrays::pack_textures`]); nothing is computed here but device memory.
+    pub fn upload(
         context: &Context,
         arrays: &SceneArrays,
-        page_bytes: u64,
+        textures: &PackedTextures,
     ) -> Result<GpuScene, RenderError> {
         let nodes = context.upload_table("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
         let verts =
@@ -75,14 +67,8 @@ impl GpuScene {
             "texture references",
             bytemuck::cast_slice(&arrays.texture_refs),
         )?;
-        let packed = textures::pack(
-            &arrays.textures,
-            &arrays.images,
-            &arrays.image_is_srgb,
-            page_bytes,
-        )?;
         let texture_headers =
-            context.upload("texture headers", bytemuck::cast_slice(&packed.headers))?;
+            context.upload("texture headers", bytemuck::cast_slice(&textures.headers))?;
         let names = [
             "texel page 0",
             "texel page 1",
@@ -91,7 +77,7 @@ impl GpuScene {
         ];
         let texel_pages = (0..TEXEL_PAGES)
             .map(|p| {
-                let texels = packed.pages.get(p).map_or(&[][..], Vec::as_slice);
+                let texels = textures.pages.get(p).map_or(&[][..], Vec::as_slice);
                 context.upload(names[p], bytemuck::cast_slice(texels))
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -150,7 +136,7 @@ impl GpuScene {
             light_alias,
             tri_light_pmf,
             light_count: l.lights.len() as u32,
-            warnings: packed.warnings,
+            warnings: textures.warnings.clone(),
             features: scene_features(arrays),
             env_texels,
             env_cdf,

@@ -156,6 +156,23 @@ impl PreparedScene {
             .any(|l| l.kind != crate::gpu_types::LIGHT_ENVIRONMENT)
     }
 
+    /// Packs the textures for `context`'s device and uploads the scene.
+    pub fn upload(&self, context: &Context) -> Result<GpuScene, RenderError> {
+        let page_bytes = textures::page_bytes(context.info().max_storage_buffer_range);
+        self.upload_with_page_limit(context, page_bytes)
+    }
+
+    /// [`PreparedScene::upload`] with texel pages of at most `page_bytes` (at most the
+    /// device's storage range): lets tests spread few textures over several pages.
+    pub fn upload_with_page_limit(
+        &self,
+        context: &Context,
+        page_bytes: u64,
+    ) -> Result<GpuScene, RenderError> {
+        let textures = self.arrays.pack_textures(page_bytes)?;
+        GpuScene::upload(context, &self.arrays, &textures)
+    }
+
     /// The camera `selector` names (see `Scene::select_camera`), or one framing the scene,
     /// with the image size it implies, and the command line's overrides applied.
     pub fn camera(&self, settings: &RenderSettings) -> Result<(Camera, (u32, u32)), RenderError> {
@@ -189,7 +206,7 @@ pub fn render_prepared(
 ) -> Result<(Image, RenderStats), RenderError> {
     let (camera, size) = prepared.camera(settings)?;
     check_device_memory(context, &prepared.arrays, settings, size)?;
-    let gpu_scene = GpuScene::upload(context, &prepared.arrays)?;
+    let gpu_scene = prepared.upload(context)?;
     render(context, &gpu_scene, &camera, settings, size, observer)
 }
 

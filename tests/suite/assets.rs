@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, PreparedScene, RenderSettings};
 use bounce::scene::SceneError;
 
 use crate::common;
@@ -47,7 +47,8 @@ fn every_sample_model_renders() {
             println!("{}: warning: {w}", model.display());
         }
         let context = common::gpu();
-        let gpu_scene = GpuScene::upload(&context, &prepared.arrays)
+        let gpu_scene = prepared
+            .upload(&context)
             .unwrap_or_else(|e| panic!("{}: {e}", model.display()));
         for w in &gpu_scene.warnings {
             println!("{}: warning: {w}", model.display());

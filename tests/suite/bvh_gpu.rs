@@ -4,7 +4,7 @@
 
 use bounce::bvh::{self, Ray};
 use bounce::harness::{trace_rays, Rng};
-use bounce::render::{GpuScene, PreparedScene};
+use bounce::render::PreparedScene;
 use glam::Vec3;
 
 use crate::common;
@@ -71,7 +71,7 @@ fn one_leaf() -> PreparedScene {
 /// Compares GPU, CPU BVH and (for the first `brute` rays) brute force.
 fn compare(prepared: &PreparedScene, rays: &[Ray], brute: usize) {
     let context = common::gpu();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let gpu = trace_rays(&context, &gpu_scene, rays).unwrap();
     let tris = &prepared.scene.positions;
     let mut hits = 0;
@@ -169,7 +169,7 @@ fn rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through() {
         );
     }
     let context = common::gpu();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let hits = trace_rays(&context, &gpu_scene, &rays).unwrap();
     let through = hits.iter().filter(|h| h.prim == u32::MAX).count();
     assert_eq!(

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use bounce::film::{Aov, FilmState};
 use bounce::kernel_features::{self as f, Feature, FeatureSet};
-use bounce::render::{self, GpuScene, PreparedScene, RenderSettings, SamplerKind};
+use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind};
 use bounce::scene::EnvironmentSettings;
 
 use crate::common;
@@ -45,7 +45,7 @@ fn asset(dir: &str, file: &str) -> Option<PathBuf> {
 fn render_sums(prepared: &PreparedScene, settings: &RenderSettings) -> (FilmState, FeatureSet) {
     let context = common::gpu();
     let (camera, (width, height)) = prepared.camera(settings).unwrap();
-    let scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let scene = prepared.upload(&context).unwrap();
     let state = FilmState::new(
         width,
         height,

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use bounce::film::FilmState;
 use bounce::harness::{Wavefront, WavefrontOptions};
-use bounce::render::{self, GpuScene, PreparedScene, RenderSettings, SamplerKind, Sampling};
+use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind, Sampling};
 use bounce::scene::EnvironmentSettings;
 
 use crate::common;
@@ -37,7 +37,7 @@ fn check(scene: PathBuf, settings: &RenderSettings, groups: u32, classes: usize)
         PreparedScene::load_with_environment(&scene, settings.environment.as_ref()).unwrap();
     let context = common::gpu();
     let (camera, size) = prepared.camera(settings).unwrap();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let state = FilmState::new(size.0, size.1, false, false);
     let (mega, stats) = render::render_state(
         &context,

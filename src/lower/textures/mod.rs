@@ -21,6 +21,16 @@ pub struct PackedTextures {
     pub warnings: Vec<String>,
 }
 
+/// Texel pages stay below this even where the device allows more, so a page is an allocation
+/// every driver can make.
+const MAX_PAGE_BYTES: u64 = 1 << 31;
+
+/// The page size for a device whose storage bindings reach `max_storage_buffer_range` bytes:
+/// the one fact about the device that lowering needs.
+pub fn page_bytes(max_storage_buffer_range: u64) -> u64 {
+    max_storage_buffer_range.min(MAX_PAGE_BYTES)
+}
+
 /// The scene's images do not fit the device's texel pages even when every one is halved
 /// down to a single texel.
 #[derive(Debug, thiserror::Error)]
@@ -157,6 +167,13 @@ mod tests {
             image,
             sampler,
         }
+    }
+
+    #[test]
+    fn pages_take_the_device_range_up_to_two_gib() {
+        assert_eq!(page_bytes(128 << 20), 128 << 20);
+        assert_eq!(page_bytes(1 << 31), 1 << 31);
+        assert_eq!(page_bytes(u64::from(u32::MAX)), 1 << 31);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use bounce::film::{Aov, FilmState};
-use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
 
 use super::plane::Texels;
@@ -119,8 +119,8 @@ fn render_and_check(prepared: &PreparedScene, page_bytes: Option<u64>) -> Vec<St
     let (camera, (w, h)) = prepared.camera(&settings).unwrap();
     let context = common::gpu();
     let gpu_scene = match page_bytes {
-        Some(limit) => GpuScene::upload_with_page_limit(&context, &prepared.arrays, limit),
-        None => GpuScene::upload(&context, &prepared.arrays),
+        Some(limit) => prepared.upload_with_page_limit(&context, limit),
+        None => prepared.upload(&context),
     }
     .unwrap();
     let state = FilmState::new(w, h, true, false);

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use bounce::film::{Aov, FilmState};
 use bounce::harness::sobol;
-use bounce::render::{self, GpuScene, PreparedScene, RenderSettings};
+use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::Value;
 
 use super::plane::{Plane, Texels};
@@ -131,7 +131,7 @@ pub fn render_albedo(path: &Path, size: u32, spp: u32) -> (Vec<[f32; 3]>, Prepar
     };
     let (camera, (w, h)) = prepared.camera(&settings).unwrap();
     let context = common::gpu();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let state = FilmState::new(w, h, true, false);
     let (state, _) = render::render_state(
         &context,

@@ -7,7 +7,7 @@
 use bounce::gpu_types::{
     Surface, ALPHA_MASK, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED, MATERIAL_UNLIT,
 };
-use bounce::render::{GpuScene, PreparedScene};
+use bounce::render::PreparedScene;
 use serde_json::json;
 
 use super::plane::{Plane, Texels};
@@ -114,7 +114,7 @@ fn evaluate(test: &str, plane: &Plane, mirror_x: bool) -> Vec<(f64, f64, Surface
         }
     }
     let context = common::gpu();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let results = bounce::harness::evaluate_surfaces(&context, &gpu_scene, &points).unwrap();
     places
         .into_iter()
@@ -248,7 +248,7 @@ fn factors_alone_without_textures_or_attributes() {
     let path = crate::closed_forms::write_quad(&dir, false, json!({}));
     let prepared = PreparedScene::load(&path).unwrap();
     let context = common::gpu();
-    let gpu_scene = GpuScene::upload(&context, &prepared.arrays).unwrap();
+    let gpu_scene = prepared.upload(&context).unwrap();
     let results =
         bounce::harness::evaluate_surfaces(&context, &gpu_scene, &[(0, 0.25, 0.5)]).unwrap();
     let (s, e) = results[0];
