@@ -16,10 +16,18 @@ struct Dispatch {
     row_count: u32,
     // The most paths one invocation takes from the queue (see main).
     paths_per_invocation: u32,
+    // The items (pixels of the band, in row order) this dispatch covers, [item_start,
+    // item_end): the whole band, or a part of it where one sample of the band would take too
+    // long for one submission (src/render/session.rs).
+    item_start: u32,
+    item_end: u32,
+    // The work_queue counter this dispatch counts in: consecutive dispatches of a band
+    // alternate (see `next_item`).
+    slot: u32,
 }
 
-// Pixels of the band handed out so far, one counter for even and one for odd sample indices
-// (see `main`); zero before the band's first dispatch.
+// Items of the band handed out so far, in two counters that a band's dispatches use in turn
+// (see `next_item`); zero before the band's first dispatch.
 @group(1) @binding(4) var<storage, read_write> work_queue: array<atomic<u32>, 2>;
 var<immediate> dispatch: Dispatch;
 
@@ -33,21 +41,22 @@ fn path_bounce(state: PathState) -> PathState {
     return next.state;
 }
 
-// The item (pixel of the band, in row order) the band's queue hands out next that takes
-// samples, or `pixels` when every one has been handed out. Dispatch i counts in
-// work_queue[i mod 2] and zeroes the other counter, which dispatch i - 1 used and dispatch
-// i + 1 will (consecutive dispatches of a band have consecutive sample indices, and each is
-// ordered after the one before).
-fn next_item(slot: u32, pixels: u32) -> u32 {
-    var item = pixels;
+// The item (pixel of the band, in row order) of this dispatch's range that the band's queue
+// hands out next and that takes samples, or `end` when every one has been handed out. The
+// band's dispatch i counts in work_queue[i mod 2] (`dispatch.slot`) and zeroes the other
+// counter, which dispatch i - 1 used and dispatch i + 1 will (each dispatch is ordered after
+// the one before, and every one covers at least one item).
+fn next_item(slot: u32, end: u32) -> u32 {
+    var item = end;
     var searching = true;
     while searching {
-        item = atomicAdd(&work_queue[slot], 1u);
-        if item == 0u {
+        let taken = atomicAdd(&work_queue[slot], 1u);
+        if taken == 0u {
             atomicStore(&work_queue[slot ^ 1u], 0u);
         }
-        if item >= pixels {
-            item = pixels;
+        item = dispatch.item_start + taken;
+        if item >= end {
+            item = end;
             searching = false;
         } else {
             let pixel_index = (dispatch.row_start + item / frame.width) * frame.width + item % frame.width;
@@ -58,7 +67,8 @@ fn next_item(slot: u32, pixels: u32) -> u32 {
 }
 
 // Paths are handed out from a queue: an invocation whose path ends takes the band's next
-// pixel and starts its path, until every pixel of the band has had its one sample. A CPU
+// pixel and starts its path, until every pixel of the dispatch's range has had its one
+// sample. A CPU
 // device runs eight invocations in lock step, and a batch of paths that start together lasts
 // as long as its longest; with the queue no lane idles for long while another's path goes on
 // (path regeneration, Novak et al. 2010). Each pixel's path is computed by the same code
@@ -71,8 +81,8 @@ fn next_item(slot: u32, pixels: u32) -> u32 {
 // this on both the Cornell box and the blob field.)
 @compute @workgroup_size(64, 1, 1)
 fn main() {
-    let pixels = dispatch.row_count * frame.width;
-    let slot = dispatch.sample_index & 1u;
+    let end = dispatch.item_end;
+    let slot = dispatch.slot;
     var st: PathState;
     var live = false;
     var rays = 0u;
@@ -90,8 +100,8 @@ fn main() {
                 break;
             }
             // The next pixel that takes samples, or none left: this invocation is done.
-            let item = next_item(slot, pixels);
-            if item >= pixels {
+            let item = next_item(slot, end);
+            if item >= end {
                 break;
             }
             taken += 1u;

@@ -234,6 +234,11 @@ pub struct Dispatch {
     pub row_count: u32,
     /// The most paths one invocation takes from the band's queue.
     pub paths_per_invocation: u32,
+    /// The pixels of the band (in row order) this dispatch covers: [item_start, item_end).
+    pub item_start: u32,
+    pub item_end: u32,
+    /// The band's queue counter it counts in; a band's consecutive dispatches alternate.
+    pub slot: u32,
 }
 
 /// shaders/bvh_query.wgsl `QueryRay`: xyz origin / direction, origin.w = tmax.

@@ -67,4 +67,4 @@ pub fn plan_bands(width: u32, height: u32, device: &DeviceInfo) -> Vec<Band> {
 }
 
 const _: () = assert!(std::mem::size_of::<[f32; 4]>() as u64 == PIXEL_BYTES);
-const _: () = assert!(std::mem::size_of::<gpu_types::Dispatch>() == 16);
+const _: () = assert!(std::mem::size_of::<gpu_types::Dispatch>() == 28);

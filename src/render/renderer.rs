@@ -144,10 +144,13 @@ pub fn render_state(
             // Noise checks happen at fixed counts, so no batch runs past one.
             count = count.min(milestone - state.samples_done);
         }
-        let slowest = on_device!(session.pass(settings.sample_start + state.samples_done, count));
+        // A fixed batch is submitted as asked; else every submission is kept within the bound.
+        let bound = settings.batch.is_none().then_some(settings.max_submission);
+        let times =
+            on_device!(session.pass(settings.sample_start + state.samples_done, count, bound));
         first_sample.get_or_insert_with(|| start.elapsed());
-        dispatches += session.band_count() as u32 * count;
-        batches += session.band_count() as u32;
+        dispatches += times.dispatches;
+        batches += times.submissions;
         samples += active_pixels.map_or(pixels, |a| a as u64) * u64::from(count);
         state.samples_done += count;
 
@@ -203,7 +206,7 @@ pub fn render_state(
             let time_left = settings.time.map(|t| t.saturating_sub(start.elapsed()));
             batch = next_batch(
                 count,
-                slowest,
+                times.band_sample * count,
                 settings.max_submission,
                 time_left.map(|left| (left, session.band_count())),
             );
@@ -231,8 +234,8 @@ pub fn render_state(
     Ok((state, stats))
 }
 
-/// Samples per pixel in the next batch, from the last one: `count` samples whose slowest
-/// submission took `slowest`. It aims at half of `max_submission` and grows at most twofold
+/// Samples per pixel in the next batch, from the last one: `count` samples, which the slowest
+/// band takes `slowest` to run whole (by its latest measurement). It aims at half of `max_submission` and grows at most twofold
 /// per step, so a batch that turns out up to twice as slow per sample as the last one
 /// measured still stays under the bound. With `time_left` (and the number of bands, one
 /// submission each), it keeps within what is left of a time budget.

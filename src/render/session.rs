@@ -2,6 +2,7 @@
 //! AOVs, adaptive mask), one bind group for the scene and one per film band. It runs sample passes and moves the
 //! accumulation state between host and device.
 
+use std::cell::Cell;
 use std::time::Duration;
 
 use crate::gpu::GpuError;
@@ -39,11 +40,60 @@ pub struct Session<'a> {
     /// Whether the device runs long loops to their end, so that an invocation may take any
     /// number of paths (see `loop_probe`).
     long_loops: bool,
+    /// Per band: what its submissions measured, and its queue's next counter.
+    clocks: Vec<BandClock>,
     // Per band: the kernel's pixel queue (see shaders/trace.wgsl `main`).
     _work_queues: Vec<Buffer>,
     // Bound but never used (binding must be valid) when AOVs or the mask are off.
     _placeholder: Buffer,
     _frame: Buffer,
+}
+
+/// The items of a band's first part: small enough for any device to finish one sample of
+/// them well within a watchdog's time, large enough to fill a GPU.
+const FIRST_PART_ITEMS: u32 = 1 << 12;
+
+/// The items of a band's next part: `FIRST_PART_ITEMS` before anything is measured, else as
+/// many as fit `target` seconds at `seconds_per_item`, but at least one and at most twice the
+/// `last` part.
+fn next_part(seconds_per_item: Option<f64>, last: u32, target: f64) -> u32 {
+    match seconds_per_item {
+        None => FIRST_PART_ITEMS,
+        Some(rate) => {
+            let fit = (target / rate.max(1e-12)).floor().min(f64::from(u32::MAX));
+            (fit as u32).clamp(1, last.max(1).saturating_mul(2))
+        }
+    }
+}
+
+/// What one `Session::pass` did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassTimes {
+    /// The time one sample of the slowest band takes whole, by the latest measurement.
+    pub band_sample: Duration,
+    pub submissions: u32,
+    pub dispatches: u32,
+}
+
+/// Per band: its speed as last measured, and which of its queue's two counters its next
+/// dispatch counts in (shaders/trace.wgsl `next_item`).
+#[derive(Default)]
+struct BandClock {
+    seconds_per_item: Cell<Option<f64>>,
+    dispatches: Cell<u32>,
+}
+
+impl BandClock {
+    fn measured(&self, took: Duration, items: u64) {
+        self.seconds_per_item
+            .set(Some(took.as_secs_f64() / items.max(1) as f64));
+    }
+
+    fn next_slot(&self) -> u32 {
+        let n = self.dispatches.get();
+        self.dispatches.set(n.wrapping_add(1));
+        n & 1
+    }
 }
 
 /// The kernel's view of the environment map: the uploaded one, which must be the one the
@@ -248,6 +298,7 @@ impl<'a> Session<'a> {
                 pipeline.bind_group(1, &bindings)
             })
             .collect::<Result<_, _>>()?;
+        let clocks = bands.iter().map(|_| BandClock::default()).collect();
         Ok(Session {
             context,
             pipeline,
@@ -262,6 +313,7 @@ impl<'a> Session<'a> {
             active,
             counter,
             long_loops: context.runs_long_loops(|| super::loop_probe::runs_long_loops(context))?,
+            clocks,
             _work_queues: work_queues,
             _placeholder: placeholder,
             _frame: frame_buffer,
@@ -272,42 +324,101 @@ impl<'a> Session<'a> {
         self.bands.len()
     }
 
-    /// Adds samples [sample_start, sample_start + count) to every (active) pixel: per band,
-    /// one submission of `count` one-sample dispatches; returns the slowest submission's time.
-    pub fn pass(&self, sample_start: u32, count: u32) -> Result<Duration, RenderError> {
+    /// Adds samples [sample_start, sample_start + count) to every (active) pixel.
+    ///
+    /// Per band, where one sample of the whole band is known to fit half of `bound`: one
+    /// submission of `count` one-sample dispatches. Else (and always for a band's first
+    /// sample, whose time nothing has measured yet) one sample at a time, each cut into
+    /// parts that are submitted one by one: the first part small, each later one sized from
+    /// the time the one before took to fit half of `bound`, and at most twice as large, so that
+    /// a part up to twice as slow per pixel as the last still fits. With `bound` `None` (a
+    /// fixed batch), every band is submitted whole.
+    pub fn pass(
+        &self,
+        sample_start: u32,
+        count: u32,
+        bound: Option<Duration>,
+    ) -> Result<PassTimes, RenderError> {
+        let mut times = PassTimes::default();
+        for ((band, band_group), clock) in
+            self.bands.iter().zip(&self.band_groups).zip(&self.clocks)
+        {
+            let items = band.row_count * self.width;
+            let target = bound.map(|b| b.as_secs_f64() / 2.0);
+            let whole_fits = match (target, clock.seconds_per_item.get()) {
+                (None, _) => true,
+                (Some(target), Some(rate)) => rate * f64::from(items) <= target,
+                (Some(_), None) => false,
+            };
+            let sets = [&self.scene_group, band_group];
+            if whole_fits {
+                let took = self.submit(band, clock, &sets, sample_start, count, 0..items)?;
+                clock.measured(took, u64::from(items) * u64::from(count));
+                times.submissions += 1;
+                times.dispatches += count;
+            } else {
+                let target = target.unwrap_or(f64::INFINITY);
+                for sample_index in sample_start..sample_start + count {
+                    let mut start = 0;
+                    let mut last: u32 = 0;
+                    while start < items {
+                        let part = next_part(clock.seconds_per_item.get(), last, target);
+                        let end = start.saturating_add(part).min(items);
+                        let took = self.submit(band, clock, &sets, sample_index, 1, start..end)?;
+                        clock.measured(took, u64::from(end - start));
+                        times.submissions += 1;
+                        times.dispatches += 1;
+                        last = end - start;
+                        start = end;
+                    }
+                }
+            }
+            let rate = clock.seconds_per_item.get().unwrap_or(0.0);
+            times.band_sample = times
+                .band_sample
+                .max(Duration::from_secs_f64(rate * f64::from(items)));
+        }
+        Ok(times)
+    }
+
+    /// One submission of `count` dispatches over the band's items in `range`, for samples
+    /// [sample_start, sample_start + count); returns its wall time.
+    fn submit(
+        &self,
+        band: &Band,
+        clock: &BandClock,
+        sets: &[&BindGroup],
+        sample_start: u32,
+        count: u32,
+        range: std::ops::Range<u32>,
+    ) -> Result<Duration, RenderError> {
         let [group_size, _, _] = self.kernel.workgroup_size;
         let max_groups = self.context.info().max_workgroup_count[0];
-        let mut slowest = Duration::ZERO;
-        for (band, band_group) in self.bands.iter().zip(&self.band_groups) {
-            // The invocations take the band's pixels from a queue, so any number of them
-            // covers it: one per pixel at most, as many as the device can start at once. Where
-            // each may take only a few paths, enough of them to take every pixel.
-            let pixels = band.row_count * self.width;
-            let groups = pixels.div_ceil(group_size).min(max_groups);
-            let paths_per_invocation = if self.long_loops {
-                u32::MAX
-            } else {
-                pixels.div_ceil(groups * group_size)
-            };
-            let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
-                .map(|sample_index| Dispatch {
-                    sample_index,
-                    row_start: band.row_start,
-                    row_count: band.row_count,
-                    paths_per_invocation,
-                })
-                .collect();
-            let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
-            let grid = [groups, 1, 1];
-            let took = self.pipeline.dispatch_batch(
-                self.context,
-                &[&self.scene_group, band_group],
-                &immediates,
-                grid,
-            )?;
-            slowest = slowest.max(took);
-        }
-        Ok(slowest)
+        // The invocations take the range's items from a queue, so any number of them covers
+        // it: one per item at most, as many as the device can start at once. Where each may
+        // take only a few paths, enough of them to take every item.
+        let items = range.end - range.start;
+        let groups = items.div_ceil(group_size).min(max_groups);
+        let paths_per_invocation = if self.long_loops {
+            u32::MAX
+        } else {
+            items.div_ceil(groups * group_size)
+        };
+        let dispatches: Vec<Dispatch> = (sample_start..sample_start + count)
+            .map(|sample_index| Dispatch {
+                sample_index,
+                row_start: band.row_start,
+                row_count: band.row_count,
+                paths_per_invocation,
+                item_start: range.start,
+                item_end: range.end,
+                slot: clock.next_slot(),
+            })
+            .collect();
+        let immediates: Vec<&[u8]> = dispatches.iter().map(bytemuck::bytes_of).collect();
+        Ok(self
+            .pipeline
+            .dispatch_batch(self.context, sets, &immediates, [groups, 1, 1])?)
     }
 
     fn read(&self, buffer: &Buffer, pixels: usize) -> Result<Vec<[f32; 4]>, RenderError> {
@@ -364,5 +475,24 @@ impl<'a> Session<'a> {
         let counts: Vec<u32> =
             bytemuck::pod_collect_to_vec(&self.context.download(&self.counter)?[..8]);
         Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{next_part, FIRST_PART_ITEMS};
+
+    #[test]
+    fn the_first_part_is_small_and_later_ones_fit_the_target() {
+        assert_eq!(next_part(None, 0, 0.05), FIRST_PART_ITEMS);
+        // 1 µs per item: 50 ms holds 50,000 items, but a part grows at most twofold.
+        assert_eq!(next_part(Some(1e-6), 4096, 0.05), 8192);
+        assert_eq!(next_part(Some(1e-6), 40_000, 0.05), 50_000);
+        // A slower measurement shrinks the next part.
+        assert_eq!(next_part(Some(1e-4), 8192, 0.05), 500);
+        // Never empty, even when one item takes longer than the target.
+        assert_eq!(next_part(Some(1.0), 500, 0.05), 1);
+        // A measurement of zero time does not overflow.
+        assert_eq!(next_part(Some(0.0), u32::MAX, 0.05), u32::MAX);
     }
 }

@@ -43,8 +43,10 @@ pub struct RenderSettings {
     pub camera: Option<String>,
     /// What the command line changes about that camera: placement, field of view, lens.
     pub camera_overrides: super::CameraOverrides,
-    /// Samples per pixel in each dispatch; `None` adapts the batch to the device's speed.
-    /// Either way the image is the same: only the number of dispatches changes.
+    /// Samples per submission of each film band, submitted whole: fixed, without the bound of
+    /// `max_submission` (for tests and measurements). `None` sizes submissions from measured
+    /// times, cutting a band's samples into parts where they would not fit. Either way the
+    /// image is the same: only the number of dispatches changes.
     pub batch: Option<u32>,
     /// Run the trace kernel with every feature compiled in, instead of one specialised to
     /// the scene and these settings. The image is the same (tests compare the two); this is

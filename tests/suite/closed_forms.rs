@@ -353,7 +353,15 @@ fn a_4k_film_is_complete_across_bands() {
     );
     let (image, stats) =
         render::render_prepared(&context, &prepared, &settings, &mut render::Quiet).unwrap();
-    assert_eq!(stats.dispatches as usize, bands.len());
+    // Nothing has measured the device before the first sample, so each band's first sample
+    // is cut into parts, each its own submission.
+    assert!(
+        stats.dispatches as usize > bands.len(),
+        "{} dispatches for {} bands",
+        stats.dispatches,
+        bands.len()
+    );
+    assert_eq!(stats.batches, stats.dispatches);
     let wrong: Vec<(usize, [f32; 4])> = image
         .pixels
         .iter()

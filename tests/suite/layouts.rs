@@ -269,7 +269,15 @@ fn trace_structs_match_wgsl() {
         &TRACE,
         g::Dispatch,
         "Dispatch",
-        [sample_index, row_start, row_count, paths_per_invocation]
+        [
+            sample_index,
+            row_start,
+            row_count,
+            paths_per_invocation,
+            item_start,
+            item_end,
+            slot
+        ]
     );
     assert_eq!(TRACE.immediate_size as usize, size_of::<g::Dispatch>());
 }

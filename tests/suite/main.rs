@@ -28,6 +28,7 @@ mod sampler;
 mod shader_errors;
 mod shading_frame;
 mod specialisation;
+mod submission_bound;
 mod tables;
 mod textures;
 mod wavefront;
