@@ -5,6 +5,7 @@
 //! `test-harness` feature (the test builds turn it on), so the shipped library and binary
 //! carry neither this code nor the test kernels.
 
+pub mod gltf_doc;
 mod query;
 pub mod sobol;
 mod surface_query;

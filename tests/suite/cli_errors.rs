@@ -3,33 +3,35 @@
 
 use std::path::{Path, PathBuf};
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, FLOAT};
+use serde_json::json;
+
 use crate::common;
 
-/// Writes a one-mesh glTF with an external buffer holding `positions` (and `indices` when given).
+/// Writes a one-mesh glTF with an external buffer holding `positions`, drawn in `mode`.
 fn write_triangle_gltf(dir: &Path, name: &str, positions: &[[f32; 3]], mode: u32) -> PathBuf {
-    let mut bin = Vec::new();
-    for p in positions {
-        for c in p {
-            bin.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
-    let json = serde_json::json!({
-        "asset": {"version": "2.0"},
+    let mut doc = Doc::default();
+    let bytes: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|c| c.to_le_bytes())
+        .collect();
+    let view = doc.view(&bytes, None);
+    // Fixed bounds: some cases hold NaN or infinite positions, which JSON cannot bound.
+    let accessor = doc.accessor(
+        json!({
+            "bufferView": view, "componentType": FLOAT, "count": positions.len(), "type": "VEC3",
+            "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]
+        })
+        .to_string(),
+    );
+    let rest = json!({
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": "node"}],
-        "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0}, "mode": mode}]}],
-        "buffers": [{"uri": format!("{name}.bin"), "byteLength": bin.len()}],
-        "bufferViews": [{"buffer": 0, "byteLength": bin.len()}],
-        "accessors": [{
-            "bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
-            "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]
-        }]
+        "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": accessor}, "mode": mode}]}]
     });
-    let path = dir.join(format!("{name}.gltf"));
-    std::fs::write(&path, serde_json::to_string_pretty(&json).unwrap()).unwrap();
-    path
+    write_value(dir, name, &doc, &rest, Container::ExternalBin)
 }
 
 /// Rewrites the glTF JSON at `path` with `edit` applied.

@@ -3,6 +3,7 @@
 //! orthographic camera at two distances, and out of focus through a thin lens; the automatic
 //! camera framing a scene that has none, and a 4K render whose film spans many bands.
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
 use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
 
@@ -21,56 +22,41 @@ pub fn write_quad(
     flip_winding: bool,
     node: serde_json::Value,
 ) -> std::path::PathBuf {
-    let positions: [[f32; 3]; 4] = [
-        [-1.0, -1.0, 0.0],
-        [1.0, -1.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [-1.0, 1.0, 0.0],
-    ];
-    let indices: [u16; 6] = if flip_winding {
+    let mut doc = Doc::default();
+    let positions = doc.floats(
+        &[
+            [-1.0, -1.0, 0.0],
+            [1.0, -1.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 1.0, 0.0],
+        ],
+        true,
+    );
+    let winding = if flip_winding {
         [0, 2, 1, 0, 3, 2]
     } else {
         [0, 1, 2, 0, 2, 3]
     };
-    let mut bin: Vec<u8> = positions
-        .iter()
-        .flatten()
-        .flat_map(|c| c.to_le_bytes())
-        .collect();
-    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-    std::fs::write(dir.join("quad.bin"), &bin).unwrap();
+    let indices = doc.indices(&winding, UNSIGNED_SHORT);
     let mut quad_node = json!({"mesh": 0, "name": "quad"});
     if let (Some(target), Some(extra)) = (quad_node.as_object_mut(), node.as_object()) {
         target.extend(extra.clone());
     }
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "extensionsUsed": ["KHR_materials_emissive_strength"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [quad_node, {"camera": 0, "translation": [0.0, 0.0, 3.0]}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 1.0, "znear": 0.01}}],
-        "meshes": [{"name": "quad", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "meshes": [{"name": "quad", "primitives": [{"attributes": {"POSITION": positions}, "indices": indices, "material": 0}]}],
         "materials": [{
             "name": "light",
             "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.5, 1.0]},
             "emissiveFactor": [0.5, 0.75, 1.0],
             "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 4.0}}
-        }],
-        "buffers": [{"uri": "quad.bin", "byteLength": bin.len()}],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
-            {"buffer": 0, "byteOffset": 48, "byteLength": 12}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0]},
-            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
+        }]
     });
-    let path = dir.join("quad.gltf");
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
-    path
+    write_value(dir, "quad", &doc, &rest, Container::ExternalBin)
 }
 
 /// The centre pixel of a 9x9 render with no bounces (only emission seen directly).

@@ -5,6 +5,7 @@
 
 use std::f64::consts::PI;
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_INT, UNSIGNED_SHORT};
 use bounce::output::{read_exr, Image};
 use bounce::render::{self, PreparedScene, RenderSettings, SamplerKind, Sampling};
 use serde_json::json;
@@ -24,27 +25,23 @@ fn floor_with_light(
     light_node: serde_json::Value,
 ) -> PreparedScene {
     let dir = common::temp_dir(test);
-    let positions: [[f32; 3]; 4] = [
-        [-10.0, 0.0, 10.0],
-        [10.0, 0.0, 10.0],
-        [10.0, 0.0, -10.0],
-        [-10.0, 0.0, -10.0],
-    ];
-    let indices: [u16; 6] = [0, 1, 2, 0, 2, 3];
-    let mut bin: Vec<u8> = positions
-        .iter()
-        .flatten()
-        .flat_map(|c| c.to_le_bytes())
-        .collect();
-    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-    std::fs::write(dir.join("floor.bin"), &bin).unwrap();
+    let mut doc = Doc::default();
+    let positions = doc.floats(
+        &[
+            [-10.0, 0.0, 10.0],
+            [10.0, 0.0, 10.0],
+            [10.0, 0.0, -10.0],
+            [-10.0, 0.0, -10.0],
+        ],
+        true,
+    );
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
     let mut node = json!({"extensions": {"KHR_lights_punctual": {"light": 0}}});
     node.as_object_mut()
         .unwrap()
         .extend(light_node.as_object().unwrap().clone());
     let half = std::f64::consts::FRAC_1_SQRT_2;
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
         "extensions": {"KHR_lights_punctual": {"lights": [light]}},
         "scene": 0,
@@ -55,17 +52,10 @@ fn floor_with_light(
             node
         ],
         "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
-        "materials": [common::lambertian_json([ALBEDO as f32; 3])],
-        "buffers": [{"uri": "floor.bin", "byteLength": bin.len()}],
-        "bufferViews": [{"buffer": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 12}],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [-10.0, 0.0, -10.0], "max": [10.0, 0.0, 10.0]},
-            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
+        "meshes": [{"primitives": [{"attributes": {"POSITION": positions}, "indices": indices, "material": 0}]}],
+        "materials": [common::lambertian_json([ALBEDO as f32; 3])]
     });
-    let path = dir.join("floor.gltf");
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let path = write_value(&dir, "floor", &doc, &rest, Container::ExternalBin);
     PreparedScene::load(&path).unwrap()
 }
 
@@ -317,7 +307,6 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
     const QUADS: u32 = 708;
     const HALF: f32 = 50.0;
     let dir = common::temp_dir("million-lights");
-    let mut bin: Vec<u8> = Vec::new();
     let floor: [[f32; 3]; 4] = [
         [-60.0, 0.0, 60.0],
         [60.0, 0.0, 60.0],
@@ -341,13 +330,12 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
             indices.extend([v, v + 1, v + row + 1, v, v + row + 1, v + row]);
         }
     }
-    bin.extend(positions.iter().flatten().flat_map(|c| c.to_le_bytes()));
-    let position_bytes = bin.len();
-    bin.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
-    std::fs::write(dir.join("ceiling.bin"), &bin).unwrap();
+    let mut doc = Doc::default();
+    let positions = doc.floats(&positions, true);
+    let floor_indices = doc.indices(&indices[..6], UNSIGNED_INT);
+    let ceiling_indices = doc.indices(&indices[6..], UNSIGNED_INT);
     let half = std::f64::consts::FRAC_1_SQRT_2;
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "extensionsUsed": ["KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
@@ -357,28 +345,15 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
         ],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 1.0, "znear": 0.01}}],
         "meshes": [{"primitives": [
-            {"attributes": {"POSITION": 0}, "indices": 1, "material": 0},
-            {"attributes": {"POSITION": 0}, "indices": 2, "material": 1}
+            {"attributes": {"POSITION": positions}, "indices": floor_indices, "material": 0},
+            {"attributes": {"POSITION": positions}, "indices": ceiling_indices, "material": 1}
         ]}],
         "materials": [
             common::lambertian_json([ALBEDO as f32; 3]),
             {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]}, "emissiveFactor": [1.0, 1.0, 1.0]}
-        ],
-        "buffers": [{"uri": "ceiling.bin", "byteLength": bin.len()}],
-        "bufferViews": [
-            {"buffer": 0, "byteLength": position_bytes},
-            {"buffer": 0, "byteOffset": position_bytes, "byteLength": 24},
-            {"buffer": 0, "byteOffset": position_bytes + 24, "byteLength": bin.len() - position_bytes - 24}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
-             "min": [-60.0, 0.0, -60.0], "max": [60.0, 1.0, 60.0]},
-            {"bufferView": 1, "componentType": 5125, "count": 6, "type": "SCALAR"},
-            {"bufferView": 2, "componentType": 5125, "count": indices.len() - 6, "type": "SCALAR"}
         ]
     });
-    let path = dir.join("ceiling.gltf");
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let path = write_value(&dir, "ceiling", &doc, &rest, Container::ExternalBin);
     let prepared = PreparedScene::load(&path).unwrap();
     let lights = prepared.arrays.lights.lights.len();
     assert_eq!(

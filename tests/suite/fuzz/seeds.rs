@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use bounce::film::checkpoint::{fingerprint_bytes, write_checkpoint, Checkpoint};
+use bounce::harness::gltf_doc::base64;
 use bounce::output::{write_exr_layers, Layer};
 use serde_json::Value;
 
@@ -193,27 +194,6 @@ fn inline_resources(json: &mut Value, dir: &Path) -> Option<()> {
         }
     }
     Some(())
-}
-
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
-        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
-        for i in 0..4 {
-            if i <= chunk.len() {
-                out.push(ALPHABET[(n >> (18 - 6 * i) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
 }
 
 /// A GLB's JSON chunk (parsed) and its BIN chunk; `None` if it is not a well-formed GLB.

@@ -4,6 +4,7 @@
 //! batching; and light through a blended occluder is what every sampling strategy agrees on:
 //! (1 - a) per crossing.
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
 use bounce::output::Image;
 use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
 use serde_json::json;
@@ -91,30 +92,31 @@ fn blend_converges_to_alpha_with_binomial_noise_for_any_batching() {
 /// z = 4; with `alpha`, a black BLEND square of that coverage at z = 0.5 spans every path
 /// from the camera to the floor and from the floor to the emitter.
 fn lit_floor(dir: &std::path::Path, alpha: Option<f64>) -> PreparedScene {
-    let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
-    let bin = [
-        floats(&[
-            -2.0, -2.0, 0.0, 2.0, -2.0, 0.0, 2.0, 2.0, 0.0, -2.0, 2.0, 0.0, //
-            -0.5, -0.5, 1.0, -0.5, 0.5, 1.0, 0.5, 0.5, 1.0, 0.5, -0.5, 1.0, //
-            -20.0, -20.0, 0.5, 20.0, -20.0, 0.5, 20.0, 20.0, 0.5, -20.0, 20.0, 0.5,
-        ]),
-        [0u16, 1, 2, 0, 2, 3]
-            .iter()
-            .flat_map(|i| i.to_le_bytes())
-            .collect(),
-    ]
-    .concat();
-    std::fs::write(dir.join("floor.bin"), &bin).unwrap();
-    let mut primitives = vec![
-        json!({"attributes": {"POSITION": 0}, "indices": 3, "material": 0}),
-        json!({"attributes": {"POSITION": 1}, "indices": 3, "material": 1}),
-    ];
+    let mut doc = Doc::default();
+    let square = |doc: &mut Doc, half: f32, z: f32, facing_up: bool| {
+        let mut corners = [
+            [-half, -half, z],
+            [half, -half, z],
+            [half, half, z],
+            [-half, half, z],
+        ];
+        if !facing_up {
+            // Counter-clockwise seen from below.
+            corners = [corners[0], corners[3], corners[2], corners[1]];
+        }
+        doc.floats(&corners, true)
+    };
+    let floor = square(&mut doc, 2.0, 0.0, true);
+    let emitter = square(&mut doc, 0.5, 1.0, false);
+    let occluder = square(&mut doc, 20.0, 0.5, true);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let primitive = |position: usize, material: usize| json!({"attributes": {"POSITION": position}, "indices": indices, "material": material});
+    let mut primitives = vec![primitive(floor, 0), primitive(emitter, 1)];
     if alpha.is_some() {
-        primitives.push(json!({"attributes": {"POSITION": 2}, "indices": 3, "material": 2}));
+        primitives.push(primitive(occluder, 2));
     }
     let a = alpha.unwrap_or(1.0);
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 4.0]}],
@@ -126,28 +128,10 @@ fn lit_floor(dir: &std::path::Path, alpha: Option<f64>) -> PreparedScene {
              "emissiveFactor": [1.0, 1.0, 1.0]},
             {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, a]},
              "alphaMode": "BLEND", "doubleSided": true}
-        ],
-        "buffers": [{"uri": "floor.bin", "byteLength": bin.len()}],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 144},
-            {"buffer": 0, "byteOffset": 144, "byteLength": 12}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 0.0]},
-            {"bufferView": 0, "byteOffset": 48, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-0.5, -0.5, 1.0], "max": [0.5, 0.5, 1.0]},
-            {"bufferView": 0, "byteOffset": 96, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-20.0, -20.0, 0.5], "max": [20.0, 20.0, 0.5]},
-            {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}
         ]
     });
-    let path = dir.join(if alpha.is_some() {
-        "blend.gltf"
-    } else {
-        "open.gltf"
-    });
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
+    let name = if alpha.is_some() { "blend" } else { "open" };
+    let path = write_value(dir, name, &doc, &rest, Container::ExternalBin);
     PreparedScene::load(&path).unwrap()
 }
 

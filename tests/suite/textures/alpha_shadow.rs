@@ -7,6 +7,7 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
 use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
 
@@ -54,32 +55,37 @@ fn occluder_uv(x: f64, y: f64) -> [f64; 2] {
 /// Floor (z = 0, 4 x 4 m, albedo 0.5) seen from z = 4 straight down, the directional light,
 /// and with `occluder` the MASK square textured with `image`.
 fn write_scene(dir: &Path, image: &Texels, occluder: bool) -> PathBuf {
-    let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
     let z = OCCLUDER_Z as f32;
-    let mut bin = floats(&[
-        -2.0, -2.0, 0.0, 2.0, -2.0, 0.0, 2.0, 2.0, 0.0, -2.0, 2.0, 0.0, //
-        -3.0, -1.0, z, -1.0, -1.0, z, -1.0, 1.0, z, -3.0, 1.0, z,
-    ]);
-    let uvs: Vec<f32> = [(-3.0, -1.0), (-1.0, -1.0), (-1.0, 1.0), (-3.0, 1.0)]
-        .iter()
-        .flat_map(|&(x, y)| occluder_uv(x, y).map(|c| c as f32))
-        .collect();
-    bin.extend(floats(&uvs));
-    bin.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()));
-    let png = image.encode(Encoding::Png);
-    let image_offset = bin.len();
-    bin.extend(&png);
-    std::fs::write(dir.join("shadow.bin"), &bin).unwrap();
+    let mut doc = Doc::default();
+    let floor = doc.floats(
+        &[
+            [-2.0, -2.0, 0.0],
+            [2.0, -2.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [-2.0, 2.0, 0.0],
+        ],
+        true,
+    );
+    let corners = [(-3.0, -1.0), (-1.0, -1.0), (-1.0, 1.0), (-3.0, 1.0)];
+    let square = doc.floats(&corners.map(|(x, y)| [x as f32, y as f32, z]), true);
+    let uvs = doc.floats(
+        &corners.map(|(x, y)| occluder_uv(x, y).map(|c| c as f32)),
+        false,
+    );
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let png = doc.view(&image.encode(Encoding::Png), None);
     // Rotating the light's -z by -theta about y gives (sin theta, 0, -cos theta).
     let half = -TAN_THETA.atan() / 2.0;
-    let mut primitives = vec![json!({"attributes": {"POSITION": 0}, "indices": 3, "material": 0})];
+    let mut primitives =
+        vec![json!({"attributes": {"POSITION": floor}, "indices": indices, "material": 0})];
     if occluder {
-        primitives.push(
-            json!({"attributes": {"POSITION": 1, "TEXCOORD_0": 2}, "indices": 3, "material": 1}),
-        );
+        primitives.push(json!({
+            "attributes": {"POSITION": square, "TEXCOORD_0": uvs},
+            "indices": indices,
+            "material": 1
+        }));
     }
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
         "extensions": {"KHR_lights_punctual": {"lights": [
             {"type": "directional", "intensity": IRRADIANCE}]}},
@@ -100,26 +106,10 @@ fn write_scene(dir: &Path, image: &Texels, occluder: bool) -> PathBuf {
         ],
         "textures": [{"source": 0, "sampler": 0}],
         "samplers": [{"magFilter": NEAREST, "minFilter": NEAREST}],
-        "images": [{"bufferView": 3, "mimeType": "image/png"}],
-        "buffers": [{"uri": "shadow.bin", "byteLength": bin.len()}],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 96},
-            {"buffer": 0, "byteOffset": 96, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 128, "byteLength": 12},
-            {"buffer": 0, "byteOffset": image_offset, "byteLength": png.len()}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 0.0]},
-            {"bufferView": 0, "byteOffset": 48, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-3.0, -1.0, z], "max": [-1.0, 1.0, z]},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
+        "images": [{"bufferView": png, "mimeType": "image/png"}]
     });
-    let path = dir.join(if occluder { "shadow.gltf" } else { "open.gltf" });
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
-    path
+    let name = if occluder { "shadow" } else { "open" };
+    write_value(dir, name, &doc, &rest, Container::ExternalBin)
 }
 
 /// The floor's direct lighting, one sample per pixel per jitter, as RGB.

@@ -3,6 +3,7 @@
 //! BSDF sampling (the hit evaluates the texture) or by next-event estimation (the light
 //! sample evaluates it at the sampled point, chosen by a coarse texture-weighted power).
 
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
 use bounce::output::Image;
 use bounce::render::{self, PreparedScene, RenderSettings, Sampling};
 use serde_json::json;
@@ -57,61 +58,50 @@ fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
         texels,
     }
     .encode(Encoding::Png);
-    let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
+    let mut doc = Doc::default();
     // Floor: counter-clockwise from +z. Emitter: counter-clockwise from -z (it faces down).
-    let mut bin = floats(&[
-        -2.0, -2.0, 0.0, 2.0, -2.0, 0.0, 2.0, 2.0, 0.0, -2.0, 2.0, 0.0, //
-        -0.5, -0.5, 1.0, -0.5, 0.5, 1.0, 0.5, 0.5, 1.0, 0.5, -0.5, 1.0,
-    ]);
-    bin.extend(floats(&[0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0]));
-    bin.extend(
-        [0u16, 1, 2, 0, 2, 3, 0, 1, 2, 0, 2, 3]
-            .iter()
-            .flat_map(|i| i.to_le_bytes()),
+    let floor = doc.floats(
+        &[
+            [-2.0, -2.0, 0.0],
+            [2.0, -2.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [-2.0, 2.0, 0.0],
+        ],
+        true,
     );
-    let image_offset = bin.len();
-    bin.extend(&png);
-    std::fs::write(dir.join("lit.bin"), &bin).unwrap();
+    let emitter_positions = doc.floats(
+        &[
+            [-0.5, -0.5, 1.0],
+            [-0.5, 0.5, 1.0],
+            [0.5, 0.5, 1.0],
+            [0.5, -0.5, 1.0],
+        ],
+        true,
+    );
+    let uvs = doc.floats(&[[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], false);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let image = doc.view(&png, None);
     let mut emitter = json!({"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]},
         "emissiveFactor": [1.0, 1.0, 1.0], "emissiveTexture": {"index": 0}});
     merge(
         &mut emitter,
         &json!({"extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 20.0}}}),
     );
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "extensionsUsed": ["KHR_materials_emissive_strength", "KHR_materials_specular"],
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0}, {"camera": 0, "translation": [0.0, 0.0, 4.0]}],
         "cameras": [{"type": "perspective", "perspective": {"yfov": 0.9, "aspectRatio": 1.0, "znear": 0.01}}],
         "meshes": [{"primitives": [
-            {"attributes": {"POSITION": 0}, "indices": 2, "material": 0},
-            {"attributes": {"POSITION": 1, "TEXCOORD_0": 3}, "indices": 4, "material": 1}
+            {"attributes": {"POSITION": floor}, "indices": indices, "material": 0},
+            {"attributes": {"POSITION": emitter_positions, "TEXCOORD_0": uvs}, "indices": indices, "material": 1}
         ]}],
         "materials": [common::lambertian_json([0.8; 3]), emitter],
         "textures": [{"source": 0}],
-        "images": [{"bufferView": 3, "mimeType": "image/png"}],
-        "buffers": [{"uri": "lit.bin", "byteLength": bin.len()}],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 96},
-            {"buffer": 0, "byteOffset": 96, "byteLength": 32},
-            {"buffer": 0, "byteOffset": 128, "byteLength": 24},
-            {"buffer": 0, "byteOffset": image_offset, "byteLength": png.len()}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-2.0, -2.0, 0.0], "max": [2.0, 2.0, 0.0]},
-            {"bufferView": 0, "byteOffset": 48, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [-0.5, -0.5, 1.0], "max": [0.5, 0.5, 1.0]},
-            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"},
-            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
-            {"bufferView": 2, "byteOffset": 12, "componentType": 5123, "count": 6, "type": "SCALAR"}
-        ]
+        "images": [{"bufferView": image, "mimeType": "image/png"}]
     });
-    let path = dir.join("lit.gltf");
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
-    path
+    write_value(dir, "lit", &doc, &rest, Container::ExternalBin)
 }
 
 fn render_with(prepared: &PreparedScene, sampling: Sampling, spp: u32, seed: u32) -> Image {

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use bounce::film::{Aov, FilmState};
+use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
 use bounce::render::{self, PreparedScene, RenderSettings};
 use serde_json::json;
 
@@ -29,46 +30,25 @@ fn colour(k: u32) -> [u8; 4] {
 /// top, each with its own material, texture and 4x4 PNG; a camera sees exactly the grid.
 fn write_grid(dir: &Path) -> PathBuf {
     let count = COLUMNS * ROWS;
-    let mut bin = Vec::new();
-    let mut views = Vec::new();
-    let mut push = |bin: &mut Vec<u8>, bytes: &[u8]| {
-        while bin.len() % 4 != 0 {
-            bin.push(0);
-        }
-        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
-        bin.extend_from_slice(bytes);
-        views.len() - 1
-    };
+    let mut doc = Doc::default();
     let mut positions = Vec::new();
     let mut uvs = Vec::new();
     for k in 0..count {
         let (x, y) = ((k % COLUMNS) as f32, (ROWS - 1 - k / COLUMNS) as f32);
         for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
-            positions.extend([x + dx, y + dy, 0.0]);
-            uvs.extend([dx, 1.0 - dy]);
+            positions.push([x + dx, y + dy, 0.0]);
+            uvs.push([dx, 1.0 - dy]);
         }
     }
-    let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
-    let p = push(&mut bin, &floats(&positions));
-    let t = push(&mut bin, &floats(&uvs));
-    let mut accessors = vec![
-        json!({"bufferView": p, "componentType": 5126, "count": 4 * count, "type": "VEC3",
-               "min": [0.0, 0.0, 0.0], "max": [COLUMNS as f32, ROWS as f32, 0.0]}),
-        json!({"bufferView": t, "componentType": 5126, "count": 4 * count, "type": "VEC2"}),
-    ];
+    let p = doc.floats(&positions, true);
+    let t = doc.floats(&uvs, false);
     let (mut primitives, mut materials, mut textures, mut images) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..count {
-        let base = 4 * k as u16;
-        let indices: Vec<u8> = [0, 1, 2, 0, 2, 3]
-            .iter()
-            .flat_map(|i| (base + i).to_le_bytes())
-            .collect();
-        let view = push(&mut bin, &indices);
-        accessors
-            .push(json!({"bufferView": view, "componentType": 5123, "count": 6, "type": "SCALAR"}));
-        primitives.push(json!({"attributes": {"POSITION": 0, "TEXCOORD_0": 1},
-                               "indices": accessors.len() - 1, "material": k}));
+        let base = 4 * k;
+        let indices = doc.indices(&[0, 1, 2, 0, 2, 3].map(|i| base + i), UNSIGNED_SHORT);
+        primitives.push(json!({"attributes": {"POSITION": p, "TEXCOORD_0": t},
+                               "indices": indices, "material": k}));
         materials.push(json!({"pbrMetallicRoughness": {"baseColorTexture": {"index": k}}}));
         textures.push(json!({"source": k}));
         let png = Texels {
@@ -77,15 +57,13 @@ fn write_grid(dir: &Path) -> PathBuf {
             texels: vec![colour(k); 16],
         }
         .encode(super::plane::Encoding::Png);
-        let view = push(&mut bin, &png);
+        let view = doc.view(&png, None);
         images.push(json!({"bufferView": view, "mimeType": "image/png"}));
     }
-    std::fs::write(dir.join("grid.bin"), &bin).unwrap();
     // The camera looks down -z at the grid's centre; its field of view spans the rows.
     let distance = 20.0f32;
     let yfov = 2.0 * (ROWS as f32 / 2.0 / distance).atan();
-    let gltf = json!({
-        "asset": {"version": "2.0"},
+    let rest = json!({
         "scene": 0,
         "scenes": [{"nodes": [0, 1]}],
         "nodes": [{"mesh": 0},
@@ -95,14 +73,9 @@ fn write_grid(dir: &Path) -> PathBuf {
         "meshes": [{"primitives": primitives}],
         "materials": materials,
         "textures": textures,
-        "images": images,
-        "buffers": [{"uri": "grid.bin", "byteLength": bin.len()}],
-        "bufferViews": views,
-        "accessors": accessors
+        "images": images
     });
-    let path = dir.join("grid.gltf");
-    std::fs::write(&path, serde_json::to_string(&gltf).unwrap()).unwrap();
-    path
+    write_value(dir, "grid", &doc, &rest, Container::ExternalBin)
 }
 
 /// Renders the grid's albedo with pages of at most `page_bytes` (`None`: the device's);

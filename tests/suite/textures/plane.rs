@@ -6,6 +6,7 @@
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
+use bounce::harness::gltf_doc::{base64, write_value, Container, Doc, UNSIGNED_SHORT};
 use serde_json::{json, Value};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -158,70 +159,34 @@ impl Plane {
 
     /// Writes `name`.gltf (and its files) into `dir`; returns its path.
     pub fn write(&self, dir: &Path, name: &str) -> PathBuf {
-        let positions: [[f32; 3]; 4] = [
+        let mut doc = Doc::default();
+        let mut attributes = serde_json::Map::new();
+        let corners = [
             [-1.0, -1.0, 0.0],
             [1.0, -1.0, 0.0],
             [1.0, 1.0, 0.0],
             [-1.0, 1.0, 0.0],
         ];
-        let mut bin: Vec<u8> = Vec::new();
-        let mut views = Vec::new();
-        let mut accessors = Vec::new();
-        let mut attributes = serde_json::Map::new();
-        let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8]| {
-            while bin.len() % 4 != 0 {
-                bin.push(0);
-            }
-            views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
-            bin.extend_from_slice(bytes);
-            views.len() - 1
-        };
-        let floats = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|f| f.to_le_bytes()).collect() };
-        let view = push_view(&mut bin, &floats(positions.as_flattened()));
-        accessors.push(
-            json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC3",
-                              "min": [-1.0, -1.0, 0.0], "max": [1.0, 1.0, 0.0]}),
+        attributes.insert("POSITION".into(), json!(doc.floats(&corners, true)));
+        attributes.insert(
+            "NORMAL".into(),
+            json!(doc.floats(&[[0.0, 0.0, 1.0]; 4], false)),
         );
-        attributes.insert("POSITION".into(), json!(0));
-        let view = push_view(&mut bin, &floats(&[0.0, 0.0, 1.0].repeat(4)));
-        accessors
-            .push(json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC3"}));
-        attributes.insert("NORMAL".into(), json!(1));
         let sets = [Some(self.uv0), self.uv1];
         for (set, uv) in sets.iter().enumerate() {
             let Some(uv) = uv else { continue };
             let uv = Self::fourth(*uv, |b, c, a| b + c - a);
-            let view = push_view(&mut bin, &floats(uv.as_flattened()));
-            accessors.push(
-                json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC2"}),
-            );
-            attributes.insert(format!("TEXCOORD_{set}"), json!(accessors.len() - 1));
+            attributes.insert(format!("TEXCOORD_{set}"), json!(doc.floats(&uv, false)));
         }
         if let Some(colors) = self.colors {
             // The caller keeps the fourth corner in range; intermediate sums may wrap.
             let c = Self::fourth(colors, |b, c, a| b.wrapping_add(c).wrapping_sub(a));
-            let view = push_view(&mut bin, c.as_flattened());
-            accessors.push(
-                json!({"bufferView": view, "componentType": 5121, "normalized": true,
-                                  "count": 4, "type": "VEC4"}),
-            );
-            attributes.insert("COLOR_0".into(), json!(accessors.len() - 1));
+            attributes.insert("COLOR_0".into(), json!(doc.unorm8(&c)));
         }
         if let Some(t) = self.tangent {
-            let view = push_view(&mut bin, &floats(&t.repeat(4)));
-            accessors.push(
-                json!({"bufferView": view, "componentType": 5126, "count": 4, "type": "VEC4"}),
-            );
-            attributes.insert("TANGENT".into(), json!(accessors.len() - 1));
+            attributes.insert("TANGENT".into(), json!(doc.floats(&[t; 4], false)));
         }
-        let indices: Vec<u8> = [0u16, 1, 2, 0, 2, 3]
-            .iter()
-            .flat_map(|i| i.to_le_bytes())
-            .collect();
-        let view = push_view(&mut bin, &indices);
-        accessors
-            .push(json!({"bufferView": view, "componentType": 5123, "count": 6, "type": "SCALAR"}));
-        let indices = accessors.len() - 1;
+        let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
 
         let encoded = self.image.encode(self.encoding);
         let (mime, extension) = match self.encoding {
@@ -235,13 +200,10 @@ impl Plane {
                 json!({"uri": file.replace(' ', "%20")})
             }
             Storage::BufferView => {
-                let view = push_view(&mut bin, &encoded);
-                json!({"bufferView": view, "mimeType": mime})
+                json!({"bufferView": doc.view(&encoded, None), "mimeType": mime})
             }
             Storage::DataUri => json!({"uri": format!("data:{mime};base64,{}", base64(&encoded))}),
         };
-        let bin_name = format!("{name}.bin");
-        std::fs::write(dir.join(&bin_name), &bin).unwrap();
 
         let mut info = json!({"index": 0});
         merge(&mut info, &self.texture_info);
@@ -252,8 +214,7 @@ impl Plane {
         merge(&mut material, &self.material);
         let mut node = json!({"mesh": 0});
         merge(&mut node, &self.node);
-        let gltf = json!({
-            "asset": {"version": "2.0"},
+        let rest = json!({
             "extensionsUsed": self.extensions_used,
             "extensionsRequired": self.extensions_required,
             "scene": 0,
@@ -265,14 +226,9 @@ impl Plane {
             "materials": [material],
             "textures": [{"source": 0, "sampler": 0}],
             "samplers": [self.sampler],
-            "images": [image],
-            "buffers": [{"uri": bin_name, "byteLength": bin.len()}],
-            "bufferViews": views,
-            "accessors": accessors
+            "images": [image]
         });
-        let path = dir.join(format!("{name}.gltf"));
-        std::fs::write(&path, serde_json::to_string_pretty(&gltf).unwrap()).unwrap();
-        path
+        write_value(dir, name, &doc, &rest, Container::ExternalBin)
     }
 }
 
@@ -288,26 +244,4 @@ pub fn merge(target: &mut Value, extra: &Value) {
             }
         }
     }
-}
-
-/// Standard base64 with padding (RFC 4648 §4).
-pub fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for i in 0..4 {
-            if i <= chunk.len() {
-                out.push(ALPHABET[((n >> (18 - 6 * i)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
 }
