@@ -225,6 +225,27 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
     }
 }
 
+/// A square of side 2 `half` in the plane z = `z`, centred on the z axis, as a POSITION accessor
+/// of `doc` (bounds included): counter-clockwise seen from +z when `facing_up`, else from -z.
+/// Drawn with indices 0 1 2 0 2 3.
+pub fn z_square(
+    doc: &mut bounce::harness::gltf_doc::Doc,
+    half: f32,
+    z: f32,
+    facing_up: bool,
+) -> usize {
+    let mut corners = [
+        [-half, -half, z],
+        [half, -half, z],
+        [half, half, z],
+        [-half, half, z],
+    ];
+    if !facing_up {
+        corners = [corners[0], corners[3], corners[2], corners[1]];
+    }
+    doc.floats(&corners, true)
+}
+
 /// A glTF material that is exactly Lambertian with albedo `rgb`: the dielectric without its
 /// specular layer (metallic 0, KHR_materials_specular factor 0). A scene using it lists
 /// KHR_materials_specular in extensionsUsed.

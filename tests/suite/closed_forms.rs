@@ -23,15 +23,7 @@ pub fn write_quad(
     node: serde_json::Value,
 ) -> std::path::PathBuf {
     let mut doc = Doc::default();
-    let positions = doc.floats(
-        &[
-            [-1.0, -1.0, 0.0],
-            [1.0, -1.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [-1.0, 1.0, 0.0],
-        ],
-        true,
-    );
+    let positions = common::z_square(&mut doc, 1.0, 0.0, true);
     let winding = if flip_winding {
         [0, 2, 1, 0, 3, 2]
     } else {

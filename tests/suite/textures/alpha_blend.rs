@@ -93,22 +93,9 @@ fn blend_converges_to_alpha_with_binomial_noise_for_any_batching() {
 /// from the camera to the floor and from the floor to the emitter.
 fn lit_floor(dir: &std::path::Path, alpha: Option<f64>) -> PreparedScene {
     let mut doc = Doc::default();
-    let square = |doc: &mut Doc, half: f32, z: f32, facing_up: bool| {
-        let mut corners = [
-            [-half, -half, z],
-            [half, -half, z],
-            [half, half, z],
-            [-half, half, z],
-        ];
-        if !facing_up {
-            // Counter-clockwise seen from below.
-            corners = [corners[0], corners[3], corners[2], corners[1]];
-        }
-        doc.floats(&corners, true)
-    };
-    let floor = square(&mut doc, 2.0, 0.0, true);
-    let emitter = square(&mut doc, 0.5, 1.0, false);
-    let occluder = square(&mut doc, 20.0, 0.5, true);
+    let floor = common::z_square(&mut doc, 2.0, 0.0, true);
+    let emitter = common::z_square(&mut doc, 0.5, 1.0, false);
+    let occluder = common::z_square(&mut doc, 20.0, 0.5, true);
     let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
     let primitive = |position: usize, material: usize| json!({"attributes": {"POSITION": position}, "indices": indices, "material": material});
     let mut primitives = vec![primitive(floor, 0), primitive(emitter, 1)];

@@ -57,15 +57,7 @@ fn occluder_uv(x: f64, y: f64) -> [f64; 2] {
 fn write_scene(dir: &Path, image: &Texels, occluder: bool) -> PathBuf {
     let z = OCCLUDER_Z as f32;
     let mut doc = Doc::default();
-    let floor = doc.floats(
-        &[
-            [-2.0, -2.0, 0.0],
-            [2.0, -2.0, 0.0],
-            [2.0, 2.0, 0.0],
-            [-2.0, 2.0, 0.0],
-        ],
-        true,
-    );
+    let floor = common::z_square(&mut doc, 2.0, 0.0, true);
     let corners = [(-3.0, -1.0), (-1.0, -1.0), (-1.0, 1.0), (-3.0, 1.0)];
     let square = doc.floats(&corners.map(|(x, y)| [x as f32, y as f32, z]), true);
     let uvs = doc.floats(

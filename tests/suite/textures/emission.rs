@@ -60,24 +60,8 @@ fn lit_floor(dir: &std::path::Path) -> std::path::PathBuf {
     .encode(Encoding::Png);
     let mut doc = Doc::default();
     // Floor: counter-clockwise from +z. Emitter: counter-clockwise from -z (it faces down).
-    let floor = doc.floats(
-        &[
-            [-2.0, -2.0, 0.0],
-            [2.0, -2.0, 0.0],
-            [2.0, 2.0, 0.0],
-            [-2.0, 2.0, 0.0],
-        ],
-        true,
-    );
-    let emitter_positions = doc.floats(
-        &[
-            [-0.5, -0.5, 1.0],
-            [-0.5, 0.5, 1.0],
-            [0.5, 0.5, 1.0],
-            [0.5, -0.5, 1.0],
-        ],
-        true,
-    );
+    let floor = common::z_square(&mut doc, 2.0, 0.0, true);
+    let emitter_positions = common::z_square(&mut doc, 0.5, 1.0, false);
     let uvs = doc.floats(&[[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], false);
     let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
     let image = doc.view(&png, None);
