@@ -80,6 +80,9 @@ pub struct PassTimes {
 #[derive(Default)]
 struct BandClock {
     seconds_per_item: Cell<Option<f64>>,
+    /// The items of the band's last part (or the whole band), which bounds the next part's
+    /// growth; carried from one sample to the next.
+    last_part: Cell<u32>,
     dispatches: Cell<u32>,
 }
 
@@ -87,6 +90,29 @@ impl BandClock {
     fn measured(&self, took: Duration, items: u64) {
         self.seconds_per_item
             .set(Some(took.as_secs_f64() / items.max(1) as f64));
+    }
+
+    /// Runs one sample of a band of `items` in parts sized by `next_part` for `target`
+    /// seconds, each through `submit` (which returns its time); returns the number of parts.
+    fn in_parts<E>(
+        &self,
+        items: u32,
+        target: f64,
+        mut submit: impl FnMut(std::ops::Range<u32>) -> Result<Duration, E>,
+    ) -> Result<u32, E> {
+        let (mut start, mut parts) = (0, 0);
+        while start < items {
+            let part = next_part(self.seconds_per_item.get(), self.last_part.get(), target);
+            let end = start.saturating_add(part).min(items);
+            let took = submit(start..end)?;
+            self.measured(took, u64::from(end - start));
+            // The size planned, not the remainder a sample's last part may be: the next
+            // sample starts where this one's parts had grown to.
+            self.last_part.set(part);
+            parts += 1;
+            start = end;
+        }
+        Ok(parts)
     }
 
     fn next_slot(&self) -> u32 {
@@ -354,23 +380,17 @@ impl<'a> Session<'a> {
             if whole_fits {
                 let took = self.submit(band, clock, &sets, sample_start, count, 0..items)?;
                 clock.measured(took, u64::from(items) * u64::from(count));
+                clock.last_part.set(items);
                 times.submissions += 1;
                 times.dispatches += count;
             } else {
                 let target = target.unwrap_or(f64::INFINITY);
                 for sample_index in sample_start..sample_start + count {
-                    let mut start = 0;
-                    let mut last: u32 = 0;
-                    while start < items {
-                        let part = next_part(clock.seconds_per_item.get(), last, target);
-                        let end = start.saturating_add(part).min(items);
-                        let took = self.submit(band, clock, &sets, sample_index, 1, start..end)?;
-                        clock.measured(took, u64::from(end - start));
-                        times.submissions += 1;
-                        times.dispatches += 1;
-                        last = end - start;
-                        start = end;
-                    }
+                    let parts = clock.in_parts(items, target, |range| {
+                        self.submit(band, clock, &sets, sample_index, 1, range)
+                    })?;
+                    times.submissions += parts;
+                    times.dispatches += parts;
                 }
             }
             let rate = clock.seconds_per_item.get().unwrap_or(0.0);
@@ -480,7 +500,49 @@ impl<'a> Session<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::{next_part, FIRST_PART_ITEMS};
+    use std::time::Duration;
+
+    use super::{next_part, BandClock, FIRST_PART_ITEMS};
+
+    /// Parts of two samples of a band of `items` on a device taking `per_item` seconds per
+    /// item, under a `target` in seconds: their sizes, sample by sample.
+    fn parts_of_two_samples(items: u32, per_item: f64, target: f64) -> Vec<Vec<u32>> {
+        let clock = BandClock::default();
+        (0..2)
+            .map(|_| {
+                let mut sizes = Vec::new();
+                let parts = clock
+                    .in_parts(items, target, |range| {
+                        sizes.push(range.end - range.start);
+                        Ok::<_, ()>(Duration::from_secs_f64(
+                            per_item * f64::from(range.end - range.start),
+                        ))
+                    })
+                    .unwrap();
+                assert_eq!(parts as usize, sizes.len());
+                assert_eq!(sizes.iter().sum::<u32>(), items, "every item once");
+                sizes
+            })
+            .collect()
+    }
+
+    #[test]
+    fn parts_grow_twofold_to_the_target_and_the_next_sample_starts_there() {
+        // 1 µs per item and a 50 ms target: 50,000 items fit one part.
+        let samples = parts_of_two_samples(200_000, 1e-6, 0.05);
+        assert_eq!(samples[0][..4], [4096, 8192, 16384, 32768]);
+        assert!(samples[0][4..].iter().all(|&p| p <= 50_000));
+        // The second sample does not start small again.
+        assert_eq!(samples[1], [50_000; 4]);
+    }
+
+    #[test]
+    fn a_band_smaller_than_the_first_part_is_one_part() {
+        assert_eq!(
+            parts_of_two_samples(3000, 1e-6, 0.05),
+            [vec![3000], vec![3000]]
+        );
+    }
 
     #[test]
     fn the_first_part_is_small_and_later_ones_fit_the_target() {
