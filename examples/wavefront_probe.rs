@@ -66,8 +66,6 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// The wavefront's steady rate: the first sample alone (it pays for the pipelines' first
-/// use), then the rest in passes of a few samples each.
 /// What one wavefront render measured.
 struct WavefrontRun {
     samples_per_s: f64,
@@ -76,6 +74,8 @@ struct WavefrontRun {
     classes: usize,
 }
 
+/// The wavefront's steady rate: the first sample alone (it pays for the pipelines' first
+/// use), then the rest in passes of a few samples each.
 fn wavefront_run(
     context: &Context,
     prepared: &PreparedScene,

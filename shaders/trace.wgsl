@@ -10,10 +10,11 @@
 //! measure that shape against this one.
 #include "lib/path.wgsl"
 
+// What changes between dispatches: the sample the pixels take, the band (its first row; the
+// per-pixel film bindings start there) and the band's pixels this dispatch covers.
 struct Dispatch {
     sample_index: u32,
     row_start: u32,
-    row_count: u32,
     // The most paths one invocation takes from the queue (see main).
     paths_per_invocation: u32,
     // The items (pixels of the band, in row order) this dispatch covers, [item_start,

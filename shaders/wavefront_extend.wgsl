@@ -5,10 +5,9 @@
 @compute @workgroup_size(64, 1, 1)
 fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) groups: vec3u) {
     let queue = ray_queue();
-    // Shade fills these two this round; nothing reads them in this stage. (The class queues
-    // were zeroed by the last round's shadow stage.)
+    // This round's shade fills the shadow queue; the last round's shadow stage has read it.
+    // (The other ray queue and the class queues were zeroed by the last round's shadow.)
     if id.x == 0u {
-        atomicStore(&queue_lengths[queue ^ 1u], 0u);
         atomicStore(&queue_lengths[SHADOW_QUEUE], 0u);
     }
     let count = atomicLoad(&queue_lengths[queue]);

@@ -231,7 +231,6 @@ pub use crate::shader_constants::{
 pub struct Dispatch {
     pub sample_index: u32,
     pub row_start: u32,
-    pub row_count: u32,
     /// The most paths one invocation takes from the band's queue.
     pub paths_per_invocation: u32,
     /// The pixels of the band (in row order) this dispatch covers: [item_start, item_end).

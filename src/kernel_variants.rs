@@ -84,7 +84,7 @@ pub fn specialised(kernel: Specialisable, features: FeatureSet) -> Result<&'stat
     type Variants = Mutex<BTreeMap<(&'static str, FeatureSet), &'static Kernel>>;
     static VARIANTS: Variants = Mutex::new(BTreeMap::new());
     let key = (kernel.full.name, features);
-    // Not held while compiling: a parse of another kernel may need the lock meanwhile.
+    // Not held while compiling (milliseconds): other threads may look up variants meanwhile.
     if let Some(variant) = VARIANTS.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
         return Ok(variant);
     }

@@ -62,9 +62,6 @@ struct FrameParams {
     env: Environment,
 }
 
-// What changes between dispatches: the sample every pixel of the band takes, and the band
-// (rows [row_start, row_start + row_count)); the per-pixel film bindings start at row_start.
-
 // Group 0 holds what is the same for every band, bound once per render: the scene (its
 // bindings are declared by the libraries), these frame parameters, the adaptive mask and the
 // ray counter. Group 1 holds each band's slice of the film (and what the kernel keeps per

@@ -74,8 +74,9 @@ var<immediate> dispatch: WavefrontDispatch;
 @group(1) @binding(7) var<storage, read_write> shadows: array<StoredShadow>;
 // The queues of path indices, each as long as the band has pixels.
 @group(1) @binding(8) var<storage, read_write> queues: array<u32>;
-// How many paths each queue holds. Zero before the band's first dispatch; each is zeroed by
-// the stage after the last one to read it (see extend and shadow).
+// How many paths each queue holds. Zero before the band's first dispatch; each is zeroed in
+// a later stage than the last one that reads it, before the next one that fills it: the
+// shadow queue by extend, a round's ray queue and the class queues by that round's shadow.
 @group(1) @binding(9) var<storage, read_write> queue_lengths: array<atomic<u32>>;
 // Per material: its class (src/harness/wavefront.rs groups materials by the features their
 // shading needs).

@@ -1,13 +1,15 @@
-//! The accumulation film on the device and how it is cut into bands: each dispatch covers a
-//! band of rows small enough for one storage binding (lavapipe: 128 MiB) and short enough for
-//! a real GPU's watchdog, with its byte offset aligned as the device requires.
+//! The accumulation film on the device and how it is cut into bands: each band of rows is small
+//! enough for one storage binding (lavapipe: 128 MiB), with its byte offset aligned as the
+//! device requires, and bounded in pixels. (What keeps each submission short for a GPU's
+//! watchdog is the render loop, which cuts a band's samples into parts where they would not
+//! fit: see `Session::pass`.)
 
 use crate::gpu::DeviceInfo;
 use crate::gpu_types;
 
 /// Bytes per film pixel: rgb sum and sample count, as `vec4f`.
 pub const PIXEL_BYTES: u64 = 16;
-/// Most pixels one dispatch covers, to keep each dispatch short on a real GPU.
+/// Most pixels one band holds.
 pub const MAX_PIXELS_PER_DISPATCH: u64 = 1 << 20;
 
 /// Rows [start, start + count) of the image.
@@ -67,4 +69,4 @@ pub fn plan_bands(width: u32, height: u32, device: &DeviceInfo) -> Vec<Band> {
 }
 
 const _: () = assert!(std::mem::size_of::<[f32; 4]>() as u64 == PIXEL_BYTES);
-const _: () = assert!(std::mem::size_of::<gpu_types::Dispatch>() == 28);
+const _: () = assert!(std::mem::size_of::<gpu_types::Dispatch>() == 24);

@@ -32,7 +32,7 @@ pub struct RenderStats {
     pub rays: u64,
     /// Pixel samples taken in this run.
     pub samples: u64,
-    /// Kernel dispatches (one sample pass over one film band each).
+    /// Kernel dispatches (one sample over one film band, or over a part of one).
     pub dispatches: u32,
     /// Submissions: each batch of dispatches the loop waited for.
     pub batches: u32,
@@ -235,10 +235,11 @@ pub fn render_state(
 }
 
 /// Samples per pixel in the next batch, from the last one: `count` samples, which the slowest
-/// band takes `slowest` to run whole (by its latest measurement). It aims at half of `max_submission` and grows at most twofold
-/// per step, so a batch that turns out up to twice as slow per sample as the last one
-/// measured still stays under the bound. With `time_left` (and the number of bands, one
-/// submission each), it keeps within what is left of a time budget.
+/// band takes `slowest` to run whole (by its latest measurement). It aims at half of
+/// `max_submission` and grows at most twofold per step, so a batch that turns out up to twice
+/// as slow per sample as the last one measured still stays under the bound. With `time_left`
+/// (and the number of bands, each taking at most the slowest band's time per sample), it
+/// keeps within what is left of a time budget.
 fn next_batch(
     count: u32,
     slowest: Duration,

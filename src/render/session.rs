@@ -50,7 +50,7 @@ pub struct Session<'a> {
 }
 
 /// The items of a band's first part: small enough for any device to finish one sample of
-/// them well within a watchdog's time, large enough to fill a GPU.
+/// them well within a watchdog's time (64 workgroups), large enough to time.
 const FIRST_PART_ITEMS: u32 = 1 << 12;
 
 /// The items of a band's next part: `FIRST_PART_ITEMS` before anything is measured, else as
@@ -105,7 +105,11 @@ impl BandClock {
             let part = next_part(self.seconds_per_item.get(), self.last_part.get(), target);
             let end = start.saturating_add(part).min(items);
             let took = submit(start..end)?;
-            self.measured(took, u64::from(end - start));
+            // A sample's last part may be a small remainder, whose time is mostly the
+            // submission's fixed cost: it would make the device look slower than it is.
+            if self.seconds_per_item.get().is_none() || 2 * (end - start) >= part {
+                self.measured(took, u64::from(end - start));
+            }
             // The size planned, not the remainder a sample's last part may be: the next
             // sample starts where this one's parts had grown to.
             self.last_part.set(part);
@@ -370,27 +374,30 @@ impl<'a> Session<'a> {
             self.bands.iter().zip(&self.band_groups).zip(&self.clocks)
         {
             let items = band.row_count * self.width;
-            let target = bound.map(|b| b.as_secs_f64() / 2.0);
-            let whole_fits = match (target, clock.seconds_per_item.get()) {
-                (None, _) => true,
-                (Some(target), Some(rate)) => rate * f64::from(items) <= target,
-                (Some(_), None) => false,
-            };
+            // The time a part may take, where the band's whole sample is not known to fit it.
+            let part_target = bound.map(|b| b.as_secs_f64() / 2.0).filter(|&target| {
+                clock
+                    .seconds_per_item
+                    .get()
+                    .is_none_or(|rate| rate * f64::from(items) > target)
+            });
             let sets = [&self.scene_group, band_group];
-            if whole_fits {
-                let took = self.submit(band, clock, &sets, sample_start, count, 0..items)?;
-                clock.measured(took, u64::from(items) * u64::from(count));
-                clock.last_part.set(items);
-                times.submissions += 1;
-                times.dispatches += count;
-            } else {
-                let target = target.unwrap_or(f64::INFINITY);
-                for sample_index in sample_start..sample_start + count {
-                    let parts = clock.in_parts(items, target, |range| {
-                        self.submit(band, clock, &sets, sample_index, 1, range)
-                    })?;
-                    times.submissions += parts;
-                    times.dispatches += parts;
+            match part_target {
+                None => {
+                    let took = self.submit(band, clock, &sets, sample_start, count, 0..items)?;
+                    clock.measured(took, u64::from(items) * u64::from(count));
+                    clock.last_part.set(items);
+                    times.submissions += 1;
+                    times.dispatches += count;
+                }
+                Some(target) => {
+                    for sample_index in sample_start..sample_start + count {
+                        let parts = clock.in_parts(items, target, |range| {
+                            self.submit(band, clock, &sets, sample_index, 1, range)
+                        })?;
+                        times.submissions += parts;
+                        times.dispatches += parts;
+                    }
                 }
             }
             let rate = clock.seconds_per_item.get().unwrap_or(0.0);
@@ -428,7 +435,6 @@ impl<'a> Session<'a> {
             .map(|sample_index| Dispatch {
                 sample_index,
                 row_start: band.row_start,
-                row_count: band.row_count,
                 paths_per_invocation,
                 item_start: range.start,
                 item_end: range.end,

@@ -272,7 +272,6 @@ fn trace_structs_match_wgsl() {
         [
             sample_index,
             row_start,
-            row_count,
             paths_per_invocation,
             item_start,
             item_end,

@@ -29,31 +29,33 @@ fn settings(spp: u32) -> RenderSettings {
 }
 
 #[test]
-fn a_tight_bound_cuts_every_sample_into_parts_and_keeps_the_image() {
-    // One submission per sample of the whole (single-band) film: the reference cut.
+fn under_a_bound_no_part_can_meet_every_sample_after_the_first_goes_pixel_by_pixel() {
+    // A 16x12 film: one band of 192 pixels, fewer than the first part takes.
+    let small = |spp| RenderSettings {
+        width: Some(16),
+        height: Some(12),
+        ..settings(spp)
+    };
+    // One submission per sample of the whole band: the reference cut.
     let (whole, whole_stats) = render(&RenderSettings {
         batch: Some(1),
-        ..settings(6)
+        ..small(4)
     });
-    assert_eq!(whole_stats.batches, 6);
-    // A bound no sample of 3,072 pixels can meet on any device this suite runs on.
+    assert_eq!(whole_stats.batches, 4);
+    // A bound no pixel can meet: the first sample goes as one part (nothing is measured yet,
+    // and the band is smaller than a first part); once measured, every later sample goes in
+    // parts of the least size, one pixel.
     let (parts, stats) = render(&RenderSettings {
         max_submission: Duration::from_nanos(1),
-        ..settings(6)
+        ..small(4)
     });
     assert!(
         parts == whole,
         "cutting samples into parts changed the image"
     );
-    // Each sample: a first part, then one-pixel parts at most twice the last (the bound
-    // sizes them down to the minimum).
-    assert!(
-        stats.batches > 6 * 2,
-        "{} submissions for 6 samples under a 1 ns bound",
-        stats.batches
-    );
-    assert_eq!(stats.batches, stats.dispatches);
-    assert_eq!(stats.spp, 6);
+    assert_eq!(stats.batches, 1 + 3 * 192);
+    assert_eq!(stats.dispatches, stats.batches);
+    assert_eq!(stats.spp, 4);
 }
 
 #[test]
