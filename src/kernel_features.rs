@@ -96,6 +96,21 @@ impl FeatureSet {
         }
     }
 
+    /// The features in either set.
+    pub fn union(self, other: FeatureSet) -> FeatureSet {
+        FeatureSet(self.0 | other.0)
+    }
+
+    /// The features in both sets.
+    pub fn intersection(self, other: FeatureSet) -> FeatureSet {
+        FeatureSet(self.0 & other.0)
+    }
+
+    /// The features in this set and not in `other`.
+    pub fn without(self, other: FeatureSet) -> FeatureSet {
+        FeatureSet(self.0 & !other.0)
+    }
+
     /// The features in this set, in bit order.
     pub fn iter(self) -> impl Iterator<Item = Feature> {
         ALL.iter().copied().filter(move |f| self.contains(*f))
@@ -105,5 +120,24 @@ impl FeatureSet {
     pub fn overrides(self) -> impl Iterator<Item = (&'static str, f64)> {
         ALL.iter()
             .map(move |f| (f.wgsl, if self.contains(*f) { 1.0 } else { 0.0 }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_operations_combine_features() {
+        let a = FeatureSet::EMPTY.with(TEXTURES, true).with(GLOSSY, true);
+        let b = FeatureSet::EMPTY.with(GLOSSY, true).with(SHEEN, true);
+        let names = |s: FeatureSet| s.iter().map(|f| f.name).collect::<Vec<_>>();
+        assert_eq!(names(a.union(b)), names(a.with(SHEEN, true)));
+        assert_eq!(a.intersection(b), FeatureSet::EMPTY.with(GLOSSY, true));
+        assert_eq!(a.without(b), FeatureSet::EMPTY.with(TEXTURES, true));
+        assert_eq!(
+            FeatureSet::all().without(FeatureSet::all()),
+            FeatureSet::EMPTY
+        );
     }
 }

@@ -293,9 +293,7 @@ impl<'a> Wavefront<'a> {
 
     /// Rays traced so far.
     pub fn rays(&self) -> Result<u64, RenderError> {
-        let counts: Vec<u32> =
-            bytemuck::pod_collect_to_vec(&self.context.download(&self.counter)?[..8]);
-        Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
+        crate::render::ray_count(self.context, &self.counter)
     }
 }
 
@@ -308,15 +306,16 @@ const CLASS_FEATURES: [Feature; 5] = [f::GLOSSY, f::CLEARCOAT, f::SHEEN, f::ANIS
 /// the scene's `features`, less the class features its used materials do not need. Unused
 /// materials are in class 0, and so are misses.
 fn material_classes(arrays: &SceneArrays, features: FeatureSet) -> (Vec<FeatureSet>, Vec<u32>) {
-    let class_bits = CLASS_FEATURES.iter().fold(0, |bits, f| bits | 1 << f.bit);
+    let class_features = CLASS_FEATURES
+        .iter()
+        .fold(FeatureSet::EMPTY, |set, f| set.with(*f, true));
+    let shared = features.without(class_features);
     let used = used_materials(arrays);
     let needs: Vec<Option<FeatureSet>> = arrays
         .materials
         .iter()
         .zip(&used)
-        .map(|(m, &used)| {
-            used.then(|| FeatureSet(features.0 & (!class_bits | material_features(m).0)))
-        })
+        .map(|(m, &used)| used.then(|| shared.union(features.intersection(material_features(m)))))
         .collect();
     let mut classes: Vec<FeatureSet> = needs.iter().flatten().copied().collect();
     classes.sort();

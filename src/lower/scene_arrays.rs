@@ -325,7 +325,7 @@ pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
         .zip(&used)
         .filter(|(_, &u)| u)
         .map(|(m, _)| material_features(m))
-        .fold(FeatureSet::EMPTY, |all, m| FeatureSet(all.0 | m.0));
+        .fold(FeatureSet::EMPTY, FeatureSet::union);
     let lights = &arrays.lights.lights;
     let has_light = |kinds: &[u32]| lights.iter().any(|l| kinds.contains(&l.kind));
     materials

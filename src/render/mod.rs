@@ -19,7 +19,7 @@ pub use loop_probe::runs_long_loops;
 pub use renderer::{render, render_state, Observer, Progress, Quiet, RenderStats, StopReason};
 pub use session::kernel_features;
 #[cfg(feature = "test-harness")]
-pub(crate) use session::{frame_params, scene_group_bindings};
+pub(crate) use session::{frame_params, ray_count, scene_group_bindings};
 pub use settings::{
     parse_duration, parse_rgb, resolve_size, RenderSettings, SamplerKind, Sampling, SettingsError,
     DEFAULT_ASPECT, DEFAULT_LIGHTING, DEFAULT_MAX_SUBMISSION,

@@ -498,10 +498,15 @@ impl<'a> Session<'a> {
 
     /// Rays traced so far.
     pub fn rays(&self) -> Result<u64, RenderError> {
-        let counts: Vec<u32> =
-            bytemuck::pod_collect_to_vec(&self.context.download(&self.counter)?[..8]);
-        Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
+        ray_count(self.context, &self.counter)
     }
+}
+
+/// The 64-bit ray count that the kernels which run paths add to (`count_rays` in
+/// shaders/lib/path.wgsl): low word first.
+pub(crate) fn ray_count(context: &Context, counter: &Buffer) -> Result<u64, RenderError> {
+    let counts: Vec<u32> = bytemuck::pod_collect_to_vec(&context.download(counter)?[..8]);
+    Ok(u64::from(counts[0]) | (u64::from(counts[1]) << 32))
 }
 
 #[cfg(test)]
