@@ -3,7 +3,7 @@
 //! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
 //! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`] and [`sheen_albedo`]),
-//! and [`output`] writes the image; [`record`] is what a render's files say about it, for
+//! and [`output`] writes the image ([`viewer`] streams it to a running image viewer); [`record`] is what a render's files say about it, for
 //! `resume` and `merge`. The binary (`src/main.rs`, `src/cli/`) wires them
 //! together for the command line.
 
@@ -28,3 +28,4 @@ pub mod shader_constants;
 #[allow(dead_code)]
 mod shader_build;
 pub mod sheen_albedo;
+pub mod viewer;
