@@ -3,12 +3,14 @@
 //! The stages, each usable alone: [`scene`] imports glTF into flat arrays, [`bvh`] builds and
 //! traverses the acceleration structure on the CPU, [`render`] uploads it and runs the
 //! [`kernels`] on a [`gpu`] device (the BSDF's tables in [`ggx_albedo`] and [`sheen_albedo`]),
-//! and [`output`] writes the image ([`viewer`] streams it to a running image viewer); [`record`] is what a render's files say about it, for
+//! and [`output`] writes the image ([`denoise`] optionally denoises it, [`viewer`] streams
+//! it to a running image viewer); [`record`] is what a render's files say about it, for
 //! `resume` and `merge`. The binary (`src/main.rs`, `src/cli/`) wires them
 //! together for the command line.
 
 pub mod bvh;
 pub mod bytes;
+pub mod denoise;
 pub mod film;
 pub mod ggx_albedo;
 pub mod gpu;

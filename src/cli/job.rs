@@ -1,21 +1,34 @@
 //! A render job as the CLI runs it: the outputs and checkpoints it writes (what they say is
-//! the library's `record`), and the render loop with snapshots and signal handling.
+//! the library's `record`), denoised when asked, and the render loop with snapshots, the
+//! live viewer and signal handling.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 
 use super::progress::ProgressDisplay;
 use super::{summary, Outcome};
+use bounce::denoise::{self, Denoiser};
 use bounce::film::checkpoint;
 use bounce::film::FilmState;
 use bounce::gpu::Context;
 use bounce::output::{self, Format};
 use bounce::record::RenderRecord;
 use bounce::render::{self, Observer, PreparedScene, RenderError, RenderSettings, StopReason};
+use bounce::viewer::Viewer;
+
+/// How long the end of a render waits for the viewer to take the final image.
+const VIEWER_FINAL_WAIT: Duration = Duration::from_secs(10);
+
+/// Where to stream the film while rendering, and how often.
+pub struct ViewerSettings {
+    /// HOST:PORT of a listening tev.
+    pub address: String,
+    pub every: Duration,
+}
 
 /// Everything a render job needs besides the device: the record of what to render and where
 /// the results go, the scene, and how the command runs it.
@@ -26,6 +39,9 @@ pub struct Job {
     pub snapshot_every: Option<Duration>,
     pub device: Option<String>,
     pub quiet: bool,
+    /// Loaded when the record asks for denoising.
+    pub denoiser: Option<Denoiser>,
+    pub viewer: Option<ViewerSettings>,
 }
 
 impl Job {
@@ -33,21 +49,39 @@ impl Job {
         &self.record.settings
     }
 
+    /// Writes every output of `state`: the film's layers, and with a denoiser the denoised
+    /// beauty as one more EXR layer and as what the PNGs show.
     fn write_outputs(&self, state: &FilmState) -> Result<()> {
         let metadata = self.record.exr_metadata(state);
+        let (width, height) = (state.width, state.height);
+        let mut layers = state.layers(&self.settings().aovs);
+        let png_image = match &self.denoiser {
+            Some(denoiser) => {
+                let denoised = denoiser.denoised_layer(width, height, &layers)?;
+                let image = denoise::layer_image(width, height, &denoised);
+                layers.push(denoised);
+                image
+            }
+            None => state.image(),
+        };
         for out in &self.record.outputs {
             match output::format_for(out)? {
-                Format::Exr => output::write_film_exr(
-                    out,
-                    state.width,
-                    state.height,
-                    state.layers(&self.settings().aovs),
-                    &metadata,
-                )?,
-                Format::Png => output::write_png(out, &state.image(), &self.record.png)?,
+                Format::Exr => {
+                    output::write_film_exr(out, width, height, layers.clone(), &metadata)?
+                }
+                Format::Png => output::write_png(out, &png_image, &self.record.png)?,
             }
         }
         Ok(())
+    }
+
+    /// The name the viewer shows the image under: the first output's file name.
+    fn viewer_image_name(&self) -> String {
+        self.record
+            .outputs
+            .first()
+            .and_then(|p| p.file_name())
+            .map_or_else(|| "bounce".into(), |n| n.to_string_lossy().into_owned())
     }
 
     /// Where the film goes when the device is lost: the checkpoint asked for, else beside
@@ -103,9 +137,10 @@ impl Job {
     }
 }
 
-/// Stops the render loop on SIGINT or SIGTERM and takes snapshots. A snapshot is written on
-/// a background thread from a copy of the state, so encoding and writing the files overlaps
-/// the next batches instead of stalling the device.
+/// Stops the render loop on SIGINT or SIGTERM, takes snapshots and feeds the viewer. A
+/// snapshot is written on a background thread from a copy of the state, so encoding and
+/// writing the files overlaps the next batches instead of stalling the device. The film is
+/// read back at the shorter of the two intervals; files are written at their own.
 struct CliObserver<'scope, 'env> {
     job: &'env Job,
     display: ProgressDisplay,
@@ -114,6 +149,8 @@ struct CliObserver<'scope, 'env> {
     pending: Option<std::thread::ScopedJoinHandle<'scope, Result<()>>>,
     /// A snapshot has failed and said so: later failures are not repeated.
     snapshot_warned: bool,
+    viewer: Option<Viewer>,
+    last_files: Instant,
 }
 
 impl CliObserver<'_, '_> {
@@ -138,19 +175,44 @@ impl CliObserver<'_, '_> {
             }
         }
     }
+
+    /// Prints why the viewer's stream ended, once, when it has.
+    fn report_viewer(&self) {
+        if let Some(warning) = self.viewer.as_ref().and_then(Viewer::take_warning) {
+            self.display.warn(&warning);
+        }
+    }
 }
 
 impl Observer for CliObserver<'_, '_> {
     fn progress(&mut self, progress: &render::Progress) {
         self.display.update(progress);
+        self.report_viewer();
     }
     fn snapshot_every(&self) -> Option<Duration> {
-        self.job.snapshot_every
+        let viewer = self.viewer.as_ref().and(self.job.viewer.as_ref());
+        match (self.job.snapshot_every, viewer.map(|v| v.every)) {
+            (Some(files), Some(view)) => Some(files.min(view)),
+            (files, view) => files.or(view),
+        }
     }
     fn snapshot(&mut self, state: &FilmState) -> Result<(), RenderError> {
-        self.finish_snapshot();
-        let (job, state) = (self.job, state.clone());
-        self.pending = Some(self.scope.spawn(move || job.save(&state)));
+        if let Some(viewer) = &self.viewer {
+            viewer.show(&state.image());
+        }
+        let files_due = self
+            .job
+            .snapshot_every
+            .is_some_and(|every| self.last_files.elapsed() >= every);
+        // A snapshot still being written (denoising a large image takes seconds on a CPU)
+        // is not waited for: this one is skipped, and the next falls due an interval later.
+        let writing = self.pending.as_ref().is_some_and(|p| !p.is_finished());
+        if files_due && !writing {
+            self.finish_snapshot();
+            let (job, state) = (self.job, state.clone());
+            self.pending = Some(self.scope.spawn(move || job.save(&state)));
+            self.last_files = Instant::now();
+        }
         Ok(())
     }
     fn should_stop(&self) -> bool {
@@ -183,7 +245,7 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
     )?;
     let gpu_scene = job.prepared.upload(&context)?;
     super::print_warnings(&record.scene_path, &gpu_scene.warnings);
-    let (state, stats) = std::thread::scope(|scope| -> Result<_> {
+    let (state, stats, viewer) = std::thread::scope(|scope| -> Result<_> {
         let mut observer = CliObserver {
             job,
             display: ProgressDisplay::new(job.quiet, record.settings.spp),
@@ -191,6 +253,11 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
             scope,
             pending: None,
             snapshot_warned: false,
+            viewer: job
+                .viewer
+                .as_ref()
+                .map(|v| Viewer::connect(&v.address, &job.viewer_image_name(), record.size)),
+            last_files: Instant::now(),
         };
         let result = render::render_state(
             &context,
@@ -203,12 +270,22 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
         // The last snapshot must land before the final outputs, never after them.
         observer.finish_snapshot();
         observer.display.finish();
+        observer.report_viewer();
         match result {
             Err(RenderError::DeviceLost(lost)) => Err(job.save_after_device_loss(*lost)),
-            result => Ok(result?),
+            result => {
+                let (state, stats) = result?;
+                Ok((state, stats, observer.viewer.take()))
+            }
         }
     })?;
+    if let Some(viewer) = &viewer {
+        viewer.show(&state.image());
+    }
     job.save(&state)?;
+    if let Some(warning) = viewer.and_then(|v| v.finish(VIEWER_FINAL_WAIT)) {
+        eprintln!("warning: {warning}");
+    }
     let mut names: Vec<String> = record
         .outputs
         .iter()

@@ -71,6 +71,9 @@ pub enum Command {
         /// The merged EXR.
         #[arg(short, long)]
         output: PathBuf,
+        // --denoise: the merged image, into a `denoised` layer.
+        #[command(flatten)]
+        denoise: render_cmd::DenoiseArgs,
     },
     /// Print what a scene contains and how its BVH came out.
     Info {
@@ -95,7 +98,11 @@ pub fn run(cli: Cli) -> Result<Outcome> {
     match cli.command {
         Command::Render(args) => render_cmd::render(&args),
         Command::Resume(args) => render_cmd::resume(&args),
-        Command::Merge { inputs, output } => done(render_cmd::merge(&inputs, &output)),
+        Command::Merge {
+            inputs,
+            output,
+            denoise,
+        } => done(render_cmd::merge(&inputs, &output, &denoise)),
         Command::Info { scene } => done(info::info(&scene)),
         Command::Devices => done(info::devices()),
         Command::Bench(args) => done(bench::run(&args)),

@@ -9,6 +9,7 @@ use anyhow::{bail, Context as _, Result};
 
 use super::job::{run_job, Job};
 use super::{print_warnings, Outcome};
+use bounce::denoise::{DenoiseQuality, Denoiser};
 use bounce::film::checkpoint;
 use bounce::film::{Aov, FilmState};
 use bounce::output::{self, Format, PngSettings, Tonemap};
@@ -139,9 +140,59 @@ pub struct RenderArgs {
     /// Tone mapper for PNG output: agx, neutral (Khronos PBR Neutral) or clamp.
     #[arg(long, default_value = "agx")]
     pub tonemap: Tonemap,
+    #[command(flatten)]
+    pub denoise: DenoiseArgs,
+    #[command(flatten)]
+    pub display: DisplayArgs,
     /// No progress display.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// Denoising the outputs.
+#[derive(clap::Args, Debug)]
+pub struct DenoiseArgs {
+    /// Also denoise the image with Intel Open Image Denoise, guided by the albedo and normal
+    /// AOVs (rendered for it): EXRs get a `denoised` layer beside the raw beauty, PNGs show it.
+    #[arg(long)]
+    pub denoise: bool,
+    /// Denoising network: high (final frames), balanced, or fast (previews; about 3x faster).
+    #[arg(
+        long,
+        value_name = "QUALITY",
+        default_value = "high",
+        requires = "denoise"
+    )]
+    pub denoise_quality: DenoiseQuality,
+}
+
+impl DenoiseArgs {
+    pub fn quality(&self) -> Option<DenoiseQuality> {
+        self.denoise.then_some(self.denoise_quality)
+    }
+}
+
+/// Streaming the film to a running tev viewer.
+#[derive(clap::Args, Debug)]
+pub struct DisplayArgs {
+    /// Stream the film to the tev viewer listening at HOST:PORT (tev's default is
+    /// 127.0.0.1:14158) while rendering; a viewer that goes away costs one warning.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub display: Option<String>,
+    /// Longest time between two updates sent to the viewer.
+    #[arg(long, value_parser = parse_duration, default_value = "1s", requires = "display")]
+    pub display_every: Duration,
+}
+
+impl DisplayArgs {
+    fn viewer(&self) -> Option<super::job::ViewerSettings> {
+        self.display
+            .clone()
+            .map(|address| super::job::ViewerSettings {
+                address,
+                every: self.display_every,
+            })
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -164,6 +215,8 @@ pub struct ResumeArgs {
     /// measured times to stay under it, so a desktop GPU's watchdog never resets the device.
     #[arg(long, value_parser = parse_duration, default_value = "100ms")]
     pub max_submission: Duration,
+    #[command(flatten)]
+    pub display: DisplayArgs,
     /// No progress display.
     #[arg(long, short)]
     pub quiet: bool,
@@ -263,6 +316,28 @@ fn camera_flags(error: &CameraError) -> &'static str {
     }
 }
 
+/// The denoiser, when `--denoise` asks for one; a missing library is an error naming how
+/// to install it.
+fn load_denoiser(quality: Option<DenoiseQuality>) -> Result<Option<Denoiser>> {
+    match quality {
+        None => Ok(None),
+        Some(quality) => Ok(Some(Denoiser::load(quality).context("--denoise")?)),
+    }
+}
+
+/// The AOVs asked for, with the albedo and normal that guide the denoiser when denoising.
+fn with_denoising_aovs(asked: &[Aov], denoise: bool) -> Vec<Aov> {
+    let mut aovs = asked.to_vec();
+    if denoise {
+        for aov in [Aov::Albedo, Aov::Normal] {
+            if !aovs.contains(&aov) {
+                aovs.push(aov);
+            }
+        }
+    }
+    aovs
+}
+
 /// Refuses outputs that cannot be written before spending time on the render.
 fn check_outputs(outputs: &[PathBuf]) -> Result<()> {
     for out in outputs {
@@ -293,6 +368,8 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         args.outputs.clone()
     };
     check_outputs(&outputs)?;
+    // Before the render, so a missing library costs no render time.
+    let denoiser = load_denoiser(args.denoise.quality())?;
     let budgeted = args.time.is_some() || args.noise.is_some();
     let (sample_start, spp) = match (args.sample_range, args.spp) {
         (Some((start, count)), _) => (start, count),
@@ -307,7 +384,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         sample_start,
         time: args.time,
         noise: args.noise,
-        aovs: args.aov.clone(),
+        aovs: with_denoising_aovs(&args.aov, args.denoise.denoise),
         max_bounces: args.max_bounces,
         sampling: args.sampling,
         clamp: args.clamp,
@@ -362,12 +439,15 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
                 exposure_ev: args.exposure,
                 tonemap: args.tonemap,
             },
+            denoise: args.denoise.quality(),
         },
         prepared,
         checkpoint: args.checkpoint.clone().or_else(|| args.resume.clone()),
         snapshot_every: args.snapshot_every,
         device: args.device.clone(),
         quiet: args.quiet,
+        denoiser,
+        viewer: args.display.viewer(),
     };
     let state = match &args.resume {
         None => FilmState::new(
@@ -397,6 +477,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
     let path = &args.checkpoint;
     let c = checkpoint::read_checkpoint(path)?;
     let stored = StoredRender::from_checkpoint(&c).with_context(|| path.display().to_string())?;
+    let denoiser = load_denoiser(stored.denoise)?;
     let settings = RenderSettings {
         spp: args.spp.unwrap_or(stored.settings.spp),
         time: args.time,
@@ -416,12 +497,15 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
             camera,
             outputs: stored.outputs,
             png: stored.png,
+            denoise: stored.denoise,
         },
         prepared,
         checkpoint: Some(path.clone()),
         snapshot_every: args.snapshot_every,
         device: args.device.clone(),
         quiet: args.quiet,
+        denoiser,
+        viewer: args.display.viewer(),
     };
     let state = resumed_state(path, &c, &job.record)?;
     // `render --resume` past its target only rewrites the outputs; `resume` asks for more.
@@ -436,7 +520,7 @@ pub fn resume(args: &ResumeArgs) -> Result<Outcome> {
     run_job(&job, state)
 }
 
-pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<()> {
+pub fn merge(inputs: &[PathBuf], output: &Path, denoise: &DenoiseArgs) -> Result<()> {
     check_outputs(&[output.to_path_buf()])?;
     if output::format_for(output)? != Format::Exr {
         bail!(
@@ -444,7 +528,10 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<()> {
             output.display()
         );
     }
-    let merged = bounce::film::merge::merge(inputs, output)?;
+    let merged = match load_denoiser(denoise.quality())? {
+        Some(denoiser) => bounce::film::merge::merge_denoised(inputs, output, &denoiser)?,
+        None => bounce::film::merge::merge(inputs, output)?,
+    };
     let ranges: Vec<String> = merged
         .ranges
         .iter()

@@ -12,9 +12,13 @@
 //!
 //! The sums are taken in `f64`, input by input in increasing sample-range order,
 //! so the result does not depend on the order the inputs were given in.
+//!
+//! A part's `denoised` layer is left out: denoising is not linear, so the average of
+//! denoised parts is not the denoised average. [`merge_denoised`] denoises the merged image.
 
 use std::path::{Path, PathBuf};
 
+use crate::denoise::{DenoiseError, Denoiser, DENOISED_LAYER};
 use crate::output::{
     read_film_exr, read_film_exr_info, write_film_exr, ExrInfo, Layer, Metadata, OutputError,
 };
@@ -96,6 +100,9 @@ pub enum MergeError {
 
     #[error("{path}: changed while it was being merged")]
     Changed { path: PathBuf },
+
+    #[error("denoising the merged render: {0}")]
+    Denoise(#[from] DenoiseError),
 }
 
 /// What a mismatch of `key` means, for its message.
@@ -128,6 +135,24 @@ struct Part {
 /// `bounce:spp` or `samples` layer. An input without `bounce:spp` counts the
 /// samples of its ranges.
 pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeError> {
+    merge_into(inputs, output, None)
+}
+
+/// [`merge`], with the merged beauty denoised into a `denoised` layer (guided by the merged
+/// albedo and normal layers where the parts have them).
+pub fn merge_denoised(
+    inputs: &[PathBuf],
+    output: &Path,
+    denoiser: &Denoiser,
+) -> Result<MergeSummary, MergeError> {
+    merge_into(inputs, output, Some(denoiser))
+}
+
+fn merge_into(
+    inputs: &[PathBuf],
+    output: &Path,
+    denoiser: Option<&Denoiser>,
+) -> Result<MergeSummary, MergeError> {
     if inputs.len() < 2 {
         return Err(MergeError::TooFewInputs {
             count: inputs.len(),
@@ -153,7 +178,7 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
     // are disjoint and non-empty, so every part has a distinct first sample.
     parts.sort_by_key(|part| part.ranges.first().map_or(0, |range| range.0));
 
-    let merged = accumulate(&parts)?;
+    let mut merged = accumulate(&parts)?;
     let spp = parts
         .iter()
         .fold(0u64, |total, part| total.saturating_add(part.spp));
@@ -161,6 +186,10 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
     metadata.push((SAMPLE_RANGE_KEY.to_owned(), format_sample_ranges(&ranges)));
     metadata.push((SPP_KEY.to_owned(), spp.to_string()));
     let info = &parts[0].info;
+    if let Some(denoiser) = denoiser {
+        let denoised = denoiser.denoised_layer(info.width, info.height, &merged)?;
+        merged.push(denoised);
+    }
     write_film_exr(output, info.width, info.height, merged, &metadata)?;
     Ok(MergeSummary {
         inputs: parts.len(),
@@ -281,11 +310,12 @@ fn check_compatible(parts: &[Part]) -> Result<(), MergeError> {
     Ok(())
 }
 
-/// The layers that hold averages (all but `samples`), with their channels.
+/// The layers that hold averages (all but `samples`, and `denoised`, which is not an
+/// average of samples), with their channels.
 fn value_layers(info: &ExrInfo) -> Vec<&(String, Vec<String>)> {
     info.layers
         .iter()
-        .filter(|(name, _)| name != SAMPLES_LAYER)
+        .filter(|(name, _)| name != SAMPLES_LAYER && name != DENOISED_LAYER)
         .collect()
 }
 
@@ -538,6 +568,28 @@ mod tests {
         // (32·x + 64·4x) / 96 = 3x, here for depth.
         let depth: Vec<f32> = (0..N).map(|i| 3.0 * i as f32).collect();
         assert_eq!(value(&layers, "depth", "Z"), depth);
+    }
+
+    #[test]
+    fn a_denoised_layer_in_a_part_is_not_averaged_into_the_merge() {
+        let dir = test_dir("denoised-parts");
+        let mut denoised = render_layers(1.0);
+        denoised.push(Layer {
+            name: DENOISED_LAYER.into(),
+            channels: vec![
+                channel("R", |_| 9.0),
+                channel("G", |_| 9.0),
+                channel("B", |_| 9.0),
+            ],
+        });
+        let a = write(&dir, "a.exr", &denoised, &metadata("0..32", 32));
+        let b = write(&dir, "b.exr", &render_layers(4.0), &metadata("32..96", 64));
+        let out = dir.join("merged.exr");
+        merge(&[a, b], &out).unwrap();
+        let (_, _, layers, _) = read_film_exr(&out).unwrap();
+        let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(names, ["", "albedo"]);
+        assert_eq!(value(&layers, "", "B"), vec![3.0; N]);
     }
 
     fn write(dir: &Path, name: &str, layers: &[Layer], metadata: &Metadata) -> PathBuf {

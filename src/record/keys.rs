@@ -28,6 +28,10 @@ pub mod checkpoint {
     pub const SAMPLES_DONE: &str = "samples_done";
     pub const EXPOSURE: &str = "exposure";
     pub const TONEMAP: &str = "tonemap";
+    /// The quality the outputs are denoised at, or [`DENOISE_OFF`] (absent in checkpoints
+    /// from before denoising: off).
+    pub const DENOISE: &str = "denoise";
+    pub const DENOISE_OFF: &str = "off";
     /// Prefix of the outputs, numbered from 0: `output.0`, `output.1`, ….
     pub const OUTPUT_PREFIX: &str = "output.";
 

@@ -21,6 +21,7 @@ pub use settings_pairs::{settings_from_pairs, settings_pairs};
 
 use std::path::{Path, PathBuf};
 
+use crate::denoise::DenoiseQuality;
 use crate::film::checkpoint::Checkpoint;
 use crate::film::{AovSums, FilmState};
 use crate::output::{Metadata, PngSettings};
@@ -82,6 +83,9 @@ pub struct RenderRecord {
     pub camera: Camera,
     pub outputs: Vec<PathBuf>,
     pub png: PngSettings,
+    /// The outputs also get the image denoised at this quality (`--denoise`): outside the
+    /// settings identity, since it changes no sample.
+    pub denoise: Option<DenoiseQuality>,
 }
 
 impl RenderRecord {
@@ -121,6 +125,11 @@ impl RenderRecord {
             (ck::SAMPLES_DONE.into(), state.samples_done.to_string()),
             (ck::EXPOSURE.into(), self.png.exposure_ev.to_string()),
             (ck::TONEMAP.into(), self.png.tonemap.to_string()),
+            (
+                ck::DENOISE.into(),
+                self.denoise
+                    .map_or_else(|| ck::DENOISE_OFF.into(), |q| q.to_string()),
+            ),
         ]);
         for (i, out) in self.outputs.iter().enumerate() {
             header.push((
@@ -203,6 +212,7 @@ pub struct StoredRender {
     pub settings: RenderSettings,
     pub outputs: Vec<PathBuf>,
     pub png: PngSettings,
+    pub denoise: Option<DenoiseQuality>,
 }
 
 impl StoredRender {
@@ -221,6 +231,10 @@ impl StoredRender {
             png: PngSettings {
                 exposure_ev: required_value(&get, ck::EXPOSURE)?,
                 tonemap: required_value(&get, ck::TONEMAP)?,
+            },
+            denoise: match get(ck::DENOISE) {
+                None | Some(ck::DENOISE_OFF) => None,
+                Some(_) => Some(required_value(&get, ck::DENOISE)?),
             },
         })
     }

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::*;
+use crate::denoise::DenoiseQuality;
 use crate::film::checkpoint::{read_checkpoint, write_checkpoint};
 use crate::film::Aov;
 use crate::output::Tonemap;
@@ -36,6 +37,7 @@ fn record() -> RenderRecord {
             exposure_ev: -1.5,
             tonemap: Tonemap::Neutral,
         },
+        denoise: Some(DenoiseQuality::Balanced),
     }
 }
 
@@ -78,6 +80,7 @@ fn a_checkpoint_gives_back_the_record_and_the_film() {
     assert_eq!(stored.outputs, record.outputs);
     assert_eq!(stored.png.exposure_ev, -1.5);
     assert_eq!(stored.png.tonemap, Tonemap::Neutral);
+    assert_eq!(stored.denoise, Some(DenoiseQuality::Balanced));
     let expected = RenderSettings {
         height: Some(4),
         ..record.settings.clone()
@@ -104,6 +107,24 @@ fn a_checkpoint_gives_back_the_record_and_the_film() {
         .retain(|(name, _)| name != keys::checkpoint::NORMAL);
     let error = film_state(&bare, true, false).unwrap_err();
     assert_eq!(error.to_string(), "the checkpoint has no normal buffer");
+}
+
+#[test]
+fn a_checkpoint_from_before_denoising_resumes_without_it() {
+    let mut c = record().checkpoint(&film(5));
+    c.header.retain(|(k, _)| k != keys::checkpoint::DENOISE);
+    assert_eq!(StoredRender::from_checkpoint(&c).unwrap().denoise, None);
+    c.header
+        .push((keys::checkpoint::DENOISE.into(), "off".into()));
+    assert_eq!(StoredRender::from_checkpoint(&c).unwrap().denoise, None);
+    c.header.retain(|(k, _)| k != keys::checkpoint::DENOISE);
+    c.header
+        .push((keys::checkpoint::DENOISE.into(), "maybe".into()));
+    let error = StoredRender::from_checkpoint(&c).unwrap_err().to_string();
+    assert!(
+        error.contains("denoise") && error.contains("maybe"),
+        "{error}"
+    );
 }
 
 #[test]
@@ -204,6 +225,7 @@ fn checkpoint_header_keys_are_the_file_format() {
             "samples_done",
             "exposure",
             "tonemap",
+            "denoise",
             "output.0",
             "output.1",
         ]
