@@ -32,6 +32,17 @@ pub fn info(path: &Path) -> Result<()> {
     );
     println!("attributes {}", list(&scene.attributes.present()));
     println!("extensions {}", describe_extensions(&scene.extensions_used));
+    if !scene.material_variants.is_empty() {
+        let quoted: Vec<String> = scene
+            .material_variants
+            .iter()
+            .map(|n| format!("{n:?}"))
+            .collect();
+        println!(
+            "variants   {} (--variant NAME; default: the primitives' own materials)",
+            quoted.join(", ")
+        );
+    }
     println!(
         "emitters   {} emissive triangles",
         scene.emissive_triangle_count()

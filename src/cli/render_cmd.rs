@@ -105,6 +105,10 @@ pub struct RenderArgs {
     /// glTF camera by name or index (default: the first; none: frame the scene).
     #[arg(long)]
     pub camera: Option<String>,
+    /// KHR_materials_variants variant by name or index (default: the primitives' own
+    /// materials; `bounce info` lists the variants).
+    #[arg(long)]
+    pub variant: Option<String>,
     /// Place the camera here instead of the scene's (with --look-at).
     #[arg(long, value_name = "X,Y,Z", value_parser = render::parse_vec3, requires = "look_at",
           conflicts_with = "camera", allow_hyphen_values = true)]
@@ -266,7 +270,7 @@ fn parse_intensity(s: &str) -> Result<f32, String> {
 /// the map then fails to load.
 fn prepare(path: &Path, settings: &RenderSettings) -> Result<PreparedScene> {
     let started = Instant::now();
-    let scene = bounce::scene::load(path)?;
+    let scene = bounce::scene::load_variant(path, settings.variant.as_deref())?;
     print_warnings(path, &scene.warnings);
     let prepared =
         PreparedScene::from_scene_with_environment(scene, started, settings.environment.as_ref())?;
@@ -399,6 +403,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
             visible: args.env_visible,
         }),
         camera: args.camera.clone(),
+        variant: args.variant.clone(),
         camera_overrides: render::CameraOverrides {
             look: args
                 .look_from

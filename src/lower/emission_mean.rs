@@ -99,6 +99,7 @@ mod tests {
                 tangents: None,
             },
             materials: vec![material],
+            material_variants: Vec::new(),
             textures: vec![Texture {
                 name: "t".into(),
                 image: 0,

@@ -28,7 +28,7 @@ pub fn identity_pairs(
     } else {
         String::new()
     };
-    vec![
+    let mut pairs: Vec<(String, String)> = vec![
         ("size".into(), format!("{}x{}", size.0, size.1)),
         ("seed".into(), settings.seed.to_string()),
         ("max_bounces".into(), settings.max_bounces.to_string()),
@@ -62,7 +62,12 @@ pub fn identity_pairs(
             ),
         ),
         ("aovs".into(), aovs.join(",")),
-    ]
+    ];
+    // Named only when chosen, so identities without a variant are what they were.
+    if let Some(variant) = &settings.variant {
+        pairs.push(("variant".into(), variant.clone()));
+    }
+    pairs
 }
 
 /// One line "key=value key=value" of identity pairs, for file headers.

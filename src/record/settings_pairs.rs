@@ -16,7 +16,7 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
     let env = s.environment.as_ref();
     let optional = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
     let [r, g, b] = s.background;
-    let pairs: [(&str, String); 19] = [
+    let pairs: [(&str, String); 20] = [
         ("width", size.0.to_string()),
         ("height", size.1.to_string()),
         ("seed", s.seed.to_string()),
@@ -28,6 +28,7 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
         ("background", format!("{r},{g},{b}")),
         ("camera", s.camera.clone().unwrap_or_default()),
         ("camera_overrides", s.camera_overrides.to_header()),
+        ("variant", s.variant.clone().unwrap_or_default()),
         (
             "env",
             env.map(|e| e.path.display().to_string())
@@ -58,7 +59,7 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
 }
 
 /// The settings [`settings_pairs`] wrote, from a header's `get`. Keys whose empty value means
-/// "none" (clamp, camera, its overrides, env, aovs, noise) may be absent; the others must be
+/// "none" (clamp, camera, its overrides, the variant, env, aovs, noise) may be absent; the others must be
 /// there and well formed. Run-time choices take their defaults.
 pub fn settings_from_pairs<'h>(
     get: impl Fn(&str) -> Option<&'h str>,
@@ -111,6 +112,7 @@ pub fn settings_from_pairs<'h>(
         energy_compensation: required_value(&get, "energy_compensation")?,
         camera: Some(optional("camera").to_owned()).filter(|s| !s.is_empty()),
         camera_overrides,
+        variant: Some(optional("variant").to_owned()).filter(|s| !s.is_empty()),
         batch: None,
         full_kernel: false,
         max_submission: DEFAULT_MAX_SUBMISSION,

@@ -214,6 +214,7 @@ fn checkpoint_header_keys_are_the_file_format() {
             "background",
             "camera",
             "camera_overrides",
+            "variant",
             "env",
             "env_rotate",
             "env_intensity",

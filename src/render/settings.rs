@@ -43,6 +43,9 @@ pub struct RenderSettings {
     pub camera: Option<String>,
     /// What the command line changes about that camera: placement, field of view, lens.
     pub camera_overrides: super::CameraOverrides,
+    /// The `KHR_materials_variants` variant rendered, by name or index; `None` renders the
+    /// primitives' own materials. (The scene is loaded with it: see `scene::load_variant`.)
+    pub variant: Option<String>,
     /// Samples per submission of each film band, submitted whole: fixed, without the bound of
     /// `max_submission` (for tests and measurements). `None` sizes submissions from measured
     /// times, cutting a band's samples into parts where they would not fit. Either way the
@@ -81,6 +84,7 @@ impl Default for RenderSettings {
             energy_compensation: true,
             camera: None,
             camera_overrides: super::CameraOverrides::default(),
+            variant: None,
             batch: None,
             full_kernel: false,
             max_submission: DEFAULT_MAX_SUBMISSION,

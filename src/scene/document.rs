@@ -17,6 +17,7 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_texture_transform",
     "KHR_mesh_quantization",
     "KHR_lights_punctual",
+    "KHR_materials_variants",
 ];
 
 /// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when

@@ -19,6 +19,7 @@ use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
 use super::tangents;
 use super::texture;
 use super::uri;
+use super::variants;
 use super::{Bounds, MeshInstance, Scene, TriangleAttributes};
 
 /// Node chains deeper than this are treated as malformed rather than walked.
@@ -63,8 +64,15 @@ fn input_bytes(
     file_bytes as u64 + buffer_bytes + image_bytes
 }
 
+/// Loads the glTF scene at `path`, each primitive with its own material.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    load_with(path, NoScene::Error)
+    load_with(path, NoScene::Error, None)
+}
+
+/// [`load`], with the materials of the `KHR_materials_variants` variant named (or numbered)
+/// `variant` where it gives a primitive one; an unknown variant is an error listing them.
+pub fn load_variant(path: &Path, variant: Option<&str>) -> Result<Scene, SceneError> {
+    load_with(path, NoScene::Error, variant)
 }
 
 /// What to do with a document that has no scene.
@@ -78,7 +86,11 @@ pub(crate) enum NoScene {
     AllRoots,
 }
 
-pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneError> {
+pub(crate) fn load_with(
+    path: &Path,
+    no_scene: NoScene,
+    variant: Option<&str>,
+) -> Result<Scene, SceneError> {
     let file = path.to_path_buf();
     let bytes = std::fs::read(path).map_err(|source| SceneError::Read {
         file: file.clone(),
@@ -93,6 +105,15 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
         ));
     }
     let root = document::parse(&file, container.json, &mut warnings)?;
+    let material_variants = variants::names(&root);
+    let variant = variant
+        .map(|choice| variants::find(&material_variants, choice))
+        .transpose()
+        .map_err(|cause| SceneError::Object {
+            file: file.clone(),
+            object: variants::EXTENSION.into(),
+            cause,
+        })?;
     let buffers = container::load_buffers(path, &root, container.bin);
     let budget = HostBudget::for_input(input_bytes(path, bytes.len(), &root, &buffers));
     let quantization = root
@@ -119,6 +140,7 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
         cache: HashMap::new(),
         skipped_primitives: 0,
         no_scene,
+        variant,
         scene: Scene {
             positions: Vec::new(),
             normals: Vec::new(),
@@ -128,6 +150,7 @@ pub(crate) fn load_with(path: &Path, no_scene: NoScene) -> Result<Scene, SceneEr
             textures,
             images,
             extensions_used: root.extensions_used.clone(),
+            material_variants,
             meshes: Vec::new(),
             cameras: Vec::new(),
             lights: Vec::new(),
@@ -187,6 +210,8 @@ struct Builder<'a> {
     cache: HashMap<(usize, usize), Option<LocalGeometry>>,
     skipped_primitives: usize,
     no_scene: NoScene,
+    /// The material variant rendered, if any.
+    variant: Option<usize>,
     scene: Scene,
 }
 
@@ -369,12 +394,15 @@ impl Builder<'_> {
             .map_or_else(|| format!("mesh {mesh_index}"), str::to_string);
         for (p_index, prim) in mesh.primitives.iter().enumerate() {
             let object = format!("{mesh_label} primitive {p_index}");
-            let material = match prim.material {
-                Some(m) if m.value() < root.materials.len() => m.value() as u32,
+            let variant_material = match self.variant {
+                Some(v) => variants::material(prim, v)
+                    .map_err(|cause| self.object_error(object.clone(), cause))?,
+                None => None,
+            };
+            let material = match variant_material.or(prim.material.map(|m| m.value())) {
+                Some(m) if m < root.materials.len() => m as u32,
                 Some(m) => {
-                    return Err(
-                        self.object_error(object, format!("material {} does not exist", m.value()))
-                    )
+                    return Err(self.object_error(object, format!("material {m} does not exist")))
                 }
                 None => self.default_material,
             };

@@ -19,6 +19,7 @@ mod primitive;
 mod tangents;
 pub mod texture;
 mod uri;
+pub mod variants;
 
 #[cfg(test)]
 mod tests;
@@ -30,7 +31,7 @@ pub use attributes::{TriangleAttributes, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT
 pub use document::is_supported as extension_supported;
 pub use environment_map::{EnvironmentError, EnvironmentMap, EnvironmentSettings, MAX_ENV_TEXELS};
 pub use error::SceneError;
-pub use load::load;
+pub use load::{load, load_variant};
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
 pub use texture::{Filter, Sampler, Texture, TextureImage, Wrap};
 
@@ -53,6 +54,8 @@ pub struct Scene {
     pub images: Vec<TextureImage>,
     /// The document's extensionsUsed, as declared.
     pub extensions_used: Vec<String>,
+    /// The names of its `KHR_materials_variants`, in document order.
+    pub material_variants: Vec<String>,
     /// One per (node, primitive) instance, in traversal order.
     pub meshes: Vec<MeshInstance>,
     /// Perspective and orthographic cameras in node traversal order.

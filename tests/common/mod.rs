@@ -217,6 +217,7 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         textures: Vec::new(),
         images: Vec::new(),
         extensions_used: Vec::new(),
+        material_variants: Vec::new(),
         meshes: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),

@@ -32,6 +32,7 @@ mod specialisation;
 mod submission_bound;
 mod tables;
 mod textures;
+mod variants;
 mod viewer;
 mod wavefront;
 mod write_failures;
