@@ -61,10 +61,13 @@ fn under_a_bound_no_part_can_meet_every_sample_after_the_first_goes_pixel_by_pix
 #[test]
 fn the_first_sample_is_cut_and_later_ones_are_batched_whole() {
     // 12,288 pixels, three times the first part: before anything is measured, the first
-    // sample goes in at least two parts.
+    // sample goes in at least two parts, whatever the bound. The bound is generous so that a
+    // whole sample fits it on any device (on Mesa 22.3 one sample of this film can take more
+    // than half the default 100 ms).
     let size = |spp| RenderSettings {
         width: Some(128),
         height: Some(96),
+        max_submission: Duration::from_secs(10),
         ..settings(spp)
     };
     let (_, first) = render(&size(1));
@@ -74,8 +77,8 @@ fn the_first_sample_is_cut_and_later_ones_are_batched_whole() {
         first.batches
     );
     assert_eq!(first.batches, first.dispatches);
-    // Once measured, whole samples fit the default bound on this film and are batched: far
-    // fewer submissions than samples, and the same image as one batch of everything.
+    // Once measured, whole samples fit the bound and are batched: far fewer submissions than
+    // samples, and the same image as one batch of everything.
     let (default_cut, stats) = render(&size(32));
     let (whole, _) = render(&RenderSettings {
         batch: Some(32),
