@@ -225,6 +225,22 @@ fn render_exr(out: &Path, extra: &[&str]) -> std::process::Output {
     common::bounce(&args)
 }
 
+/// [`render_exr`] streaming to `address`, one sample per submission and an update after
+/// each, so the film is read back and sent many times along the way.
+fn streamed(out: &Path, address: &str) -> std::process::Output {
+    render_exr(
+        out,
+        &[
+            "--display",
+            address,
+            "--display-every",
+            "1ms",
+            "--max-submission",
+            "1ms",
+        ],
+    )
+}
+
 fn beauty(path: &Path) -> Vec<[f32; 3]> {
     let (_, _, layers, _) = read_film_exr(path).unwrap();
     let main = layers.iter().find(|l| l.name.is_empty()).unwrap();
@@ -237,18 +253,7 @@ fn a_render_streams_its_film_and_ends_with_the_image_it_writes() {
     let dir = common::temp_dir("viewer-render");
     let out = dir.join("streamed.exr");
     let (address, server) = tev_server(None);
-    // One sample at a time, so the film is read back and sent many times along the way.
-    let o = render_exr(
-        &out,
-        &[
-            "--display",
-            &address,
-            "--display-every",
-            "1ms",
-            "--max-submission",
-            "1ms",
-        ],
-    );
+    let o = streamed(&out, &address);
     assert!(o.status.success(), "{}", common::stderr(&o));
     assert!(
         !common::stderr(&o).contains("warning"),
@@ -283,17 +288,7 @@ fn a_viewer_that_goes_away_costs_one_warning_and_nothing_else() {
     // A viewer that takes the create packet and closes.
     let closed = dir.join("closed.exr");
     let (address, server) = tev_server(Some(1));
-    let o = render_exr(
-        &closed,
-        &[
-            "--display",
-            &address,
-            "--display-every",
-            "1ms",
-            "--max-submission",
-            "1ms",
-        ],
-    );
+    let o = streamed(&closed, &address);
     let stderr = common::stderr(&o);
     assert!(o.status.success(), "{stderr}");
     assert!(matches!(server.join().unwrap()[0], Packet::Create { .. }));
