@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 
 use super::progress::ProgressDisplay;
 use super::{summary, Outcome};
-use bounce::denoise::{self, Denoiser};
+use bounce::denoise::{self, DenoiseError, Denoiser};
 use bounce::film::checkpoint;
 use bounce::film::FilmState;
 use bounce::gpu::Context;
@@ -50,17 +50,26 @@ impl Job {
     }
 
     /// Writes every output of `state`: the film's layers, and with a denoiser the denoised
-    /// beauty as one more EXR layer and as what the PNGs show.
-    fn write_outputs(&self, state: &FilmState) -> Result<()> {
+    /// beauty as one more EXR layer and as what the PNGs show. Returns why denoising failed,
+    /// if it did: the raw outputs are written regardless, so a render is never lost to it.
+    fn write_outputs(&self, state: &FilmState) -> Result<Option<DenoiseError>> {
         let metadata = self.record.exr_metadata(state);
         let (width, height) = (state.width, state.height);
         let mut layers = state.layers(&self.settings().aovs);
-        let png_image = match &self.denoiser {
-            Some(denoiser) => {
-                let denoised = denoiser.denoised_layer(width, height, &layers)?;
+        let mut failed = None;
+        let png_image = match self
+            .denoiser
+            .as_ref()
+            .map(|d| d.denoised_layer(width, height, &layers))
+        {
+            Some(Ok(denoised)) => {
                 let image = denoise::layer_image(width, height, &denoised);
                 layers.push(denoised);
                 image
+            }
+            Some(Err(e)) => {
+                failed = Some(e);
+                state.image()
             }
             None => state.image(),
         };
@@ -72,7 +81,7 @@ impl Job {
                 Format::Png => output::write_png(out, &png_image, &self.record.png)?,
             }
         }
-        Ok(())
+        Ok(failed)
     }
 
     /// The name the viewer shows the image under: the first output's file name.
@@ -129,11 +138,15 @@ impl Job {
     }
 
     pub fn save(&self, state: &FilmState) -> Result<()> {
-        self.write_outputs(state)?;
+        let denoise_failed = self.write_outputs(state)?;
         if let Some(path) = &self.checkpoint {
             checkpoint::write_checkpoint(path, &self.record.checkpoint(state))?;
         }
-        Ok(())
+        match denoise_failed {
+            None => Ok(()),
+            Some(e) => Err(anyhow::Error::new(e)
+                .context("the outputs are written with the raw image only: --denoise failed")),
+        }
     }
 }
 
