@@ -203,14 +203,16 @@ impl Observer for CliObserver<'_, '_> {
         self.report_viewer();
     }
     fn snapshot_every(&self) -> Option<Duration> {
-        let viewer = self.viewer.as_ref().and(self.job.viewer.as_ref());
+        // A stream that has ended needs no more readbacks.
+        let live = self.viewer.as_ref().is_some_and(|v| !v.is_gone());
+        let viewer = self.job.viewer.as_ref().filter(|_| live);
         match (self.job.snapshot_every, viewer.map(|v| v.every)) {
             (Some(files), Some(view)) => Some(files.min(view)),
             (files, view) => files.or(view),
         }
     }
     fn snapshot(&mut self, state: &FilmState) -> Result<(), RenderError> {
-        if let Some(viewer) = &self.viewer {
+        if let Some(viewer) = self.viewer.as_ref().filter(|v| !v.is_gone()) {
             viewer.show(&state.image());
         }
         let files_due = self
@@ -295,10 +297,12 @@ pub fn run_job(job: &Job, state: FilmState) -> Result<Outcome> {
     if let Some(viewer) = &viewer {
         viewer.show(&state.image());
     }
-    job.save(&state)?;
+    // The viewer gets the final image even when writing the outputs fails.
+    let saved = job.save(&state);
     if let Some(warning) = viewer.and_then(|v| v.finish(VIEWER_FINAL_WAIT)) {
         eprintln!("warning: {warning}");
     }
+    saved?;
     let mut names: Vec<String> = record
         .outputs
         .iter()

@@ -422,6 +422,11 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         max_submission: args.max_submission,
     };
     let prepared = prepare(&args.scene, &settings)?;
+    // Recorded by name, so a variant chosen by its index resumes and merges with it by name.
+    if let Some(choice) = &settings.variant {
+        let names = &prepared.scene.material_variants;
+        settings.variant = bounce::scene::variants::canonical(names, choice).ok();
+    }
     if args.background.is_none() && args.env.is_none() && !prepared.has_lights() {
         settings.background = render::DEFAULT_LIGHTING;
         eprintln!(

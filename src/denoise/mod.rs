@@ -63,7 +63,7 @@ pub enum DenoiseQuality {
     #[default]
     High,
     Balanced,
-    /// For previews.
+    /// For previews (needs Open Image Denoise 2.3 or later; the install script's is 2.5.1).
     Fast,
 }
 

@@ -125,7 +125,10 @@ impl Oidn {
         unsafe {
             let device = (self.new_device)(DEVICE_TYPE_DEFAULT);
             if device.is_null() {
-                return Err("no device could be created".into());
+                // Without a device, the error is the thread's (a null device asks for it).
+                return Err(self
+                    .error(std::ptr::null_mut())
+                    .unwrap_or_else(|| "no device could be created".into()));
             }
             (self.commit_device)(device);
             match self.error(device) {
@@ -138,11 +141,12 @@ impl Oidn {
         }
     }
 
-    /// The device's first error since the last call, if any (and clears it).
+    /// The device's first error since the last call, if any (and clears it); for a null
+    /// device, the calling thread's.
     pub fn error(&self, device: Handle) -> Option<String> {
         let mut message: *const c_char = std::ptr::null();
-        // SAFETY: `device` is a live device; the message, when set, is a C string that stays
-        // valid until the next call on the device, and is copied before that.
+        // SAFETY: `device` is a live device, or null for the thread's error; the message,
+        // when set, is a C string that stays valid until the next call, and is copied first.
         let code = unsafe { (self.get_device_error)(device, &mut message) };
         if code == 0 {
             return None;

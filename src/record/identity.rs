@@ -64,8 +64,10 @@ pub fn identity_pairs(
         ("aovs".into(), aovs.join(",")),
     ];
     // Named only when chosen, so identities without a variant are what they were.
+    // Spaces would split the pair in `identity_differences`, so they are escaped.
     if let Some(variant) = &settings.variant {
-        pairs.push(("variant".into(), variant.clone()));
+        let escaped = variant.replace('%', "%25").replace(' ', "%20");
+        pairs.push(("variant".into(), escaped));
     }
     pairs
 }
@@ -133,5 +135,29 @@ mod tests {
         camera.aperture = 0.1;
         camera.focus_distance = 2.0;
         assert!(joined(&camera).contains(";aperture=0.1;focus=2 "));
+    }
+
+    #[test]
+    fn a_variant_is_named_only_when_chosen_with_its_spaces_escaped() {
+        let bounds = crate::scene::Bounds {
+            min: glam::Vec3::ZERO,
+            max: glam::Vec3::ONE,
+        };
+        let camera = Camera::framing(&bounds, 1.0, 0.7);
+        let joined = |s: &RenderSettings| join_identity(&identity_pairs(s, (8, 8), &camera));
+        let plain = joined(&RenderSettings::default());
+        assert!(!plain.contains("variant"));
+        let chosen = |name: &str| {
+            joined(&RenderSettings {
+                variant: Some(name.into()),
+                ..RenderSettings::default()
+            })
+        };
+        let peacock = chosen("Peacock Velvet");
+        assert!(peacock.ends_with(" variant=Peacock%20Velvet"), "{peacock}");
+        assert_eq!(
+            identity_differences(&peacock, &chosen("Mango Velvet")),
+            vec!["variant: Peacock%20Velvet vs Mango%20Velvet".to_string()]
+        );
     }
 }

@@ -100,6 +100,15 @@ impl Viewer {
         self.shared.wake.notify_one();
     }
 
+    /// Whether the stream has ended (frames shown now are dropped).
+    pub fn is_gone(&self) -> bool {
+        self.shared
+            .slot
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .gone
+    }
+
     /// Why the stream ended, the first time it is asked after it did.
     pub fn take_warning(&self) -> Option<String> {
         let mut slot = self.shared.slot.lock().unwrap_or_else(|e| e.into_inner());

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use bounce::output::read_exr;
+use bounce::output::{read_exr, read_film_exr};
 
 use crate::common;
 
@@ -39,6 +39,18 @@ fn a_variant_swaps_the_materials_it_maps_and_the_default_is_the_primitives_own()
     assert_eq!(pixels(&out("mango.exr")), pixels(&out("default.exr")));
     assert_ne!(pixels(&out("peacock.exr")), pixels(&out("default.exr")));
     assert_eq!(pixels(&out("index1.exr")), pixels(&out("peacock.exr")));
+    // Chosen by index or by name, the render records the name: one identity, so they merge.
+    let settings = |name: &str| {
+        let (_, _, _, metadata) = read_film_exr(&out(name)).unwrap();
+        metadata
+            .into_iter()
+            .find(|(k, _)| k == "bounce:settings")
+            .unwrap()
+            .1
+    };
+    assert_eq!(settings("index1.exr"), settings("peacock.exr"));
+    assert!(settings("peacock.exr").contains("variant=Peacock%20Velvet"));
+    assert!(!settings("default.exr").contains("variant"));
 
     let info = common::bounce(&["info", chair.to_str().unwrap()]);
     let text = common::stdout(&info);

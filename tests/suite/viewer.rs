@@ -217,16 +217,17 @@ fn render_exr(out: &Path, extra: &[&str]) -> std::process::Output {
         "48",
         "--height",
         "32",
+        // Enough passes that, even on a fast device, many frames go out along the way.
         "--spp",
-        "48",
+        "256",
         "--quiet",
     ];
     args.extend_from_slice(extra);
     common::bounce(&args)
 }
 
-/// [`render_exr`] streaming to `address`, one sample per submission and an update after
-/// each, so the film is read back and sent many times along the way.
+/// [`render_exr`] streaming to `address`, one sample per submission and the film shown to
+/// the viewer after each, so it is read back and sent many times along the way.
 fn streamed(out: &Path, address: &str) -> std::process::Output {
     render_exr(
         out,
@@ -234,7 +235,7 @@ fn streamed(out: &Path, address: &str) -> std::process::Output {
             "--display",
             address,
             "--display-every",
-            "1ms",
+            "0.001ms",
             "--max-submission",
             "1ms",
         ],
