@@ -205,8 +205,8 @@ impl Observer for CliObserver<'_, '_> {
     fn snapshot_every(&self) -> Option<Duration> {
         // A stream that has ended needs no more readbacks.
         let live = self.viewer.as_ref().is_some_and(|v| !v.is_gone());
-        let viewer = self.job.viewer.as_ref().filter(|_| live);
-        match (self.job.snapshot_every, viewer.map(|v| v.every)) {
+        let view = self.job.viewer.as_ref().filter(|_| live).map(|v| v.every);
+        match (self.job.snapshot_every, view) {
             (Some(files), Some(view)) => Some(files.min(view)),
             (files, view) => files.or(view),
         }

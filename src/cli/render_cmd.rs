@@ -423,10 +423,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
     };
     let prepared = prepare(&args.scene, &settings)?;
     // Recorded by name, so a variant chosen by its index resumes and merges with it by name.
-    if let Some(choice) = &settings.variant {
-        let names = &prepared.scene.material_variants;
-        settings.variant = bounce::scene::variants::canonical(names, choice).ok();
-    }
+    settings.variant.clone_from(&prepared.scene.chosen_variant);
     if args.background.is_none() && args.env.is_none() && !prepared.has_lights() {
         settings.background = render::DEFAULT_LIGHTING;
         eprintln!(

@@ -204,17 +204,24 @@ impl Denoiser {
         }
     }
 
-    fn buffer(&self, pixels: &[[f32; 3]]) -> Result<Owned<'_>, DenoiseError> {
-        let bytes = std::mem::size_of_val(pixels);
-        // SAFETY: a buffer of `bytes` bytes, written from a slice of exactly that size.
-        let handle = unsafe { (self.oidn.new_buffer)(self.device, bytes) };
+    /// A buffer of `pixels` RGB f32 triples, uninitialised.
+    fn allocate(&self, pixels: usize) -> Result<Owned<'_>, DenoiseError> {
+        // SAFETY: a plain call on the live device.
+        let handle = unsafe { (self.oidn.new_buffer)(self.device, pixels * 12) };
         self.check("allocating an image buffer")?;
-        let owned = Owned {
+        Ok(Owned {
             handle,
             release: self.oidn.release_buffer,
             _oidn: &self.oidn,
-        };
-        unsafe { (self.oidn.write_buffer)(handle, 0, bytes, pixels.as_ptr().cast()) };
+        })
+    }
+
+    /// A buffer holding `pixels`.
+    fn buffer(&self, pixels: &[[f32; 3]]) -> Result<Owned<'_>, DenoiseError> {
+        let owned = self.allocate(pixels.len())?;
+        let bytes = std::mem::size_of_val(pixels);
+        // SAFETY: the buffer has `bytes` bytes, written from a slice of exactly that size.
+        unsafe { (self.oidn.write_buffer)(owned.handle, 0, bytes, pixels.as_ptr().cast()) };
         self.check("writing an image buffer")?;
         Ok(owned)
     }
@@ -306,7 +313,7 @@ impl Denoiser {
         let mut images = vec![("color", &color)];
         images.extend(albedo.as_ref().map(|a| ("albedo", a)));
         images.extend(normal.as_ref().map(|n| ("normal", n)));
-        let output = self.buffer(&vec![[0.0; 3]; pixels])?;
+        let output = self.allocate(pixels)?;
         let clean_aux = albedo.is_some();
         self.filter(
             size,

@@ -100,6 +100,7 @@ mod tests {
             },
             materials: vec![material],
             material_variants: Vec::new(),
+            chosen_variant: None,
             textures: vec![Texture {
                 name: "t".into(),
                 image: 0,

@@ -59,8 +59,8 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
 }
 
 /// The settings [`settings_pairs`] wrote, from a header's `get`. Keys whose empty value means
-/// "none" (clamp, camera, its overrides, the variant, env, aovs, noise) may be absent; the others must be
-/// there and well formed. Run-time choices take their defaults.
+/// "none" (clamp, camera, its overrides, the variant, env, aovs, noise) may be absent; the
+/// others must be there and well formed. Run-time choices take their defaults.
 pub fn settings_from_pairs<'h>(
     get: impl Fn(&str) -> Option<&'h str>,
 ) -> Result<RenderSettings, RecordError> {

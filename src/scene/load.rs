@@ -150,6 +150,7 @@ pub(crate) fn load_with(
             textures,
             images,
             extensions_used: root.extensions_used.clone(),
+            chosen_variant: variant.map(|i| material_variants[i].clone()),
             material_variants,
             meshes: Vec::new(),
             cameras: Vec::new(),

@@ -56,6 +56,8 @@ pub struct Scene {
     pub extensions_used: Vec<String>,
     /// The names of its `KHR_materials_variants`, in document order.
     pub material_variants: Vec<String>,
+    /// The name of the variant loaded (`load_variant`), however it was chosen.
+    pub chosen_variant: Option<String>,
     /// One per (node, primitive) instance, in traversal order.
     pub meshes: Vec<MeshInstance>,
     /// Perspective and orthographic cameras in node traversal order.

@@ -50,12 +50,6 @@ pub fn find(names: &[String], choice: &str) -> Result<usize, String> {
     })
 }
 
-/// The name `choice` stands for (a name, or an index): what a render records, so that
-/// choosing a variant by name or by index gives one identity.
-pub fn canonical(names: &[String], choice: &str) -> Result<String, String> {
-    find(names, choice).map(|i| names[i].clone())
-}
-
 /// The material primitive `prim` has in variant `variant`, when one of its mappings names
 /// it; a malformed mapping is an error naming what is wrong.
 pub fn material(prim: &json::mesh::Primitive, variant: usize) -> Result<Option<usize>, String> {
@@ -115,8 +109,6 @@ mod tests {
         assert_eq!(find(&names, "1"), Ok(1));
         // A name wins over an index that reads the same.
         assert_eq!(find(&names, "2"), Ok(2));
-        assert_eq!(canonical(&names, "0"), Ok("Mango".to_string()));
-        assert_eq!(canonical(&names, "Mango"), Ok("Mango".to_string()));
         let error = find(&names, "Peacock").unwrap_err();
         assert!(error.contains("\"Peacock\"") && error.contains("\"Mango\", \"variant 1\", \"2\""));
         let error = find(&[], "Mango").unwrap_err();

@@ -218,6 +218,7 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         images: Vec::new(),
         extensions_used: Vec::new(),
         material_variants: Vec::new(),
+        chosen_variant: None,
         meshes: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),
