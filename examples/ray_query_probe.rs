@@ -41,9 +41,9 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     rayQueryInitialize(&closest, scene_tlas, RayDesc(RAY_FLAG_OPAQUE, 0xffu, 0.0, q.origin.w, q.origin.xyz, q.dir.xyz));
     rayQueryProceed(&closest);
     let c = rayQueryGetCommittedIntersection(&closest);
-    var hit = QueryHit(q.origin.w, 0.0, 0.0, MISS, 0u);
+    var hit = QueryHit(q.origin.w, 0.0, 0.0, MISS, 0u, MISS);
     if c.kind != RAY_QUERY_INTERSECTION_NONE {
-        hit = QueryHit(c.t, c.barycentrics.x, c.barycentrics.y, c.primitive_index, 0u);
+        hit = QueryHit(c.t, c.barycentrics.x, c.barycentrics.y, c.primitive_index, 0u, MISS);
     }
     var any: ray_query;
     rayQueryInitialize(&any, scene_tlas, RayDesc(RAY_FLAG_OPAQUE | RAY_FLAG_TERMINATE_ON_FIRST_HIT, 0xffu, 0.0, q.origin.w, q.origin.xyz, q.dir.xyz));

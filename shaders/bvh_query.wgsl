@@ -17,5 +17,5 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let q = query_rays[id.x];
     let ray = Ray(q.origin.xyz, q.dir.xyz, q.origin.w);
     let hit = trace_closest(ray);
-    query_hits[id.x] = QueryHit(hit.t, hit.u, hit.v, hit.prim, u32(trace_any(ray)));
+    query_hits[id.x] = QueryHit(hit.t, hit.u, hit.v, hit.prim, u32(trace_any(ray)), hit.inst);
 }

@@ -240,6 +240,29 @@ pub struct Dispatch {
     pub slot: u32,
 }
 
+/// One instance of a two-level scene: `INSTANCE_ROWS` rows of the node table, after the
+/// nodes' rows (shaders/lib/scene.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct InstanceRecord {
+    /// Rows of the affine map from world to mesh space.
+    pub mesh_from_world: [[f32; 4]; 3],
+    /// The node index of the root of the instance's mesh tree.
+    pub root: u32,
+    /// [`INSTANCE_MIRRORED`] where the transform mirrors.
+    pub flags: u32,
+    pub _pad: [u32; 2],
+    /// Rows of the affine map from mesh to world space.
+    pub world_from_mesh: [[f32; 4]; 3],
+    /// Rows of the normal matrix (xyz; w is 0).
+    pub normal_from_mesh: [[f32; 4]; 3],
+}
+
+pub use crate::shader_constants::{INSTANCE_MIRRORED, INSTANCE_ROWS, NO_INSTANCE};
+
+// The record is exactly the rows the kernels step over per instance.
+const _: () = assert!(std::mem::size_of::<InstanceRecord>() == INSTANCE_ROWS as usize * 16);
+
 /// shaders/bvh_query.wgsl `QueryRay`: xyz origin / direction, origin.w = tmax.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -257,6 +280,8 @@ pub struct QueryHit {
     pub v: f32,
     pub prim: u32,
     pub any: u32,
+    /// The instance hit; u32::MAX for none (a one-level scene).
+    pub inst: u32,
 }
 
 /// shaders/bvh_query.wgsl `QueryParams`.

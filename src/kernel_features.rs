@@ -63,6 +63,8 @@ features! {
     SOBOL = 13, "FEATURE_SOBOL", "sobol";
     // The independent PCG sampler.
     INDEPENDENT = 14, "FEATURE_INDEPENDENT", "independent";
+    // Two-level scenes (instanced meshes): instance leaves and transforms.
+    INSTANCES = 15, "FEATURE_INSTANCES", "instances";
 }
 
 /// A set of features, as bits.

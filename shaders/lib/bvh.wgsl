@@ -23,15 +23,29 @@ struct Ray {
 }
 
 // prim: the leaf-order index of the triangle hit, or BVH_MISS (then t is the ray's tmax).
-// The hit point is (1 - u - v) * p0 + u * p1 + v * p2.
+// inst: the instance hit (top-level leaf order), NO_INSTANCE in a one-level scene. The hit
+// point is (1 - u - v) * p0 + u * p1 + v * p2, in the instance's mesh space.
 struct Hit {
     t: f32,
     u: f32,
     v: f32,
     prim: u32,
+    inst: u32,
 }
 
 const BVH_MISS: u32 = 0xffffffffu;
+
+// The vertices of the triangle hit, in world space (p0.w as stored).
+fn hit_verts(hit: Hit) -> TriangleVerts {
+    var v = triangle_verts(hit.prim);
+    if FEATURE_INSTANCES && hit.inst != NO_INSTANCE {
+        let record = instance_record(hit.inst);
+        v.p0 = vec4f(instance_point(record, v.p0.xyz), v.p0.w);
+        v.p1 = vec4f(instance_point(record, v.p1.xyz), v.p1.w);
+        v.p2 = vec4f(instance_point(record, v.p2.xyz), v.p2.w);
+    }
+    return v;
+}
 
 // Entries in the traversal stack. The builder bounds paths to 60 nodes and nearest-first
 // traversal defers at most one child per level, so the stack cannot overflow.
@@ -48,6 +62,13 @@ const BVH_STACK_SIZE: u32 = 64u;
 // scene and the blob field, Sponza the same; fewer live registers means less to save around
 // each texel fetch, which lavapipe makes a function call.
 const BVH_STACK_REGISTERS: u32 = 2u;
+
+// A stack entry with this bit set is an instance to enter (its index in the other bits), not
+// a node.
+const BVH_INSTANCE_TAG: u32 = 0x80000000u;
+
+// The `node` that says the current instance's tree is done: back to the top level.
+const BVH_EXIT: u32 = 0xfffffffeu;
 
 // Smallest positive normal f32 (2^-126): direction components below it count as zero, as GPUs
 // flush such subnormals anyway; this keeps 1 / dir finite on all other axes.
@@ -177,6 +198,39 @@ fn bvh_triangle(r: BvhRayPre, p0: vec3f, p1: vec3f, p2: vec3f, tmax: f32) -> vec
     return select(miss, vec3f(t, ev / det, ew / det), hit);
 }
 
+// The ray in the mesh space of the instance whose record starts at `record`, summed as BvhInstance::to_mesh_space sums it: the
+// same t names the same point, so hits in different instances compare by t.
+fn bvh_to_mesh(record: u32, ray: Ray) -> Ray {
+    let r0 = instance_row(record, 0u);
+    let r1 = instance_row(record, 1u);
+    let r2 = instance_row(record, 2u);
+    let o = ray.origin;
+    let d = ray.dir;
+    let origin = vec3f(
+        r0.x * o.x + r0.y * o.y + r0.z * o.z + r0.w,
+        r1.x * o.x + r1.y * o.y + r1.z * o.z + r1.w,
+        r2.x * o.x + r2.y * o.y + r2.z * o.z + r2.w,
+    );
+    let dir = vec3f(
+        r0.x * d.x + r0.y * d.y + r0.z * d.z,
+        r1.x * d.x + r1.y * d.y + r1.z * d.z,
+        r2.x * d.x + r2.y * d.y + r2.z * d.z,
+    );
+    return Ray(origin, dir, ray.tmax);
+}
+
+// Pushes `entry` on the traversal stack (top entries in registers, see BVH_STACK_REGISTERS);
+// a full stack drops it, as on the CPU.
+fn bvh_push(top: ptr<function, array<u32, BVH_STACK_REGISTERS>>, spill: ptr<function, array<u32, BVH_STACK_SIZE - BVH_STACK_REGISTERS>>, sp: ptr<function, u32>, entry: u32) {
+    if *sp < BVH_STACK_SIZE {
+        if *sp >= BVH_STACK_REGISTERS {
+            (*spill)[*sp - BVH_STACK_REGISTERS] = (*top)[1];
+        }
+        *top = array<u32, 2>(entry, (*top)[0]);
+        *sp += 1u;
+    }
+}
+
 // Nearest-child-first traversal with a private stack: both child boxes are tested against the
 // closest hit so far, leaf children are intersected at once (nearer first), the farther of two
 // interior children is pushed. Of hits at exactly the same t the lowest leaf index wins, so the
@@ -195,11 +249,24 @@ fn bvh_triangle(r: BvhRayPre, p0: vec3f, p1: vec3f, p2: vec3f, tmax: f32) -> vec
 // box, 0.973 on the blob field, Sponza within noise. Each ray still tests its nodes and
 // triangles in the order src/bvh/traverse.rs does, so every hit is the same.
 fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
-    var best = Hit(ray.tmax, 0.0, 0.0, BVH_MISS);
-    let r = bvh_ray_setup(ray);
-    if !r.valid {
+    var best = Hit(ray.tmax, 0.0, 0.0, BVH_MISS, NO_INSTANCE);
+    let world = bvh_ray_setup(ray);
+    if !world.valid {
         return best;
     }
+    // The ray as the current tree sees it: `world`, or moved into the instance `inst` while
+    // traversing its mesh's tree (`in_mesh`). Stack entries below `floor` are the top level's.
+    var r = world;
+    // A two-level scene's marker root (scene.wgsl): interior first child, empty second.
+    var two_level = false;
+    var records = 0u;
+    if FEATURE_INSTANCES {
+        two_level = (bvh_row(0u).w >> 24u) == 0xf0u;
+        records = bvh_row(1u).w;
+    }
+    var in_mesh = false;
+    var inst = NO_INSTANCE;
+    var floor = 0u;
     // The stack's top entries live in registers (top: the latest push), the rest in `spill`
     // (see BVH_STACK_REGISTERS).
     var top: array<u32, BVH_STACK_REGISTERS>;
@@ -217,6 +284,34 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
         // A ray with leaves waits here for the others, so that the triangle loop below runs
         // for as many rays at once as it can (Aila and Laine 2009, postponed leaves).
         while node != BVH_EMPTY && len1 + len2 == 0u {
+            // Two levels: leaving a mesh's tree for the top level, or entering an instance.
+            if FEATURE_INSTANCES && two_level {
+                if node == BVH_EXIT {
+                    r = world;
+                    in_mesh = false;
+                    inst = NO_INSTANCE;
+                    node = BVH_EMPTY;
+                    if sp > 0u {
+                        sp -= 1u;
+                        node = top[0];
+                        var refill = 0u;
+                        if sp >= BVH_STACK_REGISTERS {
+                            refill = spill[sp - BVH_STACK_REGISTERS];
+                        }
+                        top = array<u32, 2>(top[1], refill);
+                    }
+                    continue;
+                }
+                if (node & BVH_INSTANCE_TAG) != 0u {
+                    inst = node & ~BVH_INSTANCE_TAG;
+                    let record = records + inst * INSTANCE_ROWS;
+                    r = bvh_ray_setup(bvh_to_mesh(record, ray));
+                    in_mesh = true;
+                    floor = sp;
+                    node = select(BVH_EXIT, instance_info(record).x, r.valid);
+                    continue;
+                }
+            }
             let n = bvh_node(node);
             let sa = bvh_slab(r, n.a.lo, n.a.hi, best.t);
             let sb = bvh_slab(r, n.b.lo, n.b.hi, best.t);
@@ -247,7 +342,12 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     sp += 1u;
                 }
             }
-            if next == BVH_EMPTY && sp > 0u {
+            // Inside an instance, the entries below `floor` belong to the top level.
+            var low = 0u;
+            if FEATURE_INSTANCES {
+                low = select(0u, floor, in_mesh);
+            }
+            if next == BVH_EMPTY && sp > low {
                 sp -= 1u;
                 next = top[0];
                 var refill = 0u;
@@ -255,6 +355,29 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     refill = spill[sp - BVH_STACK_REGISTERS];
                 }
                 top = array<u32, 2>(top[1], refill);
+            }
+            if FEATURE_INSTANCES && two_level {
+                if in_mesh && next == BVH_EMPTY {
+                    // The mesh's tree is done (its leaves just found are tested first).
+                    next = BVH_EXIT;
+                }
+                if !in_mesh && len1 + len2 > 0u {
+                    // Top-level leaves are instances, one each: enter the nearer next, and
+                    // defer the farther and the node that would have come next.
+                    if next != BVH_EMPTY {
+                        bvh_push(&top, &spill, &sp, next);
+                    }
+                    if len1 > 0u {
+                        if len2 > 0u {
+                            bvh_push(&top, &spill, &sp, second_index | BVH_INSTANCE_TAG);
+                        }
+                        next = first_index | BVH_INSTANCE_TAG;
+                    } else {
+                        next = second_index | BVH_INSTANCE_TAG;
+                    }
+                    len1 = 0u;
+                    len2 = 0u;
+                }
             }
             node = next;
         }
@@ -266,14 +389,19 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
             let k = select(second_index + (j - len1), first_index + j, j < len1);
             let tv = triangle_verts(k);
             let h = bvh_triangle(r, tv.p0.xyz, tv.p1.xyz, tv.p2.xyz, ray.tmax);
-            var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && k < best.prim));
+            // Of hits at the same t, the earliest in (instance, leaf) order.
+            var earlier = k < best.prim;
+            if FEATURE_INSTANCES {
+                earlier = inst < best.inst || (inst == best.inst && k < best.prim);
+            }
+            var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && earlier));
             if FEATURE_ALPHA_TEST {
                 if accept && tv.p0.w != 0.0 {
                     accept = alpha_accepts(k, h.y, h.z, ray);
                 }
             }
             if accept {
-                best = Hit(h.x, h.y, h.z, k);
+                best = Hit(h.x, h.y, h.z, k, inst);
                 if any_hit {
                     return best;
                 }

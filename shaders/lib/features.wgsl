@@ -35,3 +35,5 @@ override FEATURE_ADAPTIVE: bool = true;
 override FEATURE_SOBOL: bool = true;
 // The independent PCG sampler.
 override FEATURE_INDEPENDENT: bool = true;
+// Two-level scenes: instance leaves in traversal, instance transforms in shading.
+override FEATURE_INSTANCES: bool = true;

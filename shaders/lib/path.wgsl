@@ -287,9 +287,13 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
         throughput *= exp(-absorption * (hit.t * length(ray.dir)));
     }
-    let verts = triangle_verts(hit.prim);
-    let ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
-    let surface = surface_at(hit.prim, hit.u, hit.v, ng);
+    let verts = hit_verts(hit);
+    var ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
+    if FEATURE_INSTANCES && hit.inst != NO_INSTANCE {
+        // A mirroring instance reverses the winding its mesh was written with.
+        ng *= instance_handedness(instance_record(hit.inst));
+    }
+    let surface = surface_at(hit.prim, hit.inst, hit.u, hit.v, ng);
     let front = dot(ray.dir, ng) < 0.0;
     // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
     // sample, it is weighted against next-event estimation having found it.

@@ -13,6 +13,8 @@ struct QueryHit {
     prim: u32,
     // 1 when trace_any found an occluder.
     any: u32,
+    // The instance hit (NO_INSTANCE: none, or a one-level scene).
+    inst: u32,
 }
 
 struct QueryParams {

@@ -160,3 +160,52 @@ fn triangle_verts(i: u32) -> TriangleVerts {
     return TriangleVerts(vert_row(base), vert_row(base + 1u), vert_row(base + 2u));
 }
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
+
+// Two-level scenes (src/bvh/instances.rs): node 0 is a marker, its first child node 1 (the
+// top level's root) and its second empty, a root no one-level tree has; its free index field
+// is the row of bvh_nodes where the instance records start, after the nodes' rows. Each record
+// (mirrored by InstanceRecord in src/gpu_types.rs) is INSTANCE_ROWS rows, in top-level leaf
+// order: three rows of the mesh-from-world map (row i: x_i = dot(r.xyz, p) + r.w), one with
+// its tree's root node and INSTANCE_* flags, three of world-from-mesh, three of the normal
+// matrix (the inverse transpose of world-from-mesh's linear part, in xyz).
+const INSTANCE_ROWS: u32 = 10u;
+// The instance's transform mirrors (negative determinant): its triangles' winding is reversed
+// in world space, so the front face's normal is the negated cross product.
+const INSTANCE_MIRRORED: u32 = 1u;
+// Hit.inst of a triangle that belongs to no instance (every triangle of a one-level scene).
+const NO_INSTANCE: u32 = 0xffffffffu;
+
+// The row of instance inst's record (the marker node's index field locates the first).
+fn instance_record(inst: u32) -> u32 {
+    return bvh_row(1u).w + inst * INSTANCE_ROWS;
+}
+
+fn instance_row(record: u32, row: u32) -> vec4f {
+    return bitcast<vec4f>(bvh_row(record + row));
+}
+
+// (root node, flags) of the instance whose record starts at `record`.
+fn instance_info(record: u32) -> vec2u {
+    return bvh_row(record + 3u).xy;
+}
+
+// Point p of a mesh in world space, placed by the instance whose record starts at `record`.
+fn instance_point(record: u32, p: vec3f) -> vec3f {
+    let p4 = vec4f(p, 1.0);
+    return vec3f(dot(instance_row(record, 4u), p4), dot(instance_row(record, 5u), p4), dot(instance_row(record, 6u), p4));
+}
+
+// Direction d in world space (tangents: they move with the surface).
+fn instance_vector(record: u32, d: vec3f) -> vec3f {
+    return vec3f(dot(instance_row(record, 4u).xyz, d), dot(instance_row(record, 5u).xyz, d), dot(instance_row(record, 6u).xyz, d));
+}
+
+// Normal n in world space, unnormalised.
+fn instance_normal(record: u32, n: vec3f) -> vec3f {
+    return vec3f(dot(instance_row(record, 7u).xyz, n), dot(instance_row(record, 8u).xyz, n), dot(instance_row(record, 9u).xyz, n));
+}
+
+// -1 where the instance mirrors, else 1.
+fn instance_handedness(record: u32) -> f32 {
+    return select(1.0, -1.0, (instance_info(record).y & INSTANCE_MIRRORED) != 0u);
+}

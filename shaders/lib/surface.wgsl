@@ -198,24 +198,35 @@ fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
     return emission;
 }
 
-// The interpolated tangent (xyz, handedness w) at the hit; zero where the scene has none.
-fn hit_tangent(prim: u32, bary: vec3f) -> vec4f {
+// The interpolated tangent (xyz, handedness w) at the hit, in world space; zero where the
+// scene has none. An instance moves it with its surface, and a mirroring one flips the
+// bitangent's side.
+fn hit_tangent(prim: u32, inst: u32, bary: vec3f) -> vec4f {
     if prim >= arrayLength(&tri_tangents) {
         return vec4f(0.0);
     }
     let t = tri_tangents[prim];
-    return bary.x * unpack_snorm4(t.c0) + bary.y * unpack_snorm4(t.c1) + bary.z * unpack_snorm4(t.c2);
+    let tangent = bary.x * unpack_snorm4(t.c0) + bary.y * unpack_snorm4(t.c1) + bary.z * unpack_snorm4(t.c2);
+    if FEATURE_INSTANCES && inst != NO_INSTANCE {
+        let record = instance_record(inst);
+        return vec4f(instance_vector(record, tangent.xyz), tangent.w * instance_handedness(record));
+    }
+    return tangent;
 }
 
-// Every material parameter of leaf-order triangle prim at barycentrics (bary_u, bary_v) (the
-// weights of its second and third vertices). geometric_normal: the triangle's unit face
-// normal (front side), which stands in where the vertex normals cancel out.
-fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
+// Every material parameter of leaf-order triangle prim, placed by instance inst (NO_INSTANCE:
+// in world space already), at barycentrics (bary_u, bary_v) (the weights of its second and
+// third vertices). geometric_normal: the triangle's unit face normal (front side) in world
+// space, which stands in where the vertex normals cancel out.
+fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
     let shading = triangle_shading(prim);
     let material = materials[bitcast<u32>(shading.n0.w)];
     let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
 
-    let n_sum = bary.x * shading.n0.xyz + bary.y * shading.n1.xyz + bary.z * shading.n2.xyz;
+    var n_sum = bary.x * shading.n0.xyz + bary.y * shading.n1.xyz + bary.z * shading.n2.xyz;
+    if FEATURE_INSTANCES && inst != NO_INSTANCE {
+        n_sum = instance_normal(instance_record(inst), n_sum);
+    }
     let n_len = length(n_sum);
     // A select, not a branch: the fallback costs nothing where it is not needed.
     let n = select(geometric_normal, n_sum / n_len, n_len > 1.0e-12 && n_len < 3.0e38);
@@ -270,7 +281,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
                     metallic *= texel.b;
                 }
                 case SLOT_NORMAL: {
-                    normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb, material.emission.w);
+                    normal = apply_normal_map(n, hit_tangent(prim, inst, bary), texel.rgb, material.emission.w);
                 }
                 case SLOT_EMISSIVE: {
                     emission *= texel.rgb;
@@ -294,7 +305,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
                     clearcoat_roughness *= texel.g;
                 }
                 case SLOT_CLEARCOAT_NORMAL: {
-                    clearcoat_normal = apply_normal_map(n, hit_tangent(prim, bary), texel.rgb,
+                    clearcoat_normal = apply_normal_map(n, hit_tangent(prim, inst, bary), texel.rgb,
                         material.clearcoat_normal_scale);
                 }
                 case SLOT_SHEEN_COLOR: {
@@ -313,7 +324,7 @@ fn surface_at(prim: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> S
     }
     var anisotropy_direction = vec3f(0.0);
     if FEATURE_ANISOTROPY && anisotropy > 0.0 {
-        anisotropy_direction = anisotropy_world(n, hit_tangent(prim, bary), anisotropy_tangent,
+        anisotropy_direction = anisotropy_world(n, hit_tangent(prim, inst, bary), anisotropy_tangent,
             material.anisotropy.yz);
         anisotropy = select(0.0, anisotropy, any(anisotropy_direction != vec3f(0.0)));
     }

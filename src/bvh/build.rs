@@ -10,7 +10,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::flatten::{flatten, BuildNode};
-use super::{Aabb, Bvh, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
+use super::{Aabb, Bvh, Node, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
 
 /// Bins per axis.
 const BINS: usize = 16;
@@ -27,12 +27,14 @@ const PARALLEL_SCAN_MIN: usize = 1 << 16;
 /// The SAH cost of visiting a node, relative to intersecting one triangle.
 const TRAVERSAL_COST: f64 = 1.0;
 
-/// Per-triangle bounds and bounds centroids, indexed by original triangle index.
+/// Per-primitive bounds and bounds centroids, indexed by original primitive index.
 struct Prims {
     bounds: Vec<Aabb>,
     centroids: Vec<Vec3>,
     /// The most nodes allowed on a path ([`MAX_DEPTH`] outside tests).
     max_depth: usize,
+    /// The most primitives in one leaf.
+    max_leaf: usize,
 }
 
 /// Builds the BVH over `triangles` (original order). An empty input gives a root with two empty
@@ -44,26 +46,50 @@ pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
 /// [`build`] with paths of at most `max_depth` nodes, given
 /// `max_depth >= median_levels(triangles.len())` (60 is enough for 8 * 2^60 triangles). Tests
 /// use small bounds to exercise the depth fallback.
-fn build_bounded(triangles: &[[Vec3; 3]], max_depth: usize) -> Bvh {
-    let bounds: Vec<Aabb> = triangles.par_iter().map(Aabb::from_triangle).collect();
+pub(super) fn build_bounded(triangles: &[[Vec3; 3]], max_depth: usize) -> Bvh {
+    let (nodes, order) = build_tree(triangle_bounds(triangles), MAX_LEAF_SIZE, max_depth);
+    Bvh {
+        nodes: pack_all(&nodes, 0),
+        order,
+        instances: Vec::new(),
+    }
+}
+
+/// The bounds of each triangle.
+pub(super) fn triangle_bounds(triangles: &[[Vec3; 3]]) -> Vec<Aabb> {
+    triangles.par_iter().map(Aabb::from_triangle).collect()
+}
+
+/// The flattened tree over primitives with these `bounds`, in full precision, and the leaf
+/// order: leaves of at most `max_leaf` primitives, paths of at most `max_depth` nodes.
+pub(super) fn build_tree(
+    bounds: Vec<Aabb>,
+    max_leaf: usize,
+    max_depth: usize,
+) -> (Vec<Node>, Vec<u32>) {
     let centroids = bounds.par_iter().map(Aabb::centroid).collect();
     let prims = Prims {
         bounds,
         centroids,
         max_depth,
+        max_leaf,
     };
-    let mut order: Vec<u32> = (0..triangles.len() as u32).collect();
+    let mut order: Vec<u32> = (0..prims.bounds.len() as u32).collect();
     let root = if order.is_empty() {
         None
     } else {
         Some(build_node(&prims, &mut order, 0, 0))
     };
-    let nodes = flatten(root.as_ref())
+    (flatten(root.as_ref()), order)
+}
+
+/// Packs flattened nodes that will sit at `first_position` onward in the node array.
+pub(super) fn pack_all(nodes: &[Node], first_position: u32) -> Vec<PackedNode> {
+    nodes
         .par_iter()
         .enumerate()
-        .map(|(i, node)| PackedNode::pack(node, i as u32))
-        .collect();
-    Bvh { nodes, order }
+        .map(|(i, node)| PackedNode::pack(node, first_position + i as u32))
+        .collect()
 }
 
 /// Builds the subtree over `idx`, which starts at `start` in the final leaf order. `depth` is the
@@ -117,10 +143,10 @@ fn scan(prims: &Prims, idx: &[u32]) -> (Aabb, Aabb) {
 
 /// Levels of halving it takes to bring `n` triangles down to leaves: the depth a subtree needs
 /// when split at medians.
-fn median_levels(n: usize) -> usize {
+fn median_levels(n: usize, max_leaf: usize) -> usize {
     let mut levels = 0;
     let mut m = n;
-    while m > MAX_LEAF_SIZE {
+    while m > max_leaf {
         m = m.div_ceil(2);
         levels += 1;
     }
@@ -129,7 +155,7 @@ fn median_levels(n: usize) -> usize {
 
 /// Decides how to split the node over `idx` and partitions `idx` accordingly: `Some(mid)` puts
 /// `idx[..mid]` left and `idx[mid..]` right (both non-empty); `None` makes a leaf (only when
-/// `idx.len() <= MAX_LEAF_SIZE`).
+/// `idx.len() <= prims.max_leaf`).
 ///
 /// Depth bound: every node keeps `depth + median_levels(n) <= max_depth`. The SAH may peel off
 /// a single triangle, so it is used only while one more level still leaves that budget; below
@@ -142,14 +168,14 @@ fn split(
     depth: usize,
 ) -> Option<usize> {
     let n = idx.len();
-    let can_leaf = n <= MAX_LEAF_SIZE;
+    let can_leaf = n <= prims.max_leaf;
     let extent =
         |axis: usize| f64::from(centroid_bounds.max[axis]) - f64::from(centroid_bounds.min[axis]);
     if (0..3).all(|axis| extent(axis) <= 0.0) {
         // Coincident centroids: no plane separates them, so split the index range in the middle.
         return (!can_leaf).then_some(n / 2);
     }
-    if depth + 1 + median_levels(n) <= prims.max_depth {
+    if depth + 1 + median_levels(n, prims.max_leaf) <= prims.max_depth {
         if let Some(best) = best_binned_split(prims, idx, bounds, centroid_bounds) {
             let leaf_cost = n as f64 * bounds.surface_area_f64();
             if can_leaf && leaf_cost <= best.cost {
@@ -307,12 +333,14 @@ mod tests {
 
     #[test]
     fn median_levels_halve_to_leaf_size() {
-        assert_eq!(median_levels(1), 0);
-        assert_eq!(median_levels(8), 0);
-        assert_eq!(median_levels(9), 1);
-        assert_eq!(median_levels(16), 1);
-        assert_eq!(median_levels(17), 2);
-        assert_eq!(median_levels(1 << 20), 17);
+        assert_eq!(median_levels(1, 8), 0);
+        assert_eq!(median_levels(8, 8), 0);
+        assert_eq!(median_levels(9, 8), 1);
+        assert_eq!(median_levels(16, 8), 1);
+        assert_eq!(median_levels(17, 8), 2);
+        assert_eq!(median_levels(1 << 20, 8), 17);
+        assert_eq!(median_levels(2, 1), 1);
+        assert_eq!(median_levels(1 << 20, 1), 20);
     }
 
     #[test]

@@ -7,6 +7,7 @@
 mod aabb;
 mod build;
 mod flatten;
+mod instances;
 mod packed;
 mod ray;
 mod stats;
@@ -21,6 +22,10 @@ mod wgsl_tests;
 pub use aabb::Aabb;
 pub use build::build;
 pub use glam::Vec3;
+pub use instances::{
+    build_two_level, placed_bounds, BvhInstance, Placement, BOTTOM_MAX_DEPTH, MAX_INSTANCES,
+    TOP_MAX_DEPTH,
+};
 pub use packed::{PackedNode, MAX_COORDINATE};
 pub use ray::{Hit, Ray};
 pub use stats::BvhStats;
@@ -96,13 +101,24 @@ pub struct Node {
 /// interior child directly follows it), packed as the GPU reads them; [`Bvh::node`] decodes
 /// one. `order[k]` is the original index of the k-th triangle in leaf order, so leaves address
 /// `order` and the GPU's triangle array is `order` applied to the scene's triangles.
+///
+/// With `instances` (a two-level tree, [`build_two_level`]), node 0 marks the tree as such and
+/// leads to the top level, whose leaves index `instances`; each instance names the root of
+/// its mesh's tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bvh {
     pub nodes: Vec<PackedNode>,
     pub order: Vec<u32>,
+    pub instances: Vec<BvhInstance>,
 }
 
 impl Bvh {
+    /// Where the GPU's node table holds the instance records of a two-level tree: the row
+    /// after the nodes' (the marker node's free index field says so too).
+    pub fn instance_row(&self) -> u32 {
+        2 * self.nodes.len() as u32
+    }
+
     /// Node `index` with its boxes as the GPU decodes them (every box contains what the
     /// builder bounded), or None past the end.
     pub fn node(&self, index: u32) -> Option<Node> {

@@ -15,10 +15,13 @@ pub struct Ray {
 }
 
 /// The closest (or any) hit: `triangle` is the index in the caller's (original) triangle order,
-/// the hit point is `(1 - u - v) * p0 + u * p1 + v * p2` and also `origin + t * dir`.
+/// the hit point is `(1 - u - v) * p0 + u * p1 + v * p2` and also `origin + t * dir` (in the
+/// mesh's space for an instance).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     pub triangle: u32,
+    /// The instance hit, an index into `Bvh::instances`; [`super::EMPTY`] in a one-level tree.
+    pub instance: u32,
     pub t: f32,
     pub u: f32,
     pub v: f32,

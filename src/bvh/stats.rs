@@ -21,14 +21,78 @@ pub struct BvhStats {
 }
 
 impl Bvh {
-    /// Walks the tree from the root. A malformed tree (a cycle, an index past the end) is walked
-    /// only as far as it is valid.
+    /// Walks the tree from the root (of a two-level tree: its top level, whose leaves are the
+    /// instances). A malformed tree (a cycle, an index past the end) is walked only as far as
+    /// it is valid.
     pub fn stats(&self) -> BvhStats {
+        if self.instances.is_empty() {
+            return self.stats_from(0);
+        }
+        // The top level starts after the marker node; the mesh trees follow it.
+        let mut stats = self.stats_from(1);
+        if let Some(first_mesh) = self.instances.iter().map(|i| i.root).min() {
+            stats.node_count = first_mesh as usize - 1;
+        }
+        stats
+    }
+
+    /// The bottom level of a two-level tree, each mesh's tree once: nodes and leaves summed,
+    /// the deepest path, the largest leaf, and the SAH costs averaged weighted by triangles.
+    /// `None` for a one-level tree.
+    pub fn mesh_stats(&self) -> Option<BvhStats> {
+        if self.instances.is_empty() {
+            return None;
+        }
+        let mut roots: Vec<u32> = self.instances.iter().map(|i| i.root).collect();
+        roots.sort_unstable();
+        roots.dedup();
+        let mut total = BvhStats {
+            node_count: 0,
+            leaf_count: 0,
+            depth: 0,
+            sah_cost: 0.0,
+            max_leaf_size: 0,
+        };
+        let mut weighted = 0.0f64;
+        for (k, &root) in roots.iter().enumerate() {
+            let end = roots.get(k + 1).map_or(self.nodes.len(), |&r| r as usize);
+            let s = self.stats_from(root);
+            let triangles = self.triangles_below(root) as f64;
+            total.node_count += end - root as usize;
+            total.leaf_count += s.leaf_count;
+            total.depth = total.depth.max(s.depth);
+            total.max_leaf_size = total.max_leaf_size.max(s.max_leaf_size);
+            weighted += f64::from(s.sah_cost) * triangles;
+        }
+        total.sah_cost = (weighted / self.order.len().max(1) as f64) as f32;
+        Some(total)
+    }
+
+    /// The triangles in the leaves below node `root`.
+    fn triangles_below(&self, root: u32) -> usize {
+        let mut stack = vec![root];
+        let mut count = 0;
+        while let Some(index) = stack.pop() {
+            let Some(node) = self.node(index) else {
+                continue;
+            };
+            for c in node.children {
+                if c.is_leaf() {
+                    count += c.count as usize;
+                } else if c.is_interior() && c.index > index {
+                    stack.push(c.index);
+                }
+            }
+        }
+        count
+    }
+
+    fn stats_from(&self, root: u32) -> BvhStats {
         let mut leaf_count = 0;
         let mut depth = 0;
         let mut max_leaf_size = 0;
         let mut cost = 0.0f64;
-        let root_area = self.node(0).map_or(0.0, |n| node_area(n.children));
+        let root_area = self.node(root).map_or(0.0, |n| node_area(n.children));
         let weight = |area: f64| {
             if root_area > 0.0 {
                 area / root_area
@@ -36,7 +100,7 @@ impl Bvh {
                 1.0
             }
         };
-        let mut stack = vec![(0u32, 1usize)];
+        let mut stack = vec![(root, 1usize)];
         let mut visited = 0;
         while let Some((index, level)) = stack.pop() {
             let Some(node) = self.node(index) else {

@@ -1,5 +1,5 @@
-//! CPU traversal of the flattened BVH: closest hit and any hit. It is the oracle for the GPU:
-//! `bvh_traverse` in `shaders/lib/bvh.wgsl` follows it step for step.
+//! CPU traversal of the flattened BVH, one level or two: closest hit and any hit. It is the
+//! oracle for the GPU: `bvh_traverse` in `shaders/lib/bvh.wgsl` follows it step for step.
 
 use super::ray::RayPre;
 use super::triangle::triangle;
@@ -9,40 +9,104 @@ use glam::Vec3;
 impl Bvh {
     /// The closest hit with `0 < t < ray.tmax`. `triangles` are in the original order (the one
     /// given to [`super::build`]); the hit names the original index. Of hits at exactly the same
-    /// `t`, the one earliest in leaf order wins, as on the GPU, whatever order the nodes were
-    /// visited in.
+    /// `t`, the one earliest in (instance, leaf) order wins, as on the GPU, whatever order the
+    /// nodes were visited in. A two-level tree (`instances` not empty) reads `triangles` in
+    /// their meshes' own spaces and moves the ray into each instance's.
     pub fn intersect(&self, triangles: &[[Vec3; 3]], ray: &Ray) -> Option<Hit> {
-        self.traverse(triangles, ray, false)
+        self.search(triangles, ray, false)
     }
 
     /// True when anything is hit with `0 < t < ray.tmax`; stops at the first hit found.
     pub fn intersect_any(&self, triangles: &[[Vec3; 3]], ray: &Ray) -> bool {
-        self.traverse(triangles, ray, true).is_some()
+        self.search(triangles, ray, true).is_some()
     }
 
-    /// Nearest-child-first traversal with a fixed stack. Both child boxes of a node are tested;
-    /// leaf children are intersected at once (nearer first), the farther of two interior children
-    /// is pushed and the nearer visited next. Boxes are tested against the closest hit so far.
+    fn search(&self, triangles: &[[Vec3; 3]], ray: &Ray, any_hit: bool) -> Option<Hit> {
+        let pre = RayPre::new(ray)?;
+        let mut best = Best {
+            t: ray.tmax,
+            instance: EMPTY,
+            k: EMPTY,
+            uv: (0.0, 0.0),
+        };
+        let mut visits = 0usize;
+        let walk = Walk {
+            bvh: self,
+            triangles,
+            any_hit,
+        };
+        if self.instances.is_empty() {
+            walk.walk(0, &pre, ray.tmax, EMPTY, &mut best, &mut visits);
+        } else {
+            walk.walk_instances(ray, &pre, &mut best, &mut visits);
+        }
+        if best.k == EMPTY {
+            return None;
+        }
+        let triangle = *self.order.get(best.k as usize)?;
+        Some(Hit {
+            triangle,
+            instance: best.instance,
+            t: best.t,
+            u: best.uv.0,
+            v: best.uv.1,
+        })
+    }
+}
+
+/// The closest hit so far: its t, instance (in top-level leaf order, EMPTY for a one-level
+/// tree), leaf-order triangle and barycentrics.
+struct Best {
+    t: f32,
+    instance: u32,
+    k: u32,
+    uv: (f32, f32),
+}
+
+impl Best {
+    /// Whether a hit at `t` on triangle `k` of `instance` replaces this one: it is closer, or
+    /// as close and earlier in (instance, leaf) order.
+    fn loses_to(&self, t: f32, instance: u32, k: u32) -> bool {
+        t < self.t || (t == self.t && (instance, k) < (self.instance, self.k))
+    }
+}
+
+/// One traversal's fixed inputs.
+struct Walk<'a> {
+    bvh: &'a Bvh,
+    triangles: &'a [[Vec3; 3]],
+    any_hit: bool,
+}
+
+impl Walk<'_> {
+    /// Nearest-child-first traversal with a fixed stack from node `root`, triangles tested with
+    /// `pre` (the ray in the tree's space) and named as hits on `instance`. Both child boxes of
+    /// a node are tested; leaf children are intersected at once (nearer first), the farther of
+    /// two interior children is pushed and the nearer visited next. Boxes are tested against
+    /// the closest hit so far. Returns true when an any-hit search is done.
     ///
     /// Malformed trees never panic: out-of-range indices are skipped, a full stack drops the
     /// push, and a cycle ends after as many node visits as there are nodes.
-    fn traverse(&self, triangles: &[[Vec3; 3]], ray: &Ray, any_hit: bool) -> Option<Hit> {
-        let pre = RayPre::new(ray)?;
-        let mut best_t = ray.tmax;
-        let mut best_k = EMPTY;
-        let mut best_uv = (0.0, 0.0);
+    fn walk(
+        &self,
+        root: u32,
+        pre: &RayPre,
+        tmax: f32,
+        instance: u32,
+        best: &mut Best,
+        visits: &mut usize,
+    ) -> bool {
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0usize;
-        let mut node = 0u32;
-        let mut visits = 0usize;
-        while let Some(n) = self.node(node) {
-            visits += 1;
-            if visits > self.nodes.len() {
+        let mut node = root;
+        while let Some(n) = self.bvh.node(node) {
+            *visits += 1;
+            if *visits > self.bvh.nodes.len() {
                 break;
             }
             let [a, b] = n.children;
-            let (near_a, far_a) = pre.slab(&a, best_t);
-            let (near_b, far_b) = pre.slab(&b, best_t);
+            let (near_a, far_a) = pre.slab(&a, best.t);
+            let (near_b, far_b) = pre.slab(&b, best.t);
             let hit_a = near_a <= far_a && a.index != EMPTY;
             let hit_b = near_b <= far_b && b.index != EMPTY;
             let swap = hit_b && (!hit_a || near_b < near_a);
@@ -60,21 +124,25 @@ impl Bvh {
                 if c.count > 0 {
                     for k in c.index..c.index.saturating_add(c.count) {
                         let Some(tri) = self
+                            .bvh
                             .order
                             .get(k as usize)
-                            .and_then(|&i| triangles.get(i as usize))
+                            .and_then(|&i| self.triangles.get(i as usize))
                         else {
                             continue;
                         };
-                        let Some((t, u, v)) = triangle(&pre, tri, ray.tmax) else {
+                        let Some((t, u, v)) = triangle(pre, tri, tmax) else {
                             continue;
                         };
-                        if t < best_t || (t == best_t && k < best_k) {
-                            best_t = t;
-                            best_k = k;
-                            best_uv = (u, v);
-                            if any_hit {
-                                return self.hit(best_k, best_t, best_uv);
+                        if best.loses_to(t, instance, k) {
+                            *best = Best {
+                                t,
+                                instance,
+                                k,
+                                uv: (u, v),
+                            };
+                            if self.any_hit {
+                                return true;
                             }
                         }
                     }
@@ -94,18 +162,63 @@ impl Bvh {
             }
             node = next;
         }
-        if best_k == EMPTY {
-            None
-        } else {
-            self.hit(best_k, best_t, best_uv)
-        }
+        false
     }
 
-    /// The hit at leaf position `k`, named by its original index.
-    fn hit(&self, k: u32, t: f32, (u, v): (f32, f32)) -> Option<Hit> {
-        self.order
-            .get(k as usize)
-            .map(|&triangle| Hit { triangle, t, u, v })
+    /// The top level of a two-level tree: the same traversal over instance boxes in world
+    /// space, each instance leaf entered (nearer first) with the ray moved into its mesh's
+    /// space, as `bvh_traverse` in shaders/lib/bvh.wgsl does.
+    fn walk_instances(&self, ray: &Ray, pre: &RayPre, best: &mut Best, visits: &mut usize) {
+        let mut stack = [0u32; STACK_SIZE];
+        let mut sp = 0usize;
+        let mut node = 0u32;
+        while let Some(n) = self.bvh.node(node) {
+            *visits += 1;
+            if *visits > self.bvh.nodes.len() {
+                return;
+            }
+            let [a, b] = n.children;
+            let (near_a, far_a) = pre.slab(&a, best.t);
+            let (near_b, far_b) = pre.slab(&b, best.t);
+            let hit_a = near_a <= far_a && a.index != EMPTY;
+            let hit_b = near_b <= far_b && b.index != EMPTY;
+            let swap = hit_b && (!hit_a || near_b < near_a);
+            let ordered = if swap { [b, a] } else { [a, b] };
+            let hits = if swap { [hit_b, hit_a] } else { [hit_a, hit_b] };
+            let mut next = EMPTY;
+            for (c, hit) in ordered.into_iter().zip(hits) {
+                if !hit {
+                    continue;
+                }
+                if c.count > 0 {
+                    for i in c.index..c.index.saturating_add(c.count) {
+                        let Some(instance) = self.bvh.instances.get(i as usize) else {
+                            continue;
+                        };
+                        let local = instance.to_mesh_space(ray);
+                        let Some(local_pre) = RayPre::new(&local) else {
+                            continue;
+                        };
+                        if self.walk(instance.root, &local_pre, ray.tmax, i, best, visits) {
+                            return;
+                        }
+                    }
+                } else if next == EMPTY {
+                    next = c.index;
+                } else if sp < STACK_SIZE {
+                    stack[sp] = c.index;
+                    sp += 1;
+                }
+            }
+            if next == EMPTY {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                next = stack[sp];
+            }
+            node = next;
+        }
     }
 }
 
@@ -239,6 +352,7 @@ mod tests {
             bvh.intersect(&tris, &ray),
             Some(Hit {
                 triangle: 0,
+                instance: EMPTY,
                 t: 1.0,
                 u: 0.25,
                 v: 0.25
@@ -365,6 +479,7 @@ mod tests {
         let none = Bvh {
             nodes: Vec::new(),
             order: Vec::new(),
+            instances: Vec::new(),
         };
         assert_eq!(none.intersect(&tris, &ray), None);
         assert_eq!(none.stats().depth, 0);

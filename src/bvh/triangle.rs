@@ -28,6 +28,7 @@ pub fn intersect_brute_force(triangles: &[[Vec3; 3]], ray: &Ray) -> Option<Hit> 
             if closer {
                 best = Some(Hit {
                     triangle: i as u32,
+                    instance: super::EMPTY,
                     t,
                     u,
                     v,

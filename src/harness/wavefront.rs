@@ -155,7 +155,8 @@ impl<'a> Wavefront<'a> {
         let counter = context.zeroed("ray count", 8)?;
         let placeholder = context.zeroed("unused binding", 16)?;
         let paths = context.zeroed("wavefront paths", pixel_count * path_size)?;
-        let hits = context.zeroed("wavefront hits", pixel_count * 16)?;
+        // shaders/lib/bvh.wgsl `Hit`: five words.
+        let hits = context.zeroed("wavefront hits", pixel_count * 20)?;
         let shadows = context.zeroed("wavefront shadow tests", pixel_count * shadow_size)?;
         let queue_count = 3 + classes.len() as u64;
         let queues = context.zeroed("wavefront queues", queue_count * pixel_count * 4)?;

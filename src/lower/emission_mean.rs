@@ -118,6 +118,8 @@ mod tests {
             }],
             extensions_used: Vec::new(),
             meshes: Vec::new(),
+            shared_meshes: Vec::new(),
+            instances: Vec::new(),
             cameras: Vec::new(),
             lights: Vec::new(),
             bounds: Bounds {

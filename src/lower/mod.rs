@@ -7,9 +7,11 @@ mod emission_mean;
 mod environment;
 mod lights;
 mod scene_arrays;
+mod scene_bvh;
 pub mod textures;
 
 pub use emission_mean::emissive_texture_mean;
 pub use environment::EnvironmentArrays;
 pub use lights::{alias_table, LightArrays};
 pub use scene_arrays::{material_features, scene_features, used_materials, SceneArrays};
+pub use scene_bvh::{instance_records, scene_bvh};

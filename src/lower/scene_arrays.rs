@@ -17,6 +17,9 @@ use super::textures::{self, PackError, PackedTextures};
 /// The host-side arrays, in exactly the layout the kernels read.
 pub struct SceneArrays {
     pub nodes: Vec<g::BvhPackedNode>,
+    /// A two-level scene's instance records in top-level leaf order, uploaded right after
+    /// `nodes` into the same table; empty for a one-level scene.
+    pub instances: Vec<g::InstanceRecord>,
     pub verts: Vec<g::TriangleVerts>,
     pub shading: Vec<g::TriangleShading>,
     pub materials: Vec<g::Material>,
@@ -55,6 +58,11 @@ impl SceneArrays {
     /// The device memory the scene's buffers take once uploaded (texel pages hold the same
     /// texels as `images`), for refusing a scene that cannot fit before uploading any of it.
     pub fn device_bytes(&self) -> u64 {
+        self.buffer_bytes().iter().map(|(_, b)| b).sum()
+    }
+
+    /// The bytes of each device buffer (or group of buffers), by name, in upload order.
+    pub fn buffer_bytes(&self) -> Vec<(&'static str, u64)> {
         fn bytes<T>(v: &[T]) -> u64 {
             std::mem::size_of_val(v) as u64
         }
@@ -63,20 +71,29 @@ impl SceneArrays {
             .as_ref()
             .map_or(0, |(_, e)| bytes(&e.texels) + bytes(&e.cdf));
         let texels: u64 = self.images.iter().map(|i| bytes(&i.texels)).sum();
-        bytes(&self.nodes)
-            + bytes(&self.verts)
-            + bytes(&self.shading)
-            + bytes(&self.materials)
-            + bytes(&self.texture_refs)
-            + bytes(&self.texcoords)
-            + bytes(&self.texcoords_1)
-            + bytes(&self.colors)
-            + bytes(&self.tangents)
-            + texels
-            + bytes(&self.lights.lights)
-            + bytes(&self.lights.alias)
-            + bytes(&self.lights.tri_light_pmf)
-            + env
+        let lights = &self.lights;
+        vec![
+            ("BVH nodes", bytes(&self.nodes)),
+            ("instances", bytes(&self.instances)),
+            ("triangle vertices", bytes(&self.verts)),
+            ("triangle shading", bytes(&self.shading)),
+            (
+                "materials",
+                bytes(&self.materials) + bytes(&self.texture_refs),
+            ),
+            (
+                "texcoords",
+                bytes(&self.texcoords) + bytes(&self.texcoords_1),
+            ),
+            ("colours", bytes(&self.colors)),
+            ("tangents", bytes(&self.tangents)),
+            ("texels", texels),
+            (
+                "lights",
+                bytes(&lights.lights) + bytes(&lights.alias) + bytes(&lights.tri_light_pmf),
+            ),
+            ("environment", env),
+        ]
     }
 }
 
@@ -296,6 +313,7 @@ impl SceneArrays {
             .collect();
         SceneArrays {
             nodes,
+            instances: super::instance_records(scene, bvh),
             verts,
             shading,
             materials,
@@ -342,6 +360,7 @@ pub fn scene_features(arrays: &SceneArrays) -> FeatureSet {
             has_light(&[g::LIGHT_POINT, g::LIGHT_SPOT, g::LIGHT_DIRECTIONAL]),
         )
         .with(f::ENVIRONMENT_MAP, arrays.environment.is_some())
+        .with(f::INSTANCES, !arrays.instances.is_empty())
 }
 
 /// Per material: whether a triangle uses it. (The importer appends a default material,

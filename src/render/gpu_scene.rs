@@ -13,6 +13,7 @@ use super::RenderError;
 
 /// The uploaded scene.
 pub struct GpuScene {
+    /// The BVH nodes, then a two-level scene's instance records.
     pub nodes: Table,
     pub verts: Table,
     pub shading: Table,
@@ -57,7 +58,9 @@ impl GpuScene {
         arrays: &SceneArrays,
         textures: &PackedTextures,
     ) -> Result<GpuScene, RenderError> {
-        let nodes = context.upload_table("BVH nodes", bytemuck::cast_slice(&arrays.nodes))?;
+        let mut node_rows: Vec<u8> = bytemuck::cast_slice(&arrays.nodes).to_vec();
+        node_rows.extend_from_slice(bytemuck::cast_slice(&arrays.instances));
+        let nodes = context.upload_table("BVH nodes", &node_rows)?;
         let verts =
             context.upload_table("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
         let shading =

@@ -28,7 +28,7 @@ pub use settings::{
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::bvh::{self, Bvh};
+use crate::bvh::Bvh;
 use crate::film::FilmState;
 use crate::gpu::{Context, GpuError};
 use crate::lower::{textures, EnvironmentArrays, SceneArrays};
@@ -128,7 +128,7 @@ impl PreparedScene {
         environment: Option<(EnvironmentSettings, EnvironmentMap)>,
     ) -> PreparedScene {
         let start = Instant::now();
-        let bvh = bvh::build(&scene.positions);
+        let bvh = crate::lower::scene_bvh(&scene);
         let bvh_time = start.elapsed();
         let (environment, environment_warnings) = match environment {
             Some((settings, map)) => (Some((settings, EnvironmentArrays::new(&map))), map.warnings),

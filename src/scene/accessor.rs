@@ -29,6 +29,10 @@ pub(crate) enum Role {
     Texcoord(u8),
     Color,
     Indices,
+    /// EXT_mesh_gpu_instancing's per-instance TRANSLATION, ROTATION and SCALE.
+    InstanceTranslation,
+    InstanceRotation,
+    InstanceScale,
 }
 
 impl Role {
@@ -42,6 +46,9 @@ impl Role {
             Role::Texcoord(_) => "TEXCOORD_n",
             Role::Color => "COLOR_0",
             Role::Indices => "indices",
+            Role::InstanceTranslation => "TRANSLATION",
+            Role::InstanceRotation => "ROTATION",
+            Role::InstanceScale => "SCALE",
         }
     }
 
@@ -49,7 +56,8 @@ impl Role {
     fn types(self) -> &'static [Type] {
         match self {
             Role::Position | Role::Normal => &[Type::Vec3],
-            Role::Tangent => &[Type::Vec4],
+            Role::InstanceTranslation | Role::InstanceScale => &[Type::Vec3],
+            Role::Tangent | Role::InstanceRotation => &[Type::Vec4],
             Role::Texcoord(_) => &[Type::Vec2],
             Role::Color => &[Type::Vec3, Type::Vec4],
             Role::Indices => &[Type::Scalar],
@@ -62,6 +70,11 @@ impl Role {
         match self {
             Role::Indices => matches!(component, U8 | U16 | U32) && !normalized,
             Role::Position | Role::Normal | Role::Tangent => component == F32 && !normalized,
+            // EXT_mesh_gpu_instancing: floats, and normalised signed integers for rotations.
+            Role::InstanceTranslation | Role::InstanceScale => component == F32 && !normalized,
+            Role::InstanceRotation => {
+                component == F32 && !normalized || matches!(component, I8 | I16) && normalized
+            }
             Role::Texcoord(_) | Role::Color => {
                 component == F32 && !normalized || matches!(component, U8 | U16) && normalized
             }
@@ -72,7 +85,11 @@ impl Role {
     fn quantization_allows(self, component: ComponentType, normalized: bool) -> bool {
         use ComponentType::*;
         match self {
-            Role::Indices | Role::Color => false,
+            Role::Indices | Role::Color | Role::InstanceRotation => false,
+            // EXT_mesh_gpu_instancing allows what KHR_mesh_quantization allows for POSITION.
+            Role::InstanceTranslation | Role::InstanceScale => {
+                matches!(component, I8 | U8 | I16 | U16)
+            }
             Role::Position => matches!(component, I8 | U8 | I16 | U16),
             Role::Normal | Role::Tangent => matches!(component, I8 | I16) && normalized,
             // Signed types either way; unsigned ones unnormalised (normalised ones are core).

@@ -18,6 +18,7 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_mesh_quantization",
     "KHR_lights_punctual",
     "KHR_materials_variants",
+    "EXT_mesh_gpu_instancing",
 ];
 
 /// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when

@@ -13,6 +13,7 @@ use super::camera;
 use super::container;
 use super::document;
 use super::error::{label, SceneError};
+use super::instancing::{self, Instancing};
 use super::light;
 use super::material::{self, Material, TextureSlot};
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
@@ -20,7 +21,7 @@ use super::tangents;
 use super::texture;
 use super::uri;
 use super::variants;
-use super::{Bounds, MeshInstance, Scene, TriangleAttributes};
+use super::{Bounds, Instance, MeshInstance, Scene, SharedMesh, TriangleAttributes};
 
 /// Node chains deeper than this are treated as malformed rather than walked.
 const MAX_DEPTH: usize = 1024;
@@ -66,13 +67,33 @@ fn input_bytes(
 
 /// Loads the glTF scene at `path`, each primitive with its own material.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    load_with(path, NoScene::Error, None)
+    load_with_options(path, &LoadOptions::default())
 }
 
 /// [`load`], with the materials of the `KHR_materials_variants` variant named (or numbered)
 /// `variant` where it gives a primitive one; an unknown variant is an error listing them.
 pub fn load_variant(path: &Path, variant: Option<&str>) -> Result<Scene, SceneError> {
-    load_with(path, NoScene::Error, variant)
+    load_with_options(
+        path,
+        &LoadOptions {
+            variant: variant.map(str::to_string),
+            ..LoadOptions::default()
+        },
+    )
+}
+
+/// How a file is loaded.
+#[derive(Clone, Debug, Default)]
+pub struct LoadOptions {
+    /// The `KHR_materials_variants` variant, by name or number (see [`load_variant`]).
+    pub variant: Option<String>,
+    /// Which meshes placed more than once are kept once (see [`Instancing`]).
+    pub instancing: Instancing,
+}
+
+/// [`load`] with `options`.
+pub fn load_with_options(path: &Path, options: &LoadOptions) -> Result<Scene, SceneError> {
+    load_with(path, NoScene::Error, options)
 }
 
 /// What to do with a document that has no scene.
@@ -89,8 +110,9 @@ pub(crate) enum NoScene {
 pub(crate) fn load_with(
     path: &Path,
     no_scene: NoScene,
-    variant: Option<&str>,
+    options: &LoadOptions,
 ) -> Result<Scene, SceneError> {
+    let variant = options.variant.as_deref();
     let file = path.to_path_buf();
     let bytes = std::fs::read(path).map_err(|source| SceneError::Read {
         file: file.clone(),
@@ -141,6 +163,9 @@ pub(crate) fn load_with(
         skipped_primitives: 0,
         no_scene,
         variant,
+        instancing: options.instancing,
+        placements: instancing::placements_per_mesh(&root),
+        shared: HashMap::new(),
         scene: Scene {
             positions: Vec::new(),
             normals: Vec::new(),
@@ -153,6 +178,8 @@ pub(crate) fn load_with(
             chosen_variant: variant.map(|i| material_variants[i].clone()),
             material_variants,
             meshes: Vec::new(),
+            shared_meshes: Vec::new(),
+            instances: Vec::new(),
             cameras: Vec::new(),
             lights: Vec::new(),
             bounds: Bounds {
@@ -213,6 +240,12 @@ struct Builder<'a> {
     no_scene: NoScene,
     /// The material variant rendered, if any.
     variant: Option<usize>,
+    instancing: Instancing,
+    /// Per glTF mesh, how many times the document places it.
+    placements: Vec<u64>,
+    /// Per glTF mesh met so far: its index in `Scene::shared_meshes`, or `None` when it is
+    /// flattened at each placement.
+    shared: HashMap<usize, Option<u32>>,
     scene: Scene,
 }
 
@@ -327,7 +360,17 @@ impl Builder<'_> {
                     "{name}: skinning is not supported; mesh drawn in its bind pose"
                 ));
             }
-            self.instance_mesh(mesh.value(), node, &name, world)?;
+            let placements = instancing::gpu_instances(&self.reader, node)
+                .map_err(|cause| self.object_error(name.clone(), cause))?;
+            match placements {
+                None => self.instance_mesh(mesh.value(), node, &name, world)?,
+                Some(locals) => {
+                    for (i, local) in locals.iter().enumerate() {
+                        let label = format!("{name} instance {i}");
+                        self.instance_mesh(mesh.value(), node, &label, world * *local)?;
+                    }
+                }
+            }
         }
         if let Some(cam) = node.camera {
             let ordinal = self.scene.cameras.len();
@@ -356,7 +399,8 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// Emits every triangle primitive of mesh `mesh_index` transformed by `world`.
+    /// Places mesh `mesh_index` by `world`: as an instance of the mesh kept once where it is
+    /// instanced (see `instancing`), else by copying its triangles into world space.
     fn instance_mesh(
         &mut self,
         mesh_index: usize,
@@ -382,31 +426,154 @@ impl Builder<'_> {
             ));
             return Ok(());
         }
-        let normal_matrix = linear.inverse().transpose();
-        if mesh.primitives.iter().any(|p| p.targets.is_some()) {
-            self.scene.warnings.push(format!(
-                "{mesh_label}: morph targets are not supported; base shape drawn"
-            ));
-        }
         let instance_name = mesh
             .name
             .as_deref()
             .or(node.name.as_deref())
             .map_or_else(|| format!("mesh {mesh_index}"), str::to_string);
+        let shared = match self.shared.get(&mesh_index) {
+            Some(&decided) => decided,
+            None => {
+                let decided = self.share(mesh_index, &mesh_label, &instance_name)?;
+                self.shared.insert(mesh_index, decided);
+                decided
+            }
+        };
+        match shared {
+            Some(shared) => self.place(shared, node_label, world),
+            None => self.emit_mesh(
+                mesh_index,
+                node_label,
+                &instance_name,
+                world,
+                Some(linear.inverse().transpose()),
+                det < 0.0,
+            ),
+        }
+    }
+
+    /// The material of primitive `prim` (named `object` in errors): the variant's, else its
+    /// own, else the default.
+    fn primitive_material(
+        &self,
+        prim: &json::mesh::Primitive,
+        object: &str,
+    ) -> Result<u32, SceneError> {
+        let variant_material = match self.variant {
+            Some(v) => variants::material(prim, v)
+                .map_err(|cause| self.object_error(object.to_string(), cause))?,
+            None => None,
+        };
+        match variant_material.or(prim.material.map(|m| m.value())) {
+            Some(m) if m < self.root.materials.len() => Ok(m as u32),
+            Some(m) => {
+                Err(self.object_error(object.to_string(), format!("material {m} does not exist")))
+            }
+            None => Ok(self.default_material),
+        }
+    }
+
+    /// Decides whether mesh `mesh_index` is kept once, on first meeting it; if so, emits its
+    /// triangles in its own space and returns its index in `Scene::shared_meshes`.
+    fn share(
+        &mut self,
+        mesh_index: usize,
+        mesh_label: &str,
+        name: &str,
+    ) -> Result<Option<u32>, SceneError> {
+        let mesh = &self.root.meshes[mesh_index];
+        let mut emissive = false;
         for (p_index, prim) in mesh.primitives.iter().enumerate() {
             let object = format!("{mesh_label} primitive {p_index}");
-            let variant_material = match self.variant {
-                Some(v) => variants::material(prim, v)
-                    .map_err(|cause| self.object_error(object.clone(), cause))?,
-                None => None,
-            };
-            let material = match variant_material.or(prim.material.map(|m| m.value())) {
-                Some(m) if m < root.materials.len() => m as u32,
-                Some(m) => {
-                    return Err(self.object_error(object, format!("material {m} does not exist")))
-                }
-                None => self.default_material,
-            };
+            let m = self.primitive_material(prim, &object)?;
+            emissive |= self.scene.materials[m as usize].emission != Vec3::ZERO;
+        }
+        let placements = self.placements.get(mesh_index).copied().unwrap_or(1);
+        let triangles = instancing::estimated_triangles(self.root, mesh);
+        if !instancing::is_instanced(self.instancing, placements, triangles, emissive) {
+            return Ok(None);
+        }
+        let first_triangle = self.scene.positions.len() as u32;
+        self.emit_mesh(mesh_index, mesh_label, name, Mat4::IDENTITY, None, false)?;
+        let triangle_count = self.scene.positions.len() as u32 - first_triangle;
+        if triangle_count == 0 {
+            // Every primitive was skipped: nothing to place, and each placement says nothing.
+            return Ok(None);
+        }
+        self.scene.shared_meshes.push(SharedMesh {
+            name: name.to_string(),
+            first_triangle,
+            triangle_count,
+        });
+        Ok(Some(self.scene.shared_meshes.len() as u32 - 1))
+    }
+
+    /// Places shared mesh `shared` by `world` (invertible).
+    fn place(&mut self, shared: u32, node_label: &str, world: Mat4) -> Result<(), SceneError> {
+        if self.scene.instances.len() >= crate::bvh::MAX_INSTANCES {
+            return Err(self.object_error(
+                node_label.to_string(),
+                format!(
+                    "the scene would exceed {} instances",
+                    crate::bvh::MAX_INSTANCES
+                ),
+            ));
+        }
+        let mesh = &self.scene.shared_meshes[shared as usize];
+        let local = mesh_bounds(&self.scene, mesh);
+        let placed = crate::bvh::placed_bounds(&local, &world);
+        let limit = crate::bvh::MAX_COORDINATE;
+        if !(placed.min.is_finite() && placed.max.is_finite())
+            || placed.min.abs().max(placed.max.abs()).max_element() > limit
+        {
+            return Err(self.object_error(
+                node_label.to_string(),
+                format!(
+                    "places {} with bounds {:?} .. {:?} in world space, beyond the ±{limit:e} bounce can bound",
+                    mesh.name, placed.min, placed.max
+                ),
+            ));
+        }
+        if let Err(why) = self.budget.charge(INSTANCE_BYTES) {
+            return Err(self.object_error(
+                node_label.to_string(),
+                format!("adds an instance, which {why}"),
+            ));
+        }
+        self.scene.instances.push(Instance {
+            name: node_label.to_string(),
+            mesh: shared,
+            world_from_mesh: world,
+        });
+        Ok(())
+    }
+
+    /// Emits every triangle primitive of mesh `mesh_index` transformed by `world`, with
+    /// shading normals by `normal_matrix` (`None`: `world` is the identity) and the winding
+    /// swapped where `flip`.
+    fn emit_mesh(
+        &mut self,
+        mesh_index: usize,
+        node_label: &str,
+        instance_name: &str,
+        world: Mat4,
+        normal_matrix: Option<Mat3>,
+        flip: bool,
+    ) -> Result<(), SceneError> {
+        let root = self.root;
+        let mesh = &root.meshes[mesh_index];
+        let mesh_label = label("mesh", mesh_index, mesh.name.as_deref());
+        let normal_matrix = normal_matrix.unwrap_or(Mat3::IDENTITY);
+        if mesh.primitives.iter().any(|p| p.targets.is_some())
+            && !self.shared.contains_key(&mesh_index)
+        {
+            self.scene.warnings.push(format!(
+                "{mesh_label}: morph targets are not supported; base shape drawn"
+            ));
+        }
+        for (p_index, prim) in mesh.primitives.iter().enumerate() {
+            let object = format!("{mesh_label} primitive {p_index}");
+            let material = self.primitive_material(prim, &object)?;
             if !self.cache.contains_key(&(mesh_index, p_index)) {
                 let geometry = match primitive::read(&self.reader, prim) {
                     Ok(Outcome::Triangles(mut g)) => {
@@ -457,7 +624,7 @@ impl Builder<'_> {
                 geometry,
                 world,
                 normal_matrix,
-                det < 0.0,
+                flip,
                 material,
             )
             .map_err(|cause| SceneError::Object {
@@ -468,7 +635,7 @@ impl Builder<'_> {
             let name = if mesh.primitives.len() > 1 {
                 format!("{instance_name}[{p_index}]")
             } else {
-                instance_name.clone()
+                instance_name.to_string()
             };
             self.scene.meshes.push(MeshInstance {
                 name,
@@ -486,15 +653,52 @@ impl Builder<'_> {
                 skipped: self.skipped_primitives,
             });
         }
-        let mut min = Vec3::INFINITY;
-        let mut max = Vec3::NEG_INFINITY;
-        for p in self.scene.positions.iter().flatten() {
-            min = min.min(*p);
-            max = max.max(*p);
+        let scene = &self.scene;
+        let mut world = crate::bvh::Aabb::empty();
+        let mut shared = vec![false; scene.positions.len()];
+        for m in &scene.shared_meshes {
+            let range = m.first_triangle as usize..(m.first_triangle + m.triangle_count) as usize;
+            shared[range].fill(true);
         }
-        self.scene.bounds = Bounds { min, max };
+        for (p, _) in scene.positions.iter().zip(&shared).filter(|(_, s)| !**s) {
+            world = world.union(&crate::bvh::Aabb::from_triangle(p));
+        }
+        let local: Vec<_> = scene
+            .shared_meshes
+            .iter()
+            .map(|m| mesh_bounds(scene, m))
+            .collect();
+        for instance in &scene.instances {
+            let m = instance.world_from_mesh;
+            let b = &local[instance.mesh as usize];
+            for corner in 0..8 {
+                let pick = |bit: usize, lo: f32, hi: f32| if corner & bit == 0 { lo } else { hi };
+                world.grow(m.transform_point3(Vec3::new(
+                    pick(1, b.min.x, b.max.x),
+                    pick(2, b.min.y, b.max.y),
+                    pick(4, b.min.z, b.max.z),
+                )));
+            }
+        }
+        self.scene.bounds = Bounds {
+            min: world.min,
+            max: world.max,
+        };
         Ok(self.scene)
     }
+}
+
+/// Host memory one instance takes, for the budget.
+const INSTANCE_BYTES: u64 = 256;
+
+/// The bounds of a shared mesh's triangles in its own space.
+fn mesh_bounds(scene: &Scene, mesh: &SharedMesh) -> crate::bvh::Aabb {
+    let range = mesh.first_triangle as usize..(mesh.first_triangle + mesh.triangle_count) as usize;
+    scene.positions[range]
+        .iter()
+        .fold(crate::bvh::Aabb::empty(), |b, t| {
+            b.union(&crate::bvh::Aabb::from_triangle(t))
+        })
 }
 
 /// Generates MikkTSpace tangents where `material` has a normal map (or a clearcoat normal

@@ -12,6 +12,7 @@ mod container;
 mod document;
 mod environment_map;
 mod error;
+mod instancing;
 mod light;
 mod load;
 mod material;
@@ -31,16 +32,22 @@ pub use attributes::{TriangleAttributes, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT
 pub use document::is_supported as extension_supported;
 pub use environment_map::{EnvironmentError, EnvironmentMap, EnvironmentSettings, MAX_ENV_TEXELS};
 pub use error::SceneError;
-pub use load::{load, load_variant};
+pub use instancing::{Instancing, AUTO_MIN_COPIED_TRIANGLES, GPU_INSTANCING};
+pub use load::{load, load_variant, load_with_options, LoadOptions};
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
 pub use texture::{Filter, Sampler, Texture, TextureImage, Wrap};
 
-/// Everything the renderer needs from a glTF file, flattened into world space.
+/// Everything the renderer needs from a glTF file: triangles flattened into world space, and
+/// meshes kept once in their own space with the instances that place them (see
+/// [`Instancing`]).
 #[derive(Clone, Debug)]
 pub struct Scene {
-    /// Per triangle, world space; front face counter-clockwise (winding fixed for mirroring transforms).
+    /// Per triangle: world space, or its shared mesh's space for the triangles of
+    /// `shared_meshes`; front face counter-clockwise (winding fixed for mirroring transforms
+    /// of flattened triangles; an instance's mirroring is the renderer's to undo).
     pub positions: Vec<[Vec3; 3]>,
-    /// Per triangle, world-space unit shading normals (the face normal where the primitive has no NORMAL).
+    /// Per triangle, unit shading normals in the same space as its positions (the face normal
+    /// where the primitive has no NORMAL).
     pub normals: Vec<[Vec3; 3]>,
     /// Per triangle, an index into `materials`.
     pub triangle_materials: Vec<u32>,
@@ -58,14 +65,19 @@ pub struct Scene {
     pub material_variants: Vec<String>,
     /// The name of the variant loaded (`load_variant`), however it was chosen.
     pub chosen_variant: Option<String>,
-    /// One per (node, primitive) instance, in traversal order.
+    /// One per (node, primitive) placement flattened into world space, and one per primitive
+    /// of each shared mesh (in its own space), in traversal order.
     pub meshes: Vec<MeshInstance>,
+    /// Meshes kept once: each a run of triangles in the mesh's own space.
+    pub shared_meshes: Vec<SharedMesh>,
+    /// Placements of shared meshes, in traversal order.
+    pub instances: Vec<Instance>,
     /// Perspective and orthographic cameras in node traversal order.
     pub cameras: Vec<CameraInstance>,
     /// KHR_lights_punctual lights in node traversal order: one entry per node that references a
     /// light, so a light shared by two nodes appears twice.
     pub lights: Vec<PunctualLight>,
-    /// World bounds of all triangles.
+    /// World bounds of all triangles, instances' included.
     pub bounds: Bounds,
     /// Things that were ignored or skipped, for the user to see.
     pub warnings: Vec<String>,
@@ -84,6 +96,25 @@ pub struct MeshInstance {
     pub name: String,
     pub first_triangle: u32,
     pub triangle_count: u32,
+}
+
+/// A glTF mesh kept once: triangles `first_triangle ..` in the mesh's own space.
+#[derive(Clone, Debug)]
+pub struct SharedMesh {
+    pub name: String,
+    pub first_triangle: u32,
+    pub triangle_count: u32,
+}
+
+/// One placement of a shared mesh.
+#[derive(Clone, Debug)]
+pub struct Instance {
+    /// The placing node's name (with the instance number for `EXT_mesh_gpu_instancing`).
+    pub name: String,
+    /// An index into `Scene::shared_meshes`.
+    pub mesh: u32,
+    /// Mesh space to world space; invertible.
+    pub world_from_mesh: Mat4,
 }
 
 /// A camera placed in the world.
@@ -143,6 +174,21 @@ pub struct PunctualLight {
 }
 
 impl Scene {
+    /// The number of triangles rendered: flattened ones once, shared meshes' once per instance.
+    pub fn placed_triangle_count(&self) -> u64 {
+        let shared: u64 = self
+            .shared_meshes
+            .iter()
+            .map(|m| u64::from(m.triangle_count))
+            .sum();
+        let placed: u64 = self
+            .instances
+            .iter()
+            .map(|i| u64::from(self.shared_meshes[i.mesh as usize].triangle_count))
+            .sum();
+        self.positions.len() as u64 - shared + placed
+    }
+
     /// The total size of all decoded texels, in bytes.
     pub fn texel_bytes(&self) -> u64 {
         self.images.iter().map(TextureImage::byte_size).sum()

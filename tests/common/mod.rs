@@ -220,6 +220,8 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         material_variants: Vec::new(),
         chosen_variant: None,
         meshes: Vec::new(),
+        shared_meshes: Vec::new(),
+        instances: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),
         bounds: Bounds { min, max },

@@ -295,7 +295,12 @@ fn light_structs_match_wgsl() {
 #[test]
 fn query_structs_match_wgsl() {
     mirror!(&BVH_QUERY, g::QueryRay, "QueryRay", [origin, dir]);
-    mirror!(&BVH_QUERY, g::QueryHit, "QueryHit", [t, u, v, prim, any]);
+    mirror!(
+        &BVH_QUERY,
+        g::QueryHit,
+        "QueryHit",
+        [t, u, v, prim, any, inst]
+    );
     mirror!(&BVH_QUERY, g::QueryParams, "QueryParams", [count]);
     assert_eq!(
         BVH_QUERY.immediate_size as usize,

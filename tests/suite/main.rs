@@ -20,6 +20,7 @@ mod device_faults;
 mod environment;
 mod furnace;
 mod fuzz;
+mod instancing;
 mod layouts;
 mod lights;
 mod materials;

@@ -3,11 +3,15 @@
 
 use super::fixture::{self, Container, Doc};
 use crate::harness::TempFile;
-use crate::scene::load;
+use crate::scene::{load, load_with_options, Instancing, LoadOptions};
 
 /// The error loading `path` gives; it must not load.
 fn refusal(path: &std::path::Path) -> String {
-    match load(path) {
+    refusal_with(path, &LoadOptions::default())
+}
+
+fn refusal_with(path: &std::path::Path, options: &LoadOptions) -> String {
+    match load_with_options(path, options) {
         Ok(_) => panic!("{} loaded but should be refused", path.display()),
         Err(e) => fixture::message(&e),
     }
@@ -98,7 +102,8 @@ fn accessors_of_zeros_without_a_buffer_view_are_charged_to_the_allowance() {
 #[test]
 fn a_mesh_placed_by_many_nodes_is_refused_once_its_copies_pass_the_allowance() {
     // A 30,258-triangle grid (about 540 KB) placed by 100 nodes: 3 million triangles of
-    // flat scene, where the allowance (the 256 MiB floor) holds about 2.1 million.
+    // flat scene, where the allowance (the 256 MiB floor) holds about 2.1 million. Kept once
+    // and instanced (the default for so many copies), it costs one copy and loads.
     let n = 123u32;
     let vertices: Vec<glam::Vec3> = (0..=n)
         .flat_map(|y| (0..=n).map(move |x| glam::Vec3::new(x as f32, y as f32, 0.0)))
@@ -134,10 +139,18 @@ fn a_mesh_placed_by_many_nodes_is_refused_once_its_copies_pass_the_allowance() {
     );
     let dir = fixture::temp_dir("instances");
     let path = fixture::write(&dir, "instances", &doc, &rest, Container::Glb);
-    let error = refusal(&path);
+    let flattened = LoadOptions {
+        instancing: Instancing::Never,
+        ..LoadOptions::default()
+    };
+    let error = refusal_with(&path, &flattened);
     assert!(
         error.contains("adds 30258 triangles, which would bring the scene to")
             && error.contains("more than the 256.00 MiB bounce allows"),
         "{error}"
     );
+    let instanced = load(&path).unwrap();
+    assert_eq!(instanced.positions.len(), 30258);
+    assert_eq!(instanced.instances.len(), 100);
+    assert_eq!(instanced.placed_triangle_count(), 3_025_800);
 }

@@ -71,7 +71,7 @@ fn validator_inputs_never_panic_or_hang() {
         // accessor read in every role and every mesh primitive read, unvalidated.
         let passes: [&dyn Fn() -> bool; 3] = [
             &|| load(file).is_ok(),
-            &|| load_with(file, NoScene::AllRoots, None).is_ok(),
+            &|| load_with(file, NoScene::AllRoots, &Default::default()).is_ok(),
             &|| read_every_accessor(file),
         ];
         for (pass, run) in passes.iter().enumerate() {
