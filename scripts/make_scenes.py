@@ -23,6 +23,10 @@ an integer hash, so the same numpy gives byte-identical files on every run):
   ``scripts/reference_sky.py``); ``outdoor-metal.gltf`` makes the large sphere white metal
   of roughness 0.3, ``outdoor-glass.gltf`` clear smooth glass (KHR_materials_transmission,
   KHR_materials_ior 1.5, KHR_materials_volume).
+* ``blob-forest.glb``: the instancing workload: a noise-displaced terrain (32k triangles) and
+  three noise-displaced spheres of 6.3k triangles each, placed 400 times apiece by
+  EXT_mesh_gpu_instancing (turned, scaled, set on the terrain): 7.6M placed triangles from
+  51k unique ones, lit by a sun (KHR_lights_punctual).
 
 Check the output with ``node scripts/validate_scenes.mjs`` (see that file).
 
@@ -100,6 +104,24 @@ class GltfBuilder:
             # they are taken from the stored float32 values so they match the data bit for bit.
             accessor["min"] = [float(v) for v in values.min(axis=0)]
             accessor["max"] = [float(v) for v in values.max(axis=0)]
+        self.doc["accessors"].append(accessor)
+        return len(self.doc["accessors"]) - 1
+
+    def floats(self, values: np.ndarray, kind: str) -> int:
+        """A FLOAT accessor of ``kind`` (VEC3 or VEC4) that is not a vertex attribute (no
+        bufferView target), such as EXT_mesh_gpu_instancing's per-instance transforms."""
+        width = {"VEC3": 3, "VEC4": 4}[kind]
+        values = np.ascontiguousarray(values, dtype="<f4").reshape(-1, width)
+        self.bin.extend(b"\0" * (-len(self.bin) % 4))
+        view = {"buffer": 0, "byteOffset": len(self.bin), "byteLength": values.nbytes}
+        self.bin.extend(values.tobytes())
+        self.doc["bufferViews"].append(view)
+        accessor = {
+            "bufferView": len(self.doc["bufferViews"]) - 1,
+            "componentType": FLOAT,
+            "count": len(values),
+            "type": kind,
+        }
         self.doc["accessors"].append(accessor)
         return len(self.doc["accessors"]) - 1
 
@@ -550,6 +572,68 @@ def blob_field(out: Path) -> None:
     b.write_glb(out / "blob-field.glb")
 
 
+def blob_forest(out: Path) -> None:
+    b = GltfBuilder("bounce scripts/make_scenes.py (procedural blob forest, instanced)")
+    ground = b.material("ground", (0.55, 0.5, 0.45))
+    palette = [
+        b.material("clay", (0.7, 0.35, 0.25)),
+        b.material("slate", (0.3, 0.4, 0.6)),
+        b.material("ivory", (0.8, 0.78, 0.7)),
+    ]
+    size = 48.0
+    # Terrain: 128 x 128 quads over 48 m x 48 m, heights from fractal noise (within +-1.2 m).
+    positions, tris = grid(128, size)
+    height = lambda x, z: 1.2 * fbm(np.stack([x * 0.12, np.zeros(len(x)), z * 0.12], 1), seed=3, octaves=5)
+    positions[:, 1] = height(positions[:, 0], positions[:, 2])
+    b.node("terrain", mesh=b.mesh("terrain", positions, smooth_normals(positions, tris), tris, ground))
+
+    # Three blob meshes, each placed 400 times on a jittered 40 x 30 grid shared between them.
+    base, sphere_tris = uv_sphere(80, 40)
+    cells = np.arange(1200)
+    row, col = np.divmod(cells, 40)
+    jx = _hash01(cells, np.full(1200, 7), np.full(1200, 3), seed=21)
+    jz = _hash01(cells, np.full(1200, 5), np.full(1200, 9), seed=23)
+    spin = _hash01(cells, np.full(1200, 1), np.full(1200, 4), seed=25)
+    grow = _hash01(cells, np.full(1200, 2), np.full(1200, 1), seed=27)
+    x = (col - 19.5) * 1.15 + (jx - 0.5) * 0.8
+    z = (row - 14.5) * 1.5 + (jz - 0.5) * 0.8
+    radius = 0.25 + 0.3 * grow
+    y = height(x, z) + 0.8 * radius
+    angle = 2.0 * math.pi * spin
+    for k in range(3):
+        bumps = fbm(base * 1.6 + 10.0 * k, seed=200 + k, octaves=4)
+        blob = base * (1.0 + 0.35 * bumps)[:, None]
+        mesh = b.mesh(f"blob_{k}", blob, smooth_normals(blob, sphere_tris), sphere_tris, palette[k])
+        mine = cells % 3 == k
+        n = int(mine.sum())
+        translation = np.stack([x[mine], y[mine], z[mine]], 1)
+        half = angle[mine] / 2
+        rotation = np.stack([np.zeros(n), np.sin(half), np.zeros(n), np.cos(half)], 1)
+        scale = np.repeat(radius[mine][:, None], 3, 1) * np.array([1.0, 0.9, 1.1])
+        node = b.node(f"blobs_{k}", mesh=mesh)
+        b.doc["nodes"][node]["extensions"] = {
+            "EXT_mesh_gpu_instancing": {
+                "attributes": {
+                    "TRANSLATION": b.floats(translation, "VEC3"),
+                    "ROTATION": b.floats(rotation, "VEC4"),
+                    "SCALE": b.floats(scale, "VEC3"),
+                }
+            }
+        }
+    b.extensions.add("EXT_mesh_gpu_instancing")
+
+    # A low sun from the left, behind the camera (KHR_lights_punctual: it shines down its -Z).
+    b.doc["extensions"] = {"KHR_lights_punctual": {"lights": [{"name": "sun", "type": "directional", "intensity": 3.0, "color": [1.0, 0.95, 0.85]}]}}
+    b.extensions.add("KHR_lights_punctual")
+    sun = b.node("sun", rotation=look_at_quaternion((0.0, 0.0, 0.0), (-0.5, -0.7, -0.6)))
+    b.doc["nodes"][sun]["extensions"] = {"KHR_lights_punctual": {"light": 0}}
+
+    eye, target = (0.0, 6.0, 24.0), (0.0, 0.0, 4.0)
+    camera = b.camera("camera", math.radians(45.0), 16.0 / 9.0, 0.05)
+    b.node("camera", camera=camera, translation=eye, rotation=look_at_quaternion(eye, target))
+    b.write_glb(out / "blob-forest.glb")
+
+
 def outdoor(out: Path, metal: bool = False, glass: bool = False) -> None:
     b = GltfBuilder("bounce scripts/make_scenes.py (outdoor, lit by an environment map)")
     # The metal variant's large sphere is white GGX metal (F0 = 1) of roughness 0.3; the glass
@@ -585,6 +669,7 @@ def main() -> None:
     cornell_box(args.out)
     furnace(args.out)
     blob_field(args.out)
+    blob_forest(args.out)
     outdoor(args.out)
     outdoor(args.out, metal=True)
     outdoor(args.out, glass=True)

@@ -1,5 +1,5 @@
-//! Byte counts for people: parsing sizes such as "512M" (environment variables) and
-//! printing them as "1.50 GiB" (errors, `bounce devices`).
+//! Byte counts for people: parsing sizes such as "512M" (environment variables),
+//! printing them as "1.50 GiB" (errors, `bounce devices`), and the process's peak memory.
 
 /// Parses a byte count: "1048576", "512K", "64M", "1.5G", "2T" (powers of 1024; "MiB",
 /// "MB" and "M" all mean 2^20).
@@ -36,6 +36,14 @@ pub fn format_bytes(bytes: u64) -> String {
         }
     }
     format!("{bytes} bytes")
+}
+
+/// The process's peak resident memory (`VmHWM`), where the system reports it (Linux).
+pub fn peak_host_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[cfg(test)]

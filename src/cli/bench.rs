@@ -95,6 +95,15 @@ const CASES: &[Case] = &[
         view: View::Scene,
     },
     Case {
+        source: Source::Bundled("blob-forest.glb"),
+        width: 320,
+        height: 180,
+        spp: 8,
+        background: [0.0; 3],
+        sky: false,
+        view: View::Scene,
+    },
+    Case {
         source: Source::Bundled("outdoor.gltf"),
         width: 256,
         height: 256,
@@ -155,8 +164,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.json {
         println!("device: {}", context.info().describe());
         println!(
-            "{:<18} {:>9} {:>6} {:>10} {:>12} {:>14} {:>12}",
-            "scene", "size", "spp", "BVH build", "first sample", "samples/s", "rays/s"
+            "{:<18} {:>9} {:>6} {:>10} {:>10} {:>12} {:>14} {:>12}",
+            "scene", "size", "spp", "BVH build", "build/s", "first sample", "samples/s", "rays/s"
         );
     }
     for case in CASES {
@@ -187,12 +196,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..RenderSettings::default()
         };
         let (mut bvh, mut first, mut sps, mut rps) = (vec![], vec![], vec![], vec![]);
-        let mut triangles = 0;
+        let (mut triangles, mut placed) = (0, 0);
         for _ in 0..args.runs {
             let prepared =
                 PreparedScene::load_with_environment(&path, settings.environment.as_ref())
                     .with_context(|| format!("bench scene {}", path.display()))?;
             triangles = prepared.scene.positions.len();
+            placed = prepared.scene.placed_triangle_count();
             let (mut camera, size) = prepared.camera(&settings)?;
             if let View::Inside = case.view {
                 camera = inside_camera(&prepared.scene.bounds);
@@ -212,18 +222,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             rps.push(stats.rays_per_second());
         }
         let (bvh, first, sps, rps) = (median(bvh), median(first), median(sps), median(rps));
+        // Build rate: the triangles the trees were built over (each unique one once).
+        let built = triangles as f64 / bvh.max(1e-9);
         if args.json {
             println!(
-                "{{\"scene\":\"{}\",\"triangles\":{triangles},\"width\":{},\"height\":{},\"spp\":{},\"runs\":{},\"device\":{:?},\"bvh_build_s\":{bvh:.6},\"first_sample_s\":{first:.6},\"samples_per_s\":{sps:.1},\"rays_per_s\":{rps:.1}}}",
+                "{{\"scene\":\"{}\",\"triangles\":{triangles},\"placed_triangles\":{placed},\"width\":{},\"height\":{},\"spp\":{},\"runs\":{},\"device\":{:?},\"bvh_build_s\":{bvh:.6},\"build_triangles_per_s\":{built:.0},\"first_sample_s\":{first:.6},\"samples_per_s\":{sps:.1},\"rays_per_s\":{rps:.1}}}",
                 name, case.width, case.height, case.spp, args.runs, context.info().name
             );
         } else {
             println!(
-                "{:<18} {:>9} {:>6} {:>10} {:>12} {:>14} {:>12}",
+                "{:<18} {:>9} {:>6} {:>10} {:>10} {:>12} {:>14} {:>12}",
                 name,
                 format!("{}x{}", case.width, case.height),
                 case.spp,
                 format_duration(Duration::from_secs_f64(bvh)),
+                format!("{}tri", si(built)),
                 format_duration(Duration::from_secs_f64(first)),
                 si(sps),
                 si(rps)

@@ -16,7 +16,17 @@ pub fn info(path: &Path) -> Result<()> {
     let stats = prepared.bvh.stats();
     let b = scene.bounds;
     println!("scene      {}", path.display());
-    println!("triangles  {}", scene.positions.len());
+    if scene.instances.is_empty() {
+        println!("triangles  {}", scene.positions.len());
+    } else {
+        println!(
+            "triangles  {} unique, {} placed ({} meshes kept once, {} instances)",
+            scene.positions.len(),
+            scene.placed_triangle_count(),
+            scene.shared_meshes.len(),
+            scene.instances.len()
+        );
+    }
     println!("meshes     {} (primitive instances)", scene.meshes.len());
     println!("materials  {}", scene.materials.len());
     let texel_bytes = scene.texel_bytes();
@@ -74,15 +84,62 @@ pub fn info(path: &Path) -> Result<()> {
         .map(|f| f.name)
         .collect();
     println!("kernel     {}", list(&features));
+    match prepared.bvh.mesh_stats() {
+        None => println!(
+            "bvh        {} nodes, {} leaves, depth {}, SAH cost {:.2}, largest leaf {}",
+            stats.node_count, stats.leaf_count, stats.depth, stats.sah_cost, stats.max_leaf_size
+        ),
+        Some(meshes) => {
+            println!(
+                "bvh        two levels: {} top nodes over {} instances (depth {}, SAH cost {:.2})",
+                stats.node_count, stats.leaf_count, stats.depth, stats.sah_cost
+            );
+            println!(
+                "           {} mesh nodes, {} leaves, depth {}, SAH cost {:.2} (mean), largest leaf {}",
+                meshes.node_count,
+                meshes.leaf_count,
+                meshes.depth,
+                meshes.sah_cost,
+                meshes.max_leaf_size
+            );
+        }
+    }
+    let sizes = prepared.arrays.buffer_bytes();
+    let listed: Vec<String> = sizes
+        .iter()
+        .filter(|(_, b)| *b > 0)
+        .map(|(name, b)| format!("{name} {}", bytes::format_bytes(*b)))
+        .collect();
+    let device: u64 = sizes.iter().map(|(_, b)| b).sum();
+    // Per triangle, where triangles are what the memory is for.
+    let per_triangle = |bytes: u64| {
+        let n = scene.positions.len();
+        if n >= 10_000 {
+            format!(" ({:.0} B per unique triangle)", bytes as f64 / n as f64)
+        } else {
+            String::new()
+        }
+    };
     println!(
-        "bvh        {} nodes, {} leaves, depth {}, SAH cost {:.2}, largest leaf {}",
-        stats.node_count, stats.leaf_count, stats.depth, stats.sah_cost, stats.max_leaf_size
+        "device     {}{}: {}",
+        bytes::format_bytes(device),
+        per_triangle(device),
+        listed.join(", ")
     );
+    let built = prepared.bvh.order.len() as f64 / prepared.bvh_time.as_secs_f64().max(1e-9);
     println!(
-        "time       load {}, BVH build {}",
+        "time       load {}, BVH build {} ({}tri/s)",
         format_duration(prepared.load_time),
-        format_duration(prepared.bvh_time)
+        format_duration(prepared.bvh_time),
+        si(built)
     );
+    if let Some(peak) = bytes::peak_host_bytes() {
+        println!(
+            "host       {} peak{}",
+            bytes::format_bytes(peak),
+            per_triangle(peak)
+        );
+    }
     Ok(())
 }
 

@@ -166,6 +166,7 @@ pub(crate) fn load_with(
         instancing: options.instancing,
         placements: instancing::placements_per_mesh(&root),
         shared: HashMap::new(),
+        shared_bounds: Vec::new(),
         scene: Scene {
             positions: Vec::new(),
             normals: Vec::new(),
@@ -246,6 +247,8 @@ struct Builder<'a> {
     /// Per glTF mesh met so far: its index in `Scene::shared_meshes`, or `None` when it is
     /// flattened at each placement.
     shared: HashMap<usize, Option<u32>>,
+    /// Per shared mesh, the bounds of its triangles in its own space.
+    shared_bounds: Vec<crate::bvh::Aabb>,
     scene: Scene,
 }
 
@@ -500,11 +503,13 @@ impl Builder<'_> {
             // Every primitive was skipped: nothing to place, and each placement says nothing.
             return Ok(None);
         }
-        self.scene.shared_meshes.push(SharedMesh {
+        let mesh = SharedMesh {
             name: name.to_string(),
             first_triangle,
             triangle_count,
-        });
+        };
+        self.shared_bounds.push(mesh_bounds(&self.scene, &mesh));
+        self.scene.shared_meshes.push(mesh);
         Ok(Some(self.scene.shared_meshes.len() as u32 - 1))
     }
 
@@ -520,8 +525,7 @@ impl Builder<'_> {
             ));
         }
         let mesh = &self.scene.shared_meshes[shared as usize];
-        let local = mesh_bounds(&self.scene, mesh);
-        let placed = crate::bvh::placed_bounds(&local, &world);
+        let placed = crate::bvh::placed_bounds(&self.shared_bounds[shared as usize], &world);
         let limit = crate::bvh::MAX_COORDINATE;
         if !(placed.min.is_finite() && placed.max.is_finite())
             || placed.min.abs().max(placed.max.abs()).max_element() > limit

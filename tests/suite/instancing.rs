@@ -473,3 +473,31 @@ fn simple_instancing_renders_its_instances() {
         assert!(covered > image.pixels.len() / 4, "{covered} pixels covered");
     }
 }
+
+#[test]
+fn info_reports_unique_and_placed_triangles_instances_and_buffers() {
+    let out = common::bounce(&[
+        "info",
+        common::scene_path("blob-forest.glb").to_str().unwrap(),
+    ]);
+    let text = common::stdout(&out);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    assert!(
+        text.contains(
+            "triangles  51488 unique, 7520768 placed (3 meshes kept once, 1200 instances)"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("bvh        two levels: "), "{text}");
+    assert!(text.contains("over 1201 instances"), "{text}");
+    let device = text.lines().find(|l| l.starts_with("device ")).unwrap();
+    for buffer in [
+        "BVH nodes",
+        "instances",
+        "triangle vertices",
+        "triangle shading",
+    ] {
+        assert!(device.contains(buffer), "{device}");
+    }
+    assert!(text.contains("tri/s)"), "{text}");
+}
