@@ -231,6 +231,18 @@ fn bvh_push(top: ptr<function, array<u32, BVH_STACK_REGISTERS>>, spill: ptr<func
     }
 }
 
+// Pops the traversal stack's top entry (given *sp > 0), refilling the registers from `spill`.
+fn bvh_pop(top: ptr<function, array<u32, BVH_STACK_REGISTERS>>, spill: ptr<function, array<u32, BVH_STACK_SIZE - BVH_STACK_REGISTERS>>, sp: ptr<function, u32>) -> u32 {
+    *sp -= 1u;
+    let entry = (*top)[0];
+    var refill = 0u;
+    if *sp >= BVH_STACK_REGISTERS {
+        refill = (*spill)[*sp - BVH_STACK_REGISTERS];
+    }
+    *top = array<u32, 2>((*top)[1], refill);
+    return entry;
+}
+
 // Nearest-child-first traversal with a private stack: both child boxes are tested against the
 // closest hit so far, leaf children are intersected at once (nearer first), the farther of two
 // interior children is pushed. Of hits at exactly the same t the lowest leaf index wins, so the
@@ -292,13 +304,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     inst = NO_INSTANCE;
                     node = BVH_EMPTY;
                     if sp > 0u {
-                        sp -= 1u;
-                        node = top[0];
-                        var refill = 0u;
-                        if sp >= BVH_STACK_REGISTERS {
-                            refill = spill[sp - BVH_STACK_REGISTERS];
-                        }
-                        top = array<u32, 2>(top[1], refill);
+                        node = bvh_pop(&top, &spill, &sp);
                     }
                     continue;
                 }
@@ -334,12 +340,8 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
             if second_inner {
                 if next == BVH_EMPTY {
                     next = second_index;
-                } else if sp < BVH_STACK_SIZE {
-                    if sp >= BVH_STACK_REGISTERS {
-                        spill[sp - BVH_STACK_REGISTERS] = top[1];
-                    }
-                    top = array<u32, 2>(second_index, top[0]);
-                    sp += 1u;
+                } else {
+                    bvh_push(&top, &spill, &sp, second_index);
                 }
             }
             // Inside an instance, the entries below `floor` belong to the top level.
@@ -348,13 +350,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                 low = select(0u, floor, in_mesh);
             }
             if next == BVH_EMPTY && sp > low {
-                sp -= 1u;
-                next = top[0];
-                var refill = 0u;
-                if sp >= BVH_STACK_REGISTERS {
-                    refill = spill[sp - BVH_STACK_REGISTERS];
-                }
-                top = array<u32, 2>(top[1], refill);
+                next = bvh_pop(&top, &spill, &sp);
             }
             if FEATURE_INSTANCES && two_level {
                 if in_mesh && next == BVH_EMPTY {

@@ -3,7 +3,7 @@
 
 use super::ray::RayPre;
 use super::triangle::triangle;
-use super::{Bvh, Hit, Ray, EMPTY, STACK_SIZE};
+use super::{Bvh, Child, Hit, Ray, EMPTY, STACK_SIZE};
 use glam::Vec3;
 
 impl Bvh {
@@ -36,7 +36,7 @@ impl Bvh {
             any_hit,
         };
         if self.instances.is_empty() {
-            walk.walk(0, &pre, ray.tmax, EMPTY, &mut best, &mut visits);
+            walk.walk_world(ray, &pre, &mut best, &mut visits);
         } else {
             walk.walk_instances(ray, &pre, &mut best, &mut visits);
         }
@@ -79,22 +79,22 @@ struct Walk<'a> {
 }
 
 impl Walk<'_> {
-    /// Nearest-child-first traversal with a fixed stack from node `root`, triangles tested with
-    /// `pre` (the ray in the tree's space) and named as hits on `instance`. Both child boxes of
-    /// a node are tested; leaf children are intersected at once (nearer first), the farther of
-    /// two interior children is pushed and the nearer visited next. Boxes are tested against
-    /// the closest hit so far. Returns true when an any-hit search is done.
+    /// Nearest-child-first traversal with a fixed stack from node `root`, with the ray
+    /// precomputed as `pre` in the tree's space. Both child boxes of a node are tested;
+    /// leaf children are handed to `leaf` at once (nearer first), the farther of two interior
+    /// children is pushed and the nearer visited next. Boxes are tested against the closest
+    /// hit so far. Returns true when `leaf` says the search is done.
     ///
     /// Malformed trees never panic: out-of-range indices are skipped, a full stack drops the
-    /// push, and a cycle ends after as many node visits as there are nodes.
+    /// push, and a cycle ends after as many node visits (in all trees together) as there are
+    /// nodes.
     fn walk(
         &self,
         root: u32,
         pre: &RayPre,
-        tmax: f32,
-        instance: u32,
         best: &mut Best,
         visits: &mut usize,
+        mut leaf: impl FnMut(&Child, &mut Best, &mut usize) -> bool,
     ) -> bool {
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0usize;
@@ -122,29 +122,8 @@ impl Walk<'_> {
                     continue;
                 }
                 if c.count > 0 {
-                    for k in c.index..c.index.saturating_add(c.count) {
-                        let Some(tri) = self
-                            .bvh
-                            .order
-                            .get(k as usize)
-                            .and_then(|&i| self.triangles.get(i as usize))
-                        else {
-                            continue;
-                        };
-                        let Some((t, u, v)) = triangle(pre, tri, tmax) else {
-                            continue;
-                        };
-                        if best.loses_to(t, instance, k) {
-                            *best = Best {
-                                t,
-                                instance,
-                                k,
-                                uv: (u, v),
-                            };
-                            if self.any_hit {
-                                return true;
-                            }
-                        }
+                    if leaf(&c, best, visits) {
+                        return true;
                     }
                 } else if next == EMPTY {
                     next = c.index;
@@ -165,60 +144,71 @@ impl Walk<'_> {
         false
     }
 
-    /// The top level of a two-level tree: the same traversal over instance boxes in world
-    /// space, each instance leaf entered (nearer first) with the ray moved into its mesh's
-    /// space, as `bvh_traverse` in shaders/lib/bvh.wgsl does.
-    fn walk_instances(&self, ray: &Ray, pre: &RayPre, best: &mut Best, visits: &mut usize) {
-        let mut stack = [0u32; STACK_SIZE];
-        let mut sp = 0usize;
-        let mut node = 0u32;
-        while let Some(n) = self.bvh.node(node) {
-            *visits += 1;
-            if *visits > self.bvh.nodes.len() {
-                return;
-            }
-            let [a, b] = n.children;
-            let (near_a, far_a) = pre.slab(&a, best.t);
-            let (near_b, far_b) = pre.slab(&b, best.t);
-            let hit_a = near_a <= far_a && a.index != EMPTY;
-            let hit_b = near_b <= far_b && b.index != EMPTY;
-            let swap = hit_b && (!hit_a || near_b < near_a);
-            let ordered = if swap { [b, a] } else { [a, b] };
-            let hits = if swap { [hit_b, hit_a] } else { [hit_a, hit_b] };
-            let mut next = EMPTY;
-            for (c, hit) in ordered.into_iter().zip(hits) {
-                if !hit {
-                    continue;
-                }
-                if c.count > 0 {
-                    for i in c.index..c.index.saturating_add(c.count) {
-                        let Some(instance) = self.bvh.instances.get(i as usize) else {
-                            continue;
-                        };
-                        let local = instance.to_mesh_space(ray);
-                        let Some(local_pre) = RayPre::new(&local) else {
-                            continue;
-                        };
-                        if self.walk(instance.root, &local_pre, ray.tmax, i, best, visits) {
-                            return;
-                        }
-                    }
-                } else if next == EMPTY {
-                    next = c.index;
-                } else if sp < STACK_SIZE {
-                    stack[sp] = c.index;
-                    sp += 1;
+    /// Tests the triangles of leaf `c` with `pre` (the ray in their space), naming hits as on
+    /// `instance`. Returns true when an any-hit search is done.
+    fn triangles(
+        &self,
+        c: &Child,
+        pre: &RayPre,
+        tmax: f32,
+        instance: u32,
+        best: &mut Best,
+    ) -> bool {
+        for k in c.index..c.index.saturating_add(c.count) {
+            let Some(tri) = self
+                .bvh
+                .order
+                .get(k as usize)
+                .and_then(|&i| self.triangles.get(i as usize))
+            else {
+                continue;
+            };
+            let Some((t, u, v)) = triangle(pre, tri, tmax) else {
+                continue;
+            };
+            if best.loses_to(t, instance, k) {
+                *best = Best {
+                    t,
+                    instance,
+                    k,
+                    uv: (u, v),
+                };
+                if self.any_hit {
+                    return true;
                 }
             }
-            if next == EMPTY {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                next = stack[sp];
-            }
-            node = next;
         }
+        false
+    }
+
+    /// A one-level tree: its triangles are in world space.
+    fn walk_world(&self, ray: &Ray, pre: &RayPre, best: &mut Best, visits: &mut usize) {
+        self.walk(0, pre, best, visits, |c, best, _| {
+            self.triangles(c, pre, ray.tmax, EMPTY, best)
+        });
+    }
+
+    /// A two-level tree: the same traversal over instance boxes in world space, each instance
+    /// leaf entered (nearer first) with the ray moved into its mesh's space, as `bvh_traverse`
+    /// in shaders/lib/bvh.wgsl does.
+    fn walk_instances(&self, ray: &Ray, pre: &RayPre, best: &mut Best, visits: &mut usize) {
+        self.walk(0, pre, best, visits, |c, best, visits| {
+            for i in c.index..c.index.saturating_add(c.count) {
+                let Some(instance) = self.bvh.instances.get(i as usize) else {
+                    continue;
+                };
+                let Some(local) = RayPre::new(&instance.to_mesh_space(ray)) else {
+                    continue;
+                };
+                let done = self.walk(instance.root, &local, best, visits, |c, best, _| {
+                    self.triangles(c, &local, ray.tmax, i, best)
+                });
+                if done {
+                    return true;
+                }
+            }
+            false
+        });
     }
 }
 

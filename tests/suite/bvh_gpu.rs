@@ -1,10 +1,12 @@
 //! The GPU traversal against the CPU BVH and brute force: on random rays over several meshes
 //! they hit the same triangle at the same distance, and rays aimed at the shared edges and
-//! vertices of a closed mesh never pass through it.
+//! vertices of a closed mesh, flattened or instanced, never pass through it (two-level
+//! traversal against the CPU's is in tests/suite/instancing.rs).
 
 use bounce::bvh::{self, Ray};
 use bounce::harness::{trace_rays, Rng};
 use bounce::render::PreparedScene;
+use bounce::scene::{self, Instancing, LoadOptions};
 use glam::Vec3;
 
 use crate::common;
@@ -141,41 +143,53 @@ fn gpu_agrees_with_cpu_on_the_large_scene() {
 
 #[test]
 fn rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through() {
-    let prepared = PreparedScene::load(&common::scene_path("furnace.gltf")).unwrap();
-    let b = prepared.scene.bounds;
-    let center = (b.min + b.max) * 0.5;
-    let far = (b.max - b.min).length() * 2.0;
-    let mut rays = Vec::new();
-    for tri in &prepared.scene.positions {
-        for (j, &p) in tri.iter().enumerate() {
-            let q = tri[(j + 1) % 3];
-            for target in [p, (p + q) * 0.5] {
-                let dir = (target - center).normalize();
-                // From outside, straight at the vertex or edge midpoint.
-                let origin = center + dir * far;
-                rays.push(Ray {
-                    origin,
-                    dir: -dir,
-                    tmax: f32::MAX,
-                });
+    // Flattened, and kept once as an instance (the rays then meet the mesh in its own space).
+    for instancing in [Instancing::Never, Instancing::Always] {
+        let options = LoadOptions {
+            instancing,
+            ..LoadOptions::default()
+        };
+        let scene = scene::load_with_options(&common::scene_path("furnace.gltf"), &options);
+        let prepared = PreparedScene::from_scene(scene.unwrap(), Default::default());
+        let placed = prepared.scene.instances.first().map(|i| i.world_from_mesh);
+        assert_eq!(placed.is_some(), instancing == Instancing::Always);
+        let to_world = placed.unwrap_or(glam::Mat4::IDENTITY);
+        let b = prepared.scene.bounds;
+        let center = (b.min + b.max) * 0.5;
+        let far = (b.max - b.min).length() * 2.0;
+        let mut rays = Vec::new();
+        for tri in &prepared.scene.positions {
+            let tri = tri.map(|p| to_world.transform_point3(p));
+            for (j, &p) in tri.iter().enumerate() {
+                let q = tri[(j + 1) % 3];
+                for target in [p, (p + q) * 0.5] {
+                    let dir = (target - center).normalize();
+                    // From outside, straight at the vertex or edge midpoint.
+                    let origin = center + dir * far;
+                    rays.push(Ray {
+                        origin,
+                        dir: -dir,
+                        tmax: f32::MAX,
+                    });
+                }
             }
         }
-    }
-    let tris = &prepared.scene.positions;
-    for (i, ray) in rays.iter().enumerate() {
-        assert!(
-            prepared.bvh.intersect(tris, ray).is_some(),
-            "CPU: ray {i} passed through"
+        let tris = &prepared.scene.positions;
+        for (i, ray) in rays.iter().enumerate() {
+            assert!(
+                prepared.bvh.intersect(tris, ray).is_some(),
+                "CPU, {instancing:?}: ray {i} passed through"
+            );
+        }
+        let context = common::gpu();
+        let gpu_scene = prepared.upload(&context).unwrap();
+        let hits = trace_rays(&context, &gpu_scene, &rays).unwrap();
+        let through = hits.iter().filter(|h| h.prim == u32::MAX).count();
+        assert_eq!(
+            through,
+            0,
+            "{instancing:?}: {through} of {} GPU rays passed through",
+            rays.len()
         );
     }
-    let context = common::gpu();
-    let gpu_scene = prepared.upload(&context).unwrap();
-    let hits = trace_rays(&context, &gpu_scene, &rays).unwrap();
-    let through = hits.iter().filter(|h| h.prim == u32::MAX).count();
-    assert_eq!(
-        through,
-        0,
-        "{through} of {} GPU rays passed through",
-        rays.len()
-    );
 }
