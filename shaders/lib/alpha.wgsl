@@ -35,11 +35,16 @@ fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
 // Uniform in [0, 1) from the ray's origin and direction bits and the triangle: chained PCG
 // hashes (as rng_for_sample), top 24 bits. tmax is left out so that a shadow ray and a
 // closest-hit ray along the same line decide alike. Distinct samples trace distinct rays
-// (jittered camera rays, sampled directions), so their decisions are independent.
-fn alpha_hash(ray: Ray, prim: u32) -> f32 {
+// (jittered camera rays, sampled directions), so their decisions are independent. Instances of
+// one mesh share its triangles, so the instance is hashed too: a ray through two copies
+// decides for each, as it would for two flattened copies.
+fn alpha_hash(ray: Ray, prim: u32, inst: u32) -> f32 {
     let o = bitcast<vec3u>(ray.origin);
     let d = bitcast<vec3u>(ray.dir);
     var h = pcg_hash(prim);
+    if inst != NO_INSTANCE {
+        h = pcg_hash(h ^ inst);
+    }
     h = pcg_hash(h ^ o.x);
     h = pcg_hash(h ^ o.y);
     h = pcg_hash(h ^ o.z);
@@ -49,16 +54,17 @@ fn alpha_hash(ray: Ray, prim: u32) -> f32 {
     return f32(h >> 8u) * (1.0 / 16777216.0);
 }
 
-// Whether the candidate hit of `ray` on alpha-tested triangle prim at (bary_u, bary_v) counts
-// (the hook of bvh.wgsl). Only called for triangles the host marked alpha-tested.
-fn alpha_accepts(prim: u32, bary_u: f32, bary_v: f32, ray: Ray) -> bool {
+// Whether the candidate hit of `ray` on alpha-tested triangle prim of instance inst
+// (NO_INSTANCE: none) at (bary_u, bary_v) counts (the hook of bvh.wgsl). Only called for
+// triangles the host marked alpha-tested.
+fn alpha_accepts(prim: u32, inst: u32, bary_u: f32, bary_v: f32, ray: Ray) -> bool {
     let m = triangle_material(prim);
     let mode = (materials[m].flags >> MATERIAL_ALPHA_SHIFT) & 3u;
     if mode == ALPHA_MASK {
         return alpha_at(m, prim, bary_u, bary_v) >= materials[m].alpha_cutoff;
     }
     if mode == ALPHA_BLEND {
-        return alpha_hash(ray, prim) < alpha_at(m, prim, bary_u, bary_v);
+        return alpha_hash(ray, prim, inst) < alpha_at(m, prim, bary_u, bary_v);
     }
     return true;
 }

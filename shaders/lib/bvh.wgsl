@@ -267,7 +267,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
         return best;
     }
     // The ray as the current tree sees it: `world`, or moved into the instance `inst` while
-    // traversing its mesh's tree (`in_mesh`). Stack entries below `floor` are the top level's.
+    // traversing its mesh's tree (`in_mesh`). Stack entries below `stack_floor` are the top level's.
     var r = world;
     // A two-level scene's marker root (scene.wgsl): interior first child, empty second.
     var two_level = false;
@@ -278,7 +278,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
     }
     var in_mesh = false;
     var inst = NO_INSTANCE;
-    var floor = 0u;
+    var stack_floor = 0u;
     // The stack's top entries live in registers (top: the latest push), the rest in `spill`
     // (see BVH_STACK_REGISTERS).
     var top: array<u32, BVH_STACK_REGISTERS>;
@@ -313,7 +313,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     let record = records + inst * INSTANCE_ROWS;
                     r = bvh_ray_setup(bvh_to_mesh(record, ray));
                     in_mesh = true;
-                    floor = sp;
+                    stack_floor = sp;
                     node = select(BVH_EXIT, instance_info(record).x, r.valid);
                     continue;
                 }
@@ -344,10 +344,10 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
                     bvh_push(&top, &spill, &sp, second_index);
                 }
             }
-            // Inside an instance, the entries below `floor` belong to the top level.
+            // Inside an instance, the entries below `stack_floor` belong to the top level.
             var low = 0u;
             if FEATURE_INSTANCES {
-                low = select(0u, floor, in_mesh);
+                low = select(0u, stack_floor, in_mesh);
             }
             if next == BVH_EMPTY && sp > low {
                 next = bvh_pop(&top, &spill, &sp);
@@ -393,7 +393,7 @@ fn bvh_traverse(ray: Ray, any_hit: bool) -> Hit {
             var accept = h.x > 0.0 && (h.x < best.t || (h.x == best.t && earlier));
             if FEATURE_ALPHA_TEST {
                 if accept && tv.p0.w != 0.0 {
-                    accept = alpha_accepts(k, h.y, h.z, ray);
+                    accept = alpha_accepts(k, inst, h.y, h.z, ray);
                 }
             }
             if accept {

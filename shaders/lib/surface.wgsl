@@ -208,8 +208,13 @@ fn hit_tangent(prim: u32, inst: u32, bary: vec3f) -> vec4f {
     let t = tri_tangents[prim];
     let tangent = bary.x * unpack_snorm4(t.c0) + bary.y * unpack_snorm4(t.c1) + bary.z * unpack_snorm4(t.c2);
     if FEATURE_INSTANCES && inst != NO_INSTANCE {
+        // Moved to world space at the length it had, so that a tiny or huge instance scale
+        // does not push it past the length tests that follow.
         let record = instance_record(inst);
-        return vec4f(instance_vector(record, tangent.xyz), tangent.w * instance_handedness(record));
+        let moved = instance_vector(record, tangent.xyz);
+        let moved_len = length(moved);
+        let scaled = select(moved, moved * (length(tangent.xyz) / moved_len), moved_len > 0.0);
+        return vec4f(scaled, tangent.w * instance_handedness(record));
     }
     return tangent;
 }
@@ -225,7 +230,10 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
 
     var n_sum = bary.x * shading.n0.xyz + bary.y * shading.n1.xyz + bary.z * shading.n2.xyz;
     if FEATURE_INSTANCES && inst != NO_INSTANCE {
-        n_sum = instance_normal(instance_record(inst), n_sum);
+        // At the length it had in mesh space, which the fallback test below reads.
+        let moved = instance_normal(instance_record(inst), n_sum);
+        let moved_len = length(moved);
+        n_sum = select(moved, moved * (length(n_sum) / moved_len), moved_len > 0.0);
     }
     let n_len = length(n_sum);
     // A select, not a branch: the fallback costs nothing where it is not needed.

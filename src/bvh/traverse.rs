@@ -34,6 +34,7 @@ impl Bvh {
             bvh: self,
             triangles,
             any_hit,
+            max_visits: self.nodes.len().saturating_mul(self.instances.len() + 1),
         };
         if self.instances.is_empty() {
             walk.walk_world(ray, &pre, &mut best, &mut visits);
@@ -76,6 +77,9 @@ struct Walk<'a> {
     bvh: &'a Bvh,
     triangles: &'a [[Vec3; 3]],
     any_hit: bool,
+    /// Node visits after which a malformed tree's cycle is cut: each node once, in each tree
+    /// a ray may enter (a mesh's tree once per instance).
+    max_visits: usize,
 }
 
 impl Walk<'_> {
@@ -86,8 +90,7 @@ impl Walk<'_> {
     /// hit so far. Returns true when `leaf` says the search is done.
     ///
     /// Malformed trees never panic: out-of-range indices are skipped, a full stack drops the
-    /// push, and a cycle ends after as many node visits (in all trees together) as there are
-    /// nodes.
+    /// push, and a cycle ends after `max_visits` node visits.
     fn walk(
         &self,
         root: u32,
@@ -101,7 +104,7 @@ impl Walk<'_> {
         let mut node = root;
         while let Some(n) = self.bvh.node(node) {
             *visits += 1;
-            if *visits > self.bvh.nodes.len() {
+            if *visits > self.max_visits {
                 break;
             }
             let [a, b] = n.children;

@@ -437,6 +437,12 @@ impl Builder<'_> {
         let shared = match self.shared.get(&mesh_index) {
             Some(&decided) => decided,
             None => {
+                // Said once per mesh, however often it is placed.
+                if mesh.primitives.iter().any(|p| p.targets.is_some()) {
+                    self.scene.warnings.push(format!(
+                        "{mesh_label}: morph targets are not supported; base shape drawn"
+                    ));
+                }
                 let decided = self.share(mesh_index, &mesh_label, &instance_name)?;
                 self.shared.insert(mesh_index, decided);
                 decided
@@ -515,13 +521,12 @@ impl Builder<'_> {
 
     /// Places shared mesh `shared` by `world` (invertible).
     fn place(&mut self, shared: u32, node_label: &str, world: Mat4) -> Result<(), SceneError> {
-        if self.scene.instances.len() >= crate::bvh::MAX_INSTANCES {
+        // One top-level slot stays free for the flattened triangles' own placement.
+        let most = crate::bvh::MAX_INSTANCES - 1;
+        if self.scene.instances.len() >= most {
             return Err(self.object_error(
                 node_label.to_string(),
-                format!(
-                    "the scene would exceed {} instances",
-                    crate::bvh::MAX_INSTANCES
-                ),
+                format!("the scene would exceed {most} instances"),
             ));
         }
         let mesh = &self.scene.shared_meshes[shared as usize];
@@ -568,13 +573,6 @@ impl Builder<'_> {
         let mesh = &root.meshes[mesh_index];
         let mesh_label = label("mesh", mesh_index, mesh.name.as_deref());
         let normal_matrix = normal_matrix.unwrap_or(Mat3::IDENTITY);
-        if mesh.primitives.iter().any(|p| p.targets.is_some())
-            && !self.shared.contains_key(&mesh_index)
-        {
-            self.scene.warnings.push(format!(
-                "{mesh_label}: morph targets are not supported; base shape drawn"
-            ));
-        }
         for (p_index, prim) in mesh.primitives.iter().enumerate() {
             let object = format!("{mesh_label} primitive {p_index}");
             let material = self.primitive_material(prim, &object)?;
@@ -692,8 +690,9 @@ impl Builder<'_> {
     }
 }
 
-/// Host memory one instance takes, for the budget.
-const INSTANCE_BYTES: u64 = 256;
+/// Host memory one instance takes, for the budget: its transform here, its box, placement and
+/// record when lowered, and two top-level nodes.
+const INSTANCE_BYTES: u64 = 512;
 
 /// The bounds of a shared mesh's triangles in its own space.
 fn mesh_bounds(scene: &Scene, mesh: &SharedMesh) -> crate::bvh::Aabb {
