@@ -14,15 +14,10 @@ pub fn scene_bvh(scene: &Scene) -> Bvh {
     if scene.instances.is_empty() {
         return bvh::build(&scene.positions);
     }
-    let mut in_shared = vec![false; scene.positions.len()];
     let mut meshes: Vec<Vec<u32>> = scene
         .shared_meshes
         .iter()
-        .map(|m| {
-            let range = m.first_triangle..m.first_triangle + m.triangle_count;
-            in_shared[range.start as usize..range.end as usize].fill(true);
-            range.collect()
-        })
+        .map(|m| (m.first_triangle..m.first_triangle + m.triangle_count).collect())
         .collect();
     let mut placements: Vec<Placement> = scene
         .instances
@@ -32,9 +27,7 @@ pub fn scene_bvh(scene: &Scene) -> Bvh {
             world_from_mesh: i.world_from_mesh,
         })
         .collect();
-    let flattened: Vec<u32> = (0..scene.positions.len() as u32)
-        .filter(|&i| !in_shared[i as usize])
-        .collect();
+    let flattened = scene.flattened_triangles();
     if !flattened.is_empty() {
         placements.push(Placement {
             mesh: meshes.len() as u32,

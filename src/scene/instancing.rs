@@ -104,12 +104,15 @@ pub(super) fn is_instanced(
     }
 }
 
-fn instancing_attributes(node: &json::Node) -> Option<&serde_json::Map<String, Value>> {
+/// The node's `EXT_mesh_gpu_instancing` object, if it has one.
+fn extension(node: &json::Node) -> Option<&Value> {
     node.extensions
         .as_ref()
         .and_then(|e| e.others.get(GPU_INSTANCING))
-        .and_then(|e| e.get("attributes"))
-        .and_then(Value::as_object)
+}
+
+fn instancing_attributes(node: &json::Node) -> Option<&serde_json::Map<String, Value>> {
+    extension(node)?.get("attributes")?.as_object()
 }
 
 /// The node's `EXT_mesh_gpu_instancing` transforms (each T * R * S, relative to the node), or
@@ -118,14 +121,10 @@ pub(super) fn gpu_instances(
     reader: &AccessorReader<'_>,
     node: &json::Node,
 ) -> Result<Option<Vec<Mat4>>, String> {
-    let Some(extension) = node
-        .extensions
-        .as_ref()
-        .and_then(|e| e.others.get(GPU_INSTANCING))
-    else {
+    if extension(node).is_none() {
         return Ok(None);
-    };
-    let Some(attributes) = extension.get("attributes").and_then(Value::as_object) else {
+    }
+    let Some(attributes) = instancing_attributes(node) else {
         return Err(format!("{GPU_INSTANCING} has no attributes object"));
     };
     let accessor = |name: &str| -> Result<Option<usize>, String> {

@@ -657,30 +657,15 @@ impl Builder<'_> {
         }
         let scene = &self.scene;
         let mut world = crate::bvh::Aabb::empty();
-        let mut shared = vec![false; scene.positions.len()];
-        for m in &scene.shared_meshes {
-            let range = m.first_triangle as usize..(m.first_triangle + m.triangle_count) as usize;
-            shared[range].fill(true);
+        for i in scene.flattened_triangles() {
+            world = world.union(&crate::bvh::Aabb::from_triangle(
+                &scene.positions[i as usize],
+            ));
         }
-        for (p, _) in scene.positions.iter().zip(&shared).filter(|(_, s)| !**s) {
-            world = world.union(&crate::bvh::Aabb::from_triangle(p));
-        }
-        let local: Vec<_> = scene
-            .shared_meshes
-            .iter()
-            .map(|m| mesh_bounds(scene, m))
-            .collect();
+        // Each instance as the top level bounds it: its mesh's box placed.
         for instance in &scene.instances {
-            let m = instance.world_from_mesh;
-            let b = &local[instance.mesh as usize];
-            for corner in 0..8 {
-                let pick = |bit: usize, lo: f32, hi: f32| if corner & bit == 0 { lo } else { hi };
-                world.grow(m.transform_point3(Vec3::new(
-                    pick(1, b.min.x, b.max.x),
-                    pick(2, b.min.y, b.max.y),
-                    pick(4, b.min.z, b.max.z),
-                )));
-            }
+            let local = &self.shared_bounds[instance.mesh as usize];
+            world = world.union(&crate::bvh::placed_bounds(local, &instance.world_from_mesh));
         }
         self.scene.bounds = Bounds {
             min: world.min,

@@ -189,6 +189,18 @@ impl Scene {
         self.positions.len() as u64 - shared + placed
     }
 
+    /// The triangles copied into world space (those of no shared mesh), in order.
+    pub fn flattened_triangles(&self) -> Vec<u32> {
+        let mut shared = vec![false; self.positions.len()];
+        for m in &self.shared_meshes {
+            let range = m.first_triangle as usize..(m.first_triangle + m.triangle_count) as usize;
+            shared[range].fill(true);
+        }
+        (0..self.positions.len() as u32)
+            .filter(|&i| !shared[i as usize])
+            .collect()
+    }
+
     /// The total size of all decoded texels, in bytes.
     pub fn texel_bytes(&self) -> u64 {
         self.images.iter().map(TextureImage::byte_size).sum()
