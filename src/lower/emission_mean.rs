@@ -108,6 +108,7 @@ mod tests {
                     wrap_s: Wrap::ClampToEdge,
                     wrap_t: Wrap::ClampToEdge,
                     filter: Filter::Nearest,
+                    ..Sampler::default()
                 },
             }],
             images: vec![TextureImage {

@@ -35,7 +35,7 @@ pub use error::SceneError;
 pub use instancing::{Instancing, AUTO_MIN_COPIED_TRIANGLES, GPU_INSTANCING};
 pub use load::{load, load_variant, load_with_options, LoadOptions};
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
-pub use texture::{Filter, Sampler, Texture, TextureImage, Wrap};
+pub use texture::{Filter, MipMaps, Sampler, Texture, TextureImage, Wrap};
 
 /// Everything the renderer needs from a glTF file: triangles flattened into world space, and
 /// meshes kept once in their own space with the instances that place them (see

@@ -20,7 +20,7 @@ pub enum Wrap {
     ClampToEdge,
 }
 
-/// Magnification filter; bounce has no mip maps, so it filters minified textures the same way.
+/// Filtering within one level of a texture.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Filter {
     #[default]
@@ -28,12 +28,30 @@ pub enum Filter {
     Nearest,
 }
 
-/// How a texture is sampled (glTF defaults: REPEAT both ways, linear filtering).
+/// How mip levels are chosen for a minified texture (the second half of a GL min filter).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MipMaps {
+    /// Between the two nearest levels (`*_MIPMAP_LINEAR`, and bounce's choice where the file
+    /// names no min filter).
+    #[default]
+    Linear,
+    /// The nearest level (`*_MIPMAP_NEAREST`).
+    Nearest,
+    /// The base level only (`NEAREST` or `LINEAR`: the author asked for no mip maps).
+    None,
+}
+
+/// How a texture is sampled (glTF defaults: REPEAT both ways, linear filtering; without a
+/// min filter, trilinear).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Sampler {
     pub wrap_s: Wrap,
     pub wrap_t: Wrap,
+    /// Magnification filter.
     pub filter: Filter,
+    /// Minification filter within a level.
+    pub min_filter: Filter,
+    pub mip_maps: MipMaps,
 }
 
 /// A texture a material uses: an image of `Scene::images` and how to sample it.

@@ -8,7 +8,7 @@ use gltf::json;
 use gltf::json::validation::Checked;
 
 use super::decode::{decode, DecodeError};
-use super::{Filter, Sampler, Texture, TextureImage, Wrap};
+use super::{Filter, MipMaps, Sampler, Texture, TextureImage, Wrap};
 use crate::scene::budget::HostBudget;
 use crate::scene::error::label;
 use crate::scene::error::SceneError;
@@ -75,6 +75,22 @@ fn wrap(mode: &Checked<json::texture::WrappingMode>) -> Wrap {
     }
 }
 
+/// The GL min filter as filtering within a level and between levels; without one, trilinear.
+fn min_filter(filter: &Option<Checked<json::texture::MinFilter>>) -> (Filter, MipMaps) {
+    use json::texture::MinFilter as M;
+    match filter {
+        Some(Checked::Valid(M::Nearest)) => (Filter::Nearest, MipMaps::None),
+        Some(Checked::Valid(M::Linear)) => (Filter::Linear, MipMaps::None),
+        Some(Checked::Valid(M::NearestMipmapNearest)) => (Filter::Nearest, MipMaps::Nearest),
+        Some(Checked::Valid(M::LinearMipmapNearest)) => (Filter::Linear, MipMaps::Nearest),
+        Some(Checked::Valid(M::NearestMipmapLinear)) => (Filter::Nearest, MipMaps::Linear),
+        // Schema validation has refused invalid values before this runs.
+        Some(Checked::Valid(M::LinearMipmapLinear) | Checked::Invalid) | None => {
+            (Filter::Linear, MipMaps::Linear)
+        }
+    }
+}
+
 impl Resolver<'_> {
     fn texture(&mut self, index: usize) -> Result<Option<u32>, SceneError> {
         if let Some(known) = self.texture_map.get(&index) {
@@ -117,6 +133,7 @@ impl Resolver<'_> {
                     sampler.mag_filter,
                     Some(Checked::Valid(json::texture::MagFilter::Nearest))
                 );
+                let (min_filter, mip_maps) = min_filter(&sampler.min_filter);
                 Sampler {
                     wrap_s: wrap(&sampler.wrap_s),
                     wrap_t: wrap(&sampler.wrap_t),
@@ -125,6 +142,8 @@ impl Resolver<'_> {
                     } else {
                         Filter::Linear
                     },
+                    min_filter,
+                    mip_maps,
                 }
             }
         };
@@ -179,5 +198,35 @@ impl Resolver<'_> {
             object,
             cause,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use json::texture::MinFilter as M;
+
+    #[test]
+    fn min_filters_name_the_filter_within_and_between_levels() {
+        let f = |m: Option<M>| min_filter(&m.map(Checked::Valid));
+        assert_eq!(f(None), (Filter::Linear, MipMaps::Linear));
+        assert_eq!(f(Some(M::Nearest)), (Filter::Nearest, MipMaps::None));
+        assert_eq!(f(Some(M::Linear)), (Filter::Linear, MipMaps::None));
+        assert_eq!(
+            f(Some(M::NearestMipmapNearest)),
+            (Filter::Nearest, MipMaps::Nearest)
+        );
+        assert_eq!(
+            f(Some(M::LinearMipmapNearest)),
+            (Filter::Linear, MipMaps::Nearest)
+        );
+        assert_eq!(
+            f(Some(M::NearestMipmapLinear)),
+            (Filter::Nearest, MipMaps::Linear)
+        );
+        assert_eq!(
+            f(Some(M::LinearMipmapLinear)),
+            (Filter::Linear, MipMaps::Linear)
+        );
     }
 }

@@ -91,6 +91,7 @@ mod tests {
             wrap_s: wrap,
             wrap_t: wrap,
             filter: Filter::Nearest,
+            ..Sampler::default()
         }
     }
 
