@@ -27,6 +27,6 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
     let q = surface_queries[id.x];
     let v = triangle_verts(q.prim);
     let ng = normalize(cross(v.p1.xyz - v.p0.xyz, v.p2.xyz - v.p0.xyz));
-    surface_results[id.x] = surface_at(q.prim, NO_INSTANCE, q.bary_u, q.bary_v, ng);
+    surface_results[id.x] = surface_at(q.prim, NO_INSTANCE, q.bary_u, q.bary_v, ng, NO_FOOTPRINT);
     emission_results[id.x] = vec4f(emission_at(q.prim, q.bary_u, q.bary_v), 0.0);
 }

@@ -96,15 +96,18 @@ pub use crate::shader_constants::{TEXREF_SRGB, TEXREF_TEXCOORD_1};
 pub struct TextureHeader {
     pub width: u32,
     pub height: u32,
-    /// Index of texel (0, 0) in its page.
+    /// Index of texel (0, 0) of the base level in its page; the mip chain follows it.
     pub offset: u32,
-    /// Bits 0-1: page; 2-3: wrap S; 4-5: wrap T (WRAP_*); TEXTURE_NEAREST.
+    /// Bits 0-1: page; 2-3: wrap S; 4-5: wrap T (WRAP_*); TEXTURE_NEAREST,
+    /// TEXTURE_MIN_NEAREST, TEXTURE_MIP_NEAREST; the last mip level at TEXTURE_LEVELS_SHIFT.
     pub flags: u32,
 }
 
-// `TextureHeader::flags`: the wrap modes, and nearest filtering instead of bilinear.
+// `TextureHeader::flags`: the wrap modes, nearest filtering instead of bilinear (magnified,
+// minified), the nearest mip level instead of two, and the chain's length.
 // Defined in shaders/lib/textures.wgsl.
 pub use crate::shader_constants::{
+    TEXTURE_LEVELS_MASK, TEXTURE_LEVELS_SHIFT, TEXTURE_MIN_NEAREST, TEXTURE_MIP_NEAREST,
     TEXTURE_NEAREST, WRAP_CLAMP_TO_EDGE, WRAP_MIRRORED_REPEAT, WRAP_REPEAT,
 };
 /// The number of texel page bindings (`texels_0` ..).
@@ -221,8 +224,8 @@ pub struct Environment {
 // `FrameParams::flags` (AOVs, adaptive sampling, the Sobol sampler, a hidden environment,
 // no energy compensation). Defined in shaders/lib/path.wgsl.
 pub use crate::shader_constants::{
-    FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
-    SAMPLING_BSDF, SAMPLING_LIGHT, SAMPLING_MIS,
+    FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN, FLAG_NO_ENERGY_COMPENSATION, FLAG_NO_TEXTURE_LOD,
+    FLAG_SOBOL, SAMPLING_BSDF, SAMPLING_LIGHT, SAMPLING_MIS,
 };
 
 /// shaders/trace.wgsl `Dispatch`: the immediate data of one dispatch.

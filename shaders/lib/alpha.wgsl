@@ -12,7 +12,8 @@
 #include "rng.wgsl"
 
 // The coverage of leaf-order triangle prim (of material index m) at barycentrics
-// (bary_u, bary_v): the same product, in the same order, as Surface.alpha.
+// (bary_u, bary_v): the same product, in the same order, as Surface.alpha, but always of the
+// texture's base level.
 fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
     var alpha = materials[m].base_color.w;
     if FEATURE_TEXTURES {
@@ -20,7 +21,8 @@ fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
         let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
         if ((mask >> SLOT_BASE_COLOR) & 1u) != 0u {
             let first = materials[m].first_texture;
-            alpha *= sample_slot(mask, first, SLOT_BASE_COLOR, hit_uvs(prim, bary)).a;
+            // The base level: a filtered alpha would thin out or thicken cut-outs.
+            alpha *= sample_slot(mask, first, SLOT_BASE_COLOR, hit_uvs(prim, bary), no_footprint()).a;
         }
         if ((mask >> SLOT_VERTEX_COLOR) & 1u) != 0u {
             let c = tri_colors[prim];

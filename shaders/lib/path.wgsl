@@ -28,6 +28,7 @@
 #include "lights.wgsl"
 #include "sobol.wgsl"
 #include "features.wgsl"
+#include "ray_cone.wgsl"
 
 // FrameParams.flags bits.
 const FLAG_AOVS: u32 = 1u;
@@ -37,6 +38,8 @@ const FLAG_SOBOL: u32 = 4u;
 const FLAG_ENV_HIDDEN: u32 = 8u;
 // The specification's single-scattering BSDF (PbrParams.energy_compensation 0).
 const FLAG_NO_ENERGY_COMPENSATION: u32 = 16u;
+// Every texture reads its base level (no ray cones, no mip maps).
+const FLAG_NO_TEXTURE_LOD: u32 = 32u;
 
 // FrameParams.sampling: how paths find light.
 const SAMPLING_MIS: u32 = 0u;
@@ -199,6 +202,10 @@ struct PathState {
     normal: vec3f,
     depth: f32,
     rays: u32,
+    // The ray's cone, for texture filtering: its width where the ray starts and the angle it
+    // widens by per unit of distance (lib/ray_cone.wgsl). Only kept in kernels with textures.
+    cone_width: f32,
+    cone_spread: f32,
     // The path has ended; its sample is ready.
     done: bool,
 }
@@ -218,6 +225,9 @@ fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
         lens = next_2d(&rng);
     }
     st.ray = camera_ray(camera, pixel, size, jitter, lens);
+    let cone = camera_cone(camera, size);
+    st.cone_width = cone.x;
+    st.cone_spread = cone.y;
     st.rng = rng;
     st.bounce = 0u;
     st.throughput = vec3f(1.0);
@@ -293,7 +303,14 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
         // A mirroring instance reverses the winding its mesh was written with.
         ng *= instance_handedness(instance_record(hit.inst));
     }
-    let surface = surface_at(hit.prim, hit.inst, hit.u, hit.v, ng);
+    // The ray cone's width at the hit, and the footprint it makes on the triangle.
+    var cone_width = 0.0;
+    var log2_footprint = NO_FOOTPRINT;
+    if FEATURE_TEXTURES && (frame.flags & FLAG_NO_TEXTURE_LOD) == 0u {
+        cone_width = st.cone_width + st.cone_spread * (hit.t * length(ray.dir));
+        log2_footprint = cone_log2_footprint(cone_width, ray.dir, ng, verts);
+    }
+    let surface = surface_at(hit.prim, hit.inst, hit.u, hit.v, ng, log2_footprint);
     let front = dot(ray.dir, ng) < 0.0;
     // Emission is one-sided: only the counter-clockwise face emits. Found by a BSDF
     // sample, it is weighted against next-event estimation having found it.
@@ -388,6 +405,10 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
         st.eta_scale *= material.eta * material.eta;
     }
     st.bsdf_pdf = s.pdf;
+    if FEATURE_TEXTURES {
+        st.cone_width = cone_width;
+        st.cone_spread = cone_spread_after(st.cone_spread, s.pdf);
+    }
     if bounce >= RR_START_BOUNCE {
         let survive = min(max3(throughput) * st.eta_scale, 1.0);
         if next_1d(&rng) >= survive {

@@ -6,6 +6,7 @@
 #include "sampling.wgsl"
 #include "textures.wgsl"
 #include "alpha.wgsl"
+#include "rng.wgsl"
 #include "features.wgsl"
 
 // Material.flags bits.
@@ -126,12 +127,54 @@ fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
     return out;
 }
 
+// A ray's footprint at a hit, for choosing mip levels: per UV set (x: set 0, y: set 1) the
+// log2 of its width in UV units, and one uniform number in [0, 1) for every texture read there.
+struct HitFootprint {
+    log2_width: vec2f,
+    xi: f32,
+}
+
+// The footprint that reads every texture's base level (alpha tests, emission, tests).
+fn no_footprint() -> HitFootprint {
+    return HitFootprint(vec2f(NO_FOOTPRINT), 0.0);
+}
+
+fn uv_area(t: TriangleTexcoords) -> f32 {
+    let a = t.c1 - t.c0;
+    let b = t.c2 - t.c0;
+    return 0.5 * abs(a.x * b.y - a.y * b.x);
+}
+
+// The footprint at barycentrics `bary` of leaf-order triangle prim (of instance inst) of a ray
+// whose footprint there is 2^log2_relative_width times the square root of the triangle's world
+// area: the triangle's UV area per world area is the scale (Akenine-Möller et al. 2019,
+// "Texture Level of Detail Strategies for Real-Time Ray Tracing", eq. 34). The random number is
+// a hash of the hit, so that it does not take a dimension of the path's sampler and samples
+// that hit different points decide independently.
+fn hit_footprint(prim: u32, inst: u32, bary: vec3f, log2_relative_width: f32) -> HitFootprint {
+    var out = no_footprint();
+    if prim < arrayLength(&tri_texcoords) {
+        out.log2_width.x = log2_relative_width + 0.5 * log2(uv_area(tri_texcoords[prim]));
+        if prim < arrayLength(&tri_texcoords_1) {
+            out.log2_width.y = log2_relative_width + 0.5 * log2(uv_area(tri_texcoords_1[prim]));
+        }
+    }
+    let b = bitcast<vec2u>(bary.yz);
+    var h = pcg_hash(prim ^ pcg_hash(inst));
+    h = pcg_hash(h ^ b.x);
+    h = pcg_hash(h ^ b.y);
+    out.xi = f32(h >> 8u) * (1.0 / 16777216.0);
+    return out;
+}
+
 // Samples the texture of `slot` of the material whose references are (mask, first) at the
-// hit with UVs `uvs` (see `hit_uvs`).
-fn sample_slot(mask: u32, first: u32, slot: u32, uvs: vec4f) -> vec4f {
+// hit with UVs `uvs` (see `hit_uvs`) and footprint `footprint`.
+fn sample_slot(mask: u32, first: u32, slot: u32, uvs: vec4f, footprint: HitFootprint) -> vec4f {
     let reference = texture_ref_of(mask, first, slot);
-    let uv = select(uvs.xy, uvs.zw, (reference.flags & TEXREF_TEXCOORD_1) != 0u);
-    return texture_sample(reference, uv);
+    let set_1 = (reference.flags & TEXREF_TEXCOORD_1) != 0u;
+    let uv = select(uvs.xy, uvs.zw, set_1);
+    let width = select(footprint.log2_width.x, footprint.log2_width.y, set_1);
+    return texture_sample(reference, uv, TextureFootprint(width, footprint.xi));
 }
 
 // Perturbs the unit normal n by a tangent-space normal map texel (rgb in [0, 1]) with the
@@ -192,7 +235,8 @@ fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
         if ((material.texture_mask >> SLOT_EMISSIVE) & 1u) != 0u {
             let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
             let uvs = hit_uvs(prim, bary);
-            emission *= sample_slot(material.texture_mask, material.first_texture, SLOT_EMISSIVE, uvs).rgb;
+            emission *= sample_slot(material.texture_mask, material.first_texture, SLOT_EMISSIVE, uvs,
+                no_footprint()).rgb;
         }
     }
     return emission;
@@ -222,8 +266,12 @@ fn hit_tangent(prim: u32, inst: u32, bary: vec3f) -> vec4f {
 // Every material parameter of leaf-order triangle prim, placed by instance inst (NO_INSTANCE:
 // in world space already), at barycentrics (bary_u, bary_v) (the weights of its second and
 // third vertices). geometric_normal: the triangle's unit face normal (front side) in world
-// space, which stands in where the vertex normals cancel out.
-fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f) -> Surface {
+// space, which stands in where the vertex normals cancel out. log2_footprint: the ray's
+// footprint there, as for `hit_footprint` (NO_FOOTPRINT: base levels only). Emission always
+// reads its base level, as next-event estimation does (`emission_at`), so that both strategies
+// of multiple importance sampling see the same emitter.
+fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: vec3f,
+    log2_footprint: f32) -> Surface {
     let shading = triangle_shading(prim);
     let material = materials[bitcast<u32>(shading.n0.w)];
     let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
@@ -266,6 +314,8 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
     if FEATURE_TEXTURES {
         let mask = material.texture_mask;
         let first = material.first_texture;
+        let uvs = hit_uvs(prim, bary);
+        let footprint = hit_footprint(prim, inst, bary, log2_footprint);
         var pending = mask;
         while pending != 0u {
             let slot = firstTrailingBit(pending);
@@ -278,7 +328,8 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
                 alpha *= color.a;
                 continue;
             }
-            let texel = sample_slot(mask, first, slot, hit_uvs(prim, bary));
+            let width = select(footprint.log2_width, vec2f(NO_FOOTPRINT), slot == SLOT_EMISSIVE);
+            let texel = sample_slot(mask, first, slot, uvs, HitFootprint(width, footprint.xi));
             switch slot {
                 case SLOT_BASE_COLOR: {
                     base_color *= texel.rgb;

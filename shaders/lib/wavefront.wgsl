@@ -50,6 +50,8 @@ struct StoredPath {
     albedo: vec3f,
     rays: u32,
     normal: vec3f,
+    cone_width: f32,
+    cone_spread: f32,
 }
 
 const PATH_USES_SOBOL: u32 = 1u;
@@ -109,7 +111,8 @@ fn store_path(st: PathState) -> StoredPath {
         flags |= PATH_DONE;
     }
     return StoredPath(st.pixel, st.rng.sobol, st.rng.rng, flags, st.ray, st.bounce, st.throughput,
-        st.bsdf_pdf, st.sum, st.eta_scale, st.absorption, st.depth, st.albedo, st.rays, st.normal);
+        st.bsdf_pdf, st.sum, st.eta_scale, st.absorption, st.depth, st.albedo, st.rays, st.normal,
+        st.cone_width, st.cone_spread);
 }
 
 fn load_path(s: StoredPath) -> PathState {
@@ -127,6 +130,8 @@ fn load_path(s: StoredPath) -> PathState {
     st.normal = s.normal;
     st.depth = s.depth;
     st.rays = s.rays;
+    st.cone_width = s.cone_width;
+    st.cone_spread = s.cone_spread;
     st.done = (s.flags & PATH_DONE) != 0u;
     return st;
 }

@@ -70,6 +70,10 @@ pub struct RenderArgs {
     /// energy rough GGX loses (what comparisons with other renderers' plain GGX use).
     #[arg(long)]
     pub no_energy_compensation: bool,
+    /// Read every texture at full resolution, without mip maps chosen by the rays' footprints
+    /// (distant textures then alias into noise): for checking the filtering.
+    #[arg(long)]
+    pub no_texture_lod: bool,
     /// Run the trace kernel with every feature compiled in instead of one specialised to the
     /// scene (same image, slower on CPU devices): for checking the specialisation.
     #[arg(long)]
@@ -394,6 +398,7 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         clamp: args.clamp,
         sampler: args.sampler,
         energy_compensation: !args.no_energy_compensation,
+        texture_lod: !args.no_texture_lod,
         seed: args.seed,
         background: args.background.unwrap_or([0.0; 3]),
         environment: args.env.as_ref().map(|path| EnvironmentSettings {

@@ -55,8 +55,9 @@ impl SceneArrays {
         )
     }
 
-    /// The device memory the scene's buffers take once uploaded (texel pages hold the same
-    /// texels as `images`), for refusing a scene that cannot fit before uploading any of it.
+    /// The device memory the scene's buffers take once uploaded (texel pages hold the texels
+    /// of `images` and their mip chains), for refusing a scene that cannot fit before
+    /// uploading any of it.
     pub fn device_bytes(&self) -> u64 {
         self.buffer_bytes().iter().map(|(_, b)| b).sum()
     }
@@ -70,7 +71,15 @@ impl SceneArrays {
             .environment
             .as_ref()
             .map_or(0, |(_, e)| bytes(&e.texels) + bytes(&e.cdf));
-        let texels: u64 = self.images.iter().map(|i| bytes(&i.texels)).sum();
+        // With the mip chains the samplers ask for (packing drops them only on a device too
+        // small for them).
+        let chained = textures::wants_mip_chain(&self.textures, self.images.len());
+        let texels: u64 = self
+            .images
+            .iter()
+            .zip(chained)
+            .map(|(i, c)| textures::stored_bytes(i.width, i.height, c))
+            .sum();
         let lights = &self.lights;
         vec![
             ("BVH nodes", bytes(&self.nodes)),

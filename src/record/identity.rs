@@ -63,6 +63,10 @@ pub fn identity_pairs(
         ),
         ("aovs".into(), aovs.join(",")),
     ];
+    // Named only when off, so identities of filtered renders are what they were.
+    if !settings.texture_lod {
+        pairs.push(("texture_lod".into(), "false".into()));
+    }
     // Named only when chosen, so identities without a variant are what they were.
     // Spaces would split the pair in `identity_differences`, so they are escaped.
     if let Some(variant) = &settings.variant {
@@ -135,6 +139,26 @@ mod tests {
         camera.aperture = 0.1;
         camera.focus_distance = 2.0;
         assert!(joined(&camera).contains(";aperture=0.1;focus=2 "));
+    }
+
+    #[test]
+    fn unfiltered_textures_are_named_only_when_chosen() {
+        let bounds = crate::scene::Bounds {
+            min: glam::Vec3::ZERO,
+            max: glam::Vec3::ONE,
+        };
+        let camera = Camera::framing(&bounds, 1.0, 0.7);
+        let joined = |s: &RenderSettings| join_identity(&identity_pairs(s, (8, 8), &camera));
+        let filtered = joined(&RenderSettings::default());
+        assert!(!filtered.contains("texture_lod"));
+        let raw = RenderSettings {
+            texture_lod: false,
+            ..RenderSettings::default()
+        };
+        assert_eq!(
+            identity_differences(&filtered, &joined(&raw)),
+            vec!["texture_lod: (absent) vs false".to_string()]
+        );
     }
 
     #[test]

@@ -16,7 +16,7 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
     let env = s.environment.as_ref();
     let optional = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
     let [r, g, b] = s.background;
-    let pairs: [(&str, String); 20] = [
+    let pairs: [(&str, String); 21] = [
         ("width", size.0.to_string()),
         ("height", size.1.to_string()),
         ("seed", s.seed.to_string()),
@@ -24,6 +24,7 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
         ("sampling", s.sampling.to_string()),
         ("sampler", s.sampler.to_string()),
         ("energy_compensation", s.energy_compensation.to_string()),
+        ("texture_lod", s.texture_lod.to_string()),
         ("clamp", optional(s.clamp)),
         ("background", format!("{r},{g},{b}")),
         ("camera", s.camera.clone().unwrap_or_default()),
@@ -110,6 +111,12 @@ pub fn settings_from_pairs<'h>(
         background,
         environment,
         energy_compensation: required_value(&get, "energy_compensation")?,
+        // Absent from checkpoints written before textures were filtered: they resume with
+        // filtering, as their identity (which names it only when off) says.
+        texture_lod: match optional("texture_lod") {
+            "" => true,
+            text => parse_value("texture_lod", text)?,
+        },
         camera: Some(optional("camera").to_owned()).filter(|s| !s.is_empty()),
         camera_overrides,
         variant: Some(optional("variant").to_owned()).filter(|s| !s.is_empty()),
@@ -176,6 +183,7 @@ mod tests {
                 visible: false,
             }),
             energy_compensation: false,
+            texture_lod: false,
             camera: Some("Top view".into()),
             camera_overrides: CameraOverrides {
                 look: Some(LookAt {
@@ -253,5 +261,11 @@ mod tests {
         let back = settings_from_pairs(lookup(&lean)).unwrap();
         assert_eq!(back.camera_overrides, CameraOverrides::default());
         assert!(back.aovs.is_empty() && back.environment.is_none());
+        // Checkpoints from before texture filtering resume with it, as their identity says.
+        assert!(
+            settings_from_pairs(lookup(&without("texture_lod")))
+                .unwrap()
+                .texture_lod
+        );
     }
 }

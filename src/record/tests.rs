@@ -210,6 +210,7 @@ fn checkpoint_header_keys_are_the_file_format() {
             "sampling",
             "sampler",
             "energy_compensation",
+            "texture_lod",
             "clamp",
             "background",
             "camera",

@@ -9,7 +9,7 @@ use crate::gpu::GpuError;
 use crate::gpu::{BindGroup, Buffer, BufferBinding, Context, Pipeline};
 use crate::gpu_types::{
     Dispatch, Environment, FrameParams, FLAG_ADAPTIVE, FLAG_AOVS, FLAG_ENV_HIDDEN,
-    FLAG_NO_ENERGY_COMPENSATION, FLAG_SOBOL,
+    FLAG_NO_ENERGY_COMPENSATION, FLAG_NO_TEXTURE_LOD, FLAG_SOBOL,
 };
 use crate::kernel_features::{self as f, FeatureSet};
 use crate::kernel_variants;
@@ -203,6 +203,9 @@ pub(crate) fn frame_params(
     }
     if !settings.energy_compensation {
         flags |= FLAG_NO_ENERGY_COMPENSATION;
+    }
+    if !settings.texture_lod {
+        flags |= FLAG_NO_TEXTURE_LOD;
     }
     Ok(FrameParams {
         camera_origin: origin,

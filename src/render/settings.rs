@@ -39,6 +39,10 @@ pub struct RenderSettings {
     /// Compensate the energy single-scattering GGX loses (the default); off renders the plain
     /// glTF specification model, which reference comparisons with other renderers use.
     pub energy_compensation: bool,
+    /// Filter textures by the rays' footprints (ray cones and mip maps; the default). Off,
+    /// every texture reads its full-resolution image: distant textures then alias into noise
+    /// that only more samples remove, for checking the filtering.
+    pub texture_lod: bool,
     /// Camera name or index; `None` picks the first camera, or frames the scene.
     pub camera: Option<String>,
     /// What the command line changes about that camera: placement, field of view, lens.
@@ -82,6 +86,7 @@ impl Default for RenderSettings {
             background: [0.0; 3],
             environment: None,
             energy_compensation: true,
+            texture_lod: true,
             camera: None,
             camera_overrides: super::CameraOverrides::default(),
             variant: None,

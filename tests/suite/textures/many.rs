@@ -1,5 +1,6 @@
 //! A scene with 300 textures renders, each quad showing its own texture: on the device's
-//! usual single page, spread over several texel pages, and downscaled to fit tiny pages.
+//! usual single page, spread over several texel pages, without some mip chains on smaller
+//! pages, and downscaled to fit tiny pages.
 
 use std::path::{Path, PathBuf};
 
@@ -139,16 +140,25 @@ fn three_hundred_textures_render_across_pages() {
     assert_eq!(prepared.scene.textures.len(), 300);
     assert_eq!(prepared.scene.texel_bytes(), 300 * 16 * 4);
     assert!(render_and_check(&prepared, None).is_empty());
-    // 19200 texel bytes in pages of 6 KiB: four pages, no downscaling.
-    assert!(render_and_check(&prepared, Some(6 * 1024)).is_empty());
+    // With their mip chains (4x4, 2x2, 1x1: 84 bytes) 85 images fit a page of 7 KiB: four
+    // pages, nothing dropped.
+    assert!(render_and_check(&prepared, Some(7 * 1024)).is_empty());
+    // Pages of 6 KiB hold 73 chained images each: some lose their chains, none is halved.
+    let warnings = render_and_check(&prepared, Some(6 * 1024));
+    assert!(!warnings.is_empty());
+    assert!(
+        warnings.iter().all(|w| w.contains("has no mip maps")),
+        "{warnings:?}"
+    );
     // Four pages of 1 KiB hold less than 300 textures need even at 2x2 (4800 bytes): the
     // largest are halved until all fit, every image to 2x2 and some on to 1x1, each keeping
     // its colour.
     let warnings = render_and_check(&prepared, Some(1024));
-    assert_eq!(warnings.len(), 300, "{warnings:?}");
-    assert!(warnings
+    let downscaled: Vec<&String> = warnings
         .iter()
-        .all(|w| w.contains("downscaled from 4x4 to")));
-    assert!(warnings.iter().any(|w| w.contains("to 1x1")));
-    assert!(warnings.iter().any(|w| w.contains("to 2x2")));
+        .filter(|w| w.contains("downscaled from 4x4 to"))
+        .collect();
+    assert_eq!(downscaled.len(), 300, "{warnings:?}");
+    assert!(downscaled.iter().any(|w| w.contains("to 1x1")));
+    assert!(downscaled.iter().any(|w| w.contains("to 2x2")));
 }

@@ -7,6 +7,7 @@ mod alpha_mask;
 mod alpha_shadow;
 mod cli;
 mod emission;
+mod lod;
 mod many;
 mod plane;
 mod reference;

@@ -120,6 +120,16 @@ pub fn range_near(
 
 /// Renders the first-hit albedo of the scene at `path` (`size`², `spp` samples).
 pub fn render_albedo(path: &Path, size: u32, spp: u32) -> (Vec<[f32; 3]>, PreparedScene) {
+    render_albedo_with(path, size, spp, true)
+}
+
+/// As [`render_albedo`], with texture filtering by the rays' footprints on or off.
+pub fn render_albedo_with(
+    path: &Path,
+    size: u32,
+    spp: u32,
+    texture_lod: bool,
+) -> (Vec<[f32; 3]>, PreparedScene) {
     let prepared = PreparedScene::load(path).unwrap_or_else(|e| panic!("{e}"));
     let settings = RenderSettings {
         width: Some(size),
@@ -127,6 +137,7 @@ pub fn render_albedo(path: &Path, size: u32, spp: u32) -> (Vec<[f32; 3]>, Prepar
         spp,
         max_bounces: 0,
         aovs: vec![Aov::Albedo],
+        texture_lod,
         ..RenderSettings::default()
     };
     let (camera, (w, h)) = prepared.camera(&settings).unwrap();
