@@ -24,6 +24,7 @@
 //! traversal finds the same hits as with exact boxes.
 
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3A;
 
 use super::{Child, Node, EMPTY};
 
@@ -65,41 +66,78 @@ fn plane(origin: f32, q: u32, step: f32) -> f32 {
     origin + q as f32 * step
 }
 
-/// The highest q whose plane lies at or below `lo` (0 when none above the origin does).
-fn quantise_low(origin: f32, step: f32, lo: f32) -> u32 {
-    let estimate = ((f64::from(lo) - f64::from(origin)) / f64::from(step)).floor();
-    let mut q = estimate.clamp(0.0, 255.0) as u32;
-    while q > 0 && plane(origin, q, step) > lo {
-        q -= 1;
+/// `1 / step(exponent)`, exactly (a power of two too): a product with it is the quotient by
+/// the step without a division.
+fn inverse_step(exponent: i32) -> f32 {
+    f32::from_bits(((127 - exponent) as u32) << 23)
+}
+
+/// The smallest e with `2^e >= x` for a positive normal `x`, read from its bits (and -127 or
+/// -126 for zero and subnormals): the packer's first guess at a grid exponent.
+fn ceil_log2(x: f32) -> i32 {
+    let bits = x.to_bits();
+    let exponent = ((bits >> 23) & 0xff) as i32 - 127;
+    exponent + i32::from(bits & 0x7f_ffff != 0)
+}
+
+// Every search below starts from an estimate rounded in f32 and walks to its answer, which is
+// unique because planes grow with q (or e). The estimate is almost always the answer, so each
+// loop's test is one predictable branch; the walks matter only where steps are finer than the
+// f32 spacing of the coordinates (tiny boxes far from the origin). The quantisers take all
+// three axes at once, and each lane walks on its own.
+
+/// Each axis's quantised planes, `origin + q step` in f32, as [`plane`] computes them.
+fn planes(origin: Vec3A, q: Vec3A, step: Vec3A) -> Vec3A {
+    origin + q * step
+}
+
+/// Per axis, the highest q whose plane lies at or below `lo` (0 when none above the origin
+/// does), as an integer-valued float.
+fn quantise_low(origin: Vec3A, step: Vec3A, inverse: Vec3A, lo: Vec3A) -> Vec3A {
+    let top = Vec3A::splat(255.0);
+    let mut q = ((lo - origin) * inverse).floor().clamp(Vec3A::ZERO, top);
+    loop {
+        let down = q.cmpgt(Vec3A::ZERO) & planes(origin, q, step).cmpgt(lo);
+        if !down.any() {
+            break;
+        }
+        q = Vec3A::select(down, q - Vec3A::ONE, q);
     }
-    while q < 255 && plane(origin, q + 1, step) <= lo {
-        q += 1;
+    loop {
+        let up = q.cmplt(top) & planes(origin, q + Vec3A::ONE, step).cmple(lo);
+        if !up.any() {
+            break;
+        }
+        q = Vec3A::select(up, q + Vec3A::ONE, q);
     }
     q
 }
 
-/// The lowest q whose plane lies at or above `hi` (255 when none does: see
-/// [`MAX_COORDINATE`]).
-fn quantise_high(origin: f32, step: f32, hi: f32) -> u32 {
-    let estimate = ((f64::from(hi) - f64::from(origin)) / f64::from(step)).ceil();
-    let mut q = estimate.clamp(0.0, 255.0) as u32;
-    while q < 255 && plane(origin, q, step) < hi {
-        q += 1;
+/// Per axis, the lowest q whose plane lies at or above `hi` (255 when none does: see
+/// [`MAX_COORDINATE`]), as an integer-valued float.
+fn quantise_high(origin: Vec3A, step: Vec3A, inverse: Vec3A, hi: Vec3A) -> Vec3A {
+    let top = Vec3A::splat(255.0);
+    let mut q = ((hi - origin) * inverse).ceil().clamp(Vec3A::ZERO, top);
+    loop {
+        let up = q.cmplt(top) & planes(origin, q, step).cmplt(hi);
+        if !up.any() {
+            break;
+        }
+        q = Vec3A::select(up, q + Vec3A::ONE, q);
     }
-    while q > 0 && plane(origin, q - 1, step) >= hi {
-        q -= 1;
+    loop {
+        let down = q.cmpgt(Vec3A::ZERO) & planes(origin, q - Vec3A::ONE, step).cmpge(hi);
+        if !down.any() {
+            break;
+        }
+        q = Vec3A::select(down, q - Vec3A::ONE, q);
     }
     q
 }
 
 /// The smallest exponent whose 255 steps from `origin` reach `hi`.
 fn grid_exponent(origin: f32, hi: f32) -> i32 {
-    let extent = f64::from(hi) - f64::from(origin);
-    let mut e = if extent > 0.0 {
-        ((extent / 255.0).log2().ceil() as i32).clamp(MIN_EXPONENT, MAX_EXPONENT)
-    } else {
-        MIN_EXPONENT
-    };
+    let mut e = ceil_log2((hi - origin) * (1.0 / 255.0)).clamp(MIN_EXPONENT, MAX_EXPONENT);
     while e < MAX_EXPONENT && plane(origin, 255, step(e)) < hi {
         e += 1;
     }
@@ -130,28 +168,39 @@ impl PackedNode {
     /// the grid; indices come back exactly from [`PackedNode::unpack`].
     pub fn pack(node: &Node, position: u32) -> PackedNode {
         let [a, b] = node.children;
-        let present = || node.children.iter().filter(|c| c.index != EMPTY);
+        let present = node.children.map(|c| c.index != EMPTY);
         let mut packed = PackedNode::default();
-        let mut info = 0u32;
-        for axis in 0..3 {
-            let mut e = MIN_EXPONENT;
-            if let Some(origin) = present().map(|c| c.min[axis]).reduce(f32::min) {
-                let hi = present().map(|c| c.max[axis]).fold(origin, f32::max);
-                e = grid_exponent(origin, hi);
-                let s = step(e);
-                let mut planes = 0u32;
-                for (slot, c) in node.children.iter().enumerate() {
-                    if c.index != EMPTY {
-                        let lo = quantise_low(origin, s, c.min[axis]);
-                        let high = quantise_high(origin, s, c.max[axis]);
-                        planes |= lo << (8 * slot) | high << (16 + 8 * slot);
-                    }
-                }
-                packed.origin[axis] = origin;
-                packed.planes[axis] = planes;
+        let mut exponents = [MIN_EXPONENT; 3];
+        if present[0] || present[1] {
+            let corners = node
+                .children
+                .map(|c| (Vec3A::from(c.min), Vec3A::from(c.max)));
+            // An absent child stands in as the present one, so that every lane holds a real
+            // box; its planes are not stored.
+            let corners = [0, 1].map(|slot| corners[if present[slot] { slot } else { 1 - slot }]);
+            let origin = corners[0].0.min(corners[1].0);
+            let hi = corners[0].1.max(corners[1].1);
+            for axis in 0..3 {
+                exponents[axis] = grid_exponent(origin[axis], hi[axis]);
             }
-            info |= ((e + 127) as u32) << (8 * axis);
+            let step = Vec3A::from_array(exponents.map(step));
+            let inverse = Vec3A::from_array(exponents.map(inverse_step));
+            for (slot, (lo, hi)) in corners.iter().enumerate() {
+                if !present[slot] {
+                    continue;
+                }
+                let low = quantise_low(origin, step, inverse, *lo).to_array();
+                let high = quantise_high(origin, step, inverse, *hi).to_array();
+                for axis in 0..3 {
+                    packed.planes[axis] |=
+                        (low[axis] as u32) << (8 * slot) | (high[axis] as u32) << (16 + 8 * slot);
+                }
+            }
+            packed.origin = origin.to_array();
         }
+        let info = (0..3).fold(0, |info, axis| {
+            info | ((exponents[axis] + 127) as u32) << (8 * axis)
+        });
         let (ca, cb) = (count_of(&a), count_of(&b));
         packed.info = info | ca << 24 | cb << 28;
         packed.index = if is_leaf_count(ca) {
@@ -309,6 +358,62 @@ mod tests {
             for (exact, decoded) in node.children.iter().zip(&unpacked.children) {
                 assert!(contains(decoded, exact), "{decoded:?} misses {exact:?}");
                 assert!(decoded.bounds().min.is_finite() && decoded.bounds().max.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn exponent_shortcuts_equal_their_definitions() {
+        for e in MIN_EXPONENT..=MAX_EXPONENT {
+            assert_eq!(inverse_step(e), 1.0 / step(e), "2^{e}");
+        }
+        let mut x = f32::MIN_POSITIVE;
+        while x < 1.0e37 {
+            for y in [
+                x,
+                x.next_up(),
+                x.next_down().max(f32::MIN_POSITIVE),
+                x * 1.5,
+            ] {
+                let e = ceil_log2(y);
+                assert!(2f64.powi(e) >= f64::from(y) && 2f64.powi(e - 1) < f64::from(y));
+            }
+            x *= 2.0;
+        }
+    }
+
+    #[test]
+    fn quantisers_find_what_a_search_of_every_plane_finds() {
+        // Boxes at many scales and offsets, including steps finer than the f32 spacing of the
+        // coordinates, where the first estimate is far from the answer.
+        let mut rng = crate::bvh::test_meshes::Rng::new(5);
+        for case in 0..3000 {
+            let scale = 10f32.powi(case % 13 - 6);
+            let offset = [0.0, 1.0e3, -1.0e6, 3.0e7][case as usize % 4];
+            let v = |rng: &mut crate::bvh::test_meshes::Rng| {
+                Vec3A::from(rng.vec3(-1.0, 1.0) * scale) + Vec3A::splat(offset)
+            };
+            let (p, q) = (v(&mut rng), v(&mut rng));
+            let (origin, hi) = (p.min(q), p.max(q));
+            let mid = (origin + hi) * 0.5;
+            let (lo, top) = (mid.min(hi), hi);
+            for axis in 0..3 {
+                let e = grid_exponent(origin[axis], hi[axis]);
+                let reaches = |e: i32| plane(origin[axis], 255, step(e)) >= hi[axis];
+                let smallest = (MIN_EXPONENT..=MAX_EXPONENT).find(|&e| reaches(e)).unwrap();
+                assert_eq!(e, smallest, "{origin} {hi}");
+            }
+            let exponents = [0, 1, 2].map(|a| grid_exponent(origin[a], hi[a]));
+            let step_v = Vec3A::from_array(exponents.map(step));
+            let inverse = Vec3A::from_array(exponents.map(inverse_step));
+            let low = quantise_low(origin, step_v, inverse, lo);
+            let high = quantise_high(origin, step_v, inverse, top);
+            for axis in 0..3 {
+                let at = |q: u32| plane(origin[axis], q, step(exponents[axis]));
+                let want_low = (0..=255).rev().find(|&q| at(q) <= lo[axis]).unwrap_or(0);
+                let want_high = (0..=255).find(|&q| at(q) >= top[axis]).unwrap_or(255);
+                assert_eq!(low[axis] as u32, want_low, "{origin} {lo}");
+                assert_eq!(high[axis] as u32, want_high, "{origin} {top}");
             }
         }
     }
