@@ -61,13 +61,14 @@ impl Aabb {
     }
 
     /// Surface area; zero for an empty box. May be infinite for boxes spanning most of the f32
-    /// range, which is why the builder uses [`Aabb::surface_area_f64`].
+    /// range, which is why the statistics use [`Aabb::surface_area_f64`] (and the builder
+    /// scales each node's boxes first).
     pub fn surface_area(&self) -> f32 {
         self.surface_area_f64() as f32
     }
 
-    /// Surface area in f64: the sides of any f32 box square to well within f64's range, so the SAH
-    /// never sees an infinite area (and never computes inf/inf).
+    /// Surface area in f64: the sides of any f32 box square to well within f64's range, so a SAH
+    /// cost never sees an infinite area (and never computes inf/inf).
     pub fn surface_area_f64(&self) -> f64 {
         if self.is_empty() {
             return 0.0;

@@ -1,40 +1,46 @@
-//! The binned SAH builder: splits triangles top down, in parallel below the top levels, into a
-//! tree whose shape does not depend on thread count or scheduling.
+//! The binned SAH builder: splits primitives top down, in parallel below the top levels, into
+//! a tree whose shape does not depend on thread count or scheduling.
 //!
-//! Binning follows Wald 2007, "On fast Construction of SAH-based Bounding Volume Hierarchies"
-//! (IEEE RT'07): centroids are binned into 16 equal intervals per axis and the SAH is evaluated
-//! at the 15 bin boundaries. Depth is bounded by switching to median splits when the remaining
-//! depth budget would not survive a run of lopsided SAH splits.
+//! Each node bins its primitives' centroids and sweeps the SAH over the bin boundaries
+//! (`bins.rs`); nodes of a few primitives try every split in centroid order instead
+//! (`exact.rs`). Depth is bounded by switching to median splits when the remaining depth budget
+//! would not survive a run of lopsided SAH splits. Subtrees small enough for one thread are
+//! built straight into their own depth-first node arrays, which flattening only copies.
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::flatten::{flatten, BuildNode};
-use super::{Aabb, Bvh, Node, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
+use super::bins::{best_split, partition, select_smallest, Binning, BoxA, Extent, Split};
+use super::exact::{self, best_exact_split, EXACT_MAX};
+use super::flatten::{flatten, leaf_slot, BuildNode};
+use super::{Bvh, Child, Node, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
 
-/// Bins per axis.
-const BINS: usize = 16;
-
-/// Subtrees with at least this many triangles build their two halves with `rayon::join`, at
+/// Subtrees with at least this many primitives build their two halves with `rayon::join`, at
 /// every level, not only at the root: a root split often peels off a small part, leaving one
-/// big half that must itself be split in parallel.
+/// big half that must itself be split in parallel. Smaller ones are one thread's work.
 const PARALLEL_MIN: usize = 4096;
 
-/// Nodes with at least this many triangles also scan their bounds in parallel. Box unions are
-/// exact, so the result does not depend on how rayon groups the scan.
-const PARALLEL_SCAN_MIN: usize = 1 << 16;
-
-/// The SAH cost of visiting a node, relative to intersecting one triangle.
-const TRAVERSAL_COST: f64 = 1.0;
-
-/// Per-primitive bounds and bounds centroids, indexed by original primitive index.
-struct Prims {
-    bounds: Vec<Aabb>,
-    centroids: Vec<Vec3>,
+/// The limits of a build.
+struct Limits {
     /// The most nodes allowed on a path ([`MAX_DEPTH`] outside tests).
     max_depth: usize,
     /// The most primitives in one leaf.
     max_leaf: usize,
+}
+
+/// The primitives of one subtree: their boxes and original indices (moved together), where
+/// they start in the final leaf order, and their extent.
+struct Span<'a> {
+    boxes: &'a mut [BoxA],
+    ids: &'a mut [u32],
+    start: u32,
+    extent: Extent,
+}
+
+impl Span<'_> {
+    fn len(&self) -> usize {
+        self.boxes.len()
+    }
 }
 
 /// Builds the BVH over `triangles` (original order). An empty input gives a root with two empty
@@ -47,7 +53,7 @@ pub fn build(triangles: &[[Vec3; 3]]) -> Bvh {
 /// `max_depth >= median_levels(triangles.len())` (60 is enough for 8 * 2^60 triangles). Tests
 /// use small bounds to exercise the depth fallback.
 pub(super) fn build_bounded(triangles: &[[Vec3; 3]], max_depth: usize) -> Bvh {
-    let (nodes, order) = build_tree(triangle_bounds(triangles), MAX_LEAF_SIZE, max_depth);
+    let (nodes, order) = build_tree(triangle_boxes(triangles), MAX_LEAF_SIZE, max_depth);
     Bvh {
         nodes: pack_all(&nodes, 0),
         order,
@@ -56,31 +62,35 @@ pub(super) fn build_bounded(triangles: &[[Vec3; 3]], max_depth: usize) -> Bvh {
 }
 
 /// The bounds of each triangle.
-pub(super) fn triangle_bounds(triangles: &[[Vec3; 3]]) -> Vec<Aabb> {
-    triangles.par_iter().map(Aabb::from_triangle).collect()
+pub(super) fn triangle_boxes(triangles: &[[Vec3; 3]]) -> Vec<BoxA> {
+    triangles.par_iter().map(BoxA::from_triangle).collect()
 }
 
-/// The flattened tree over primitives with these `bounds`, in full precision, and the leaf
+/// The flattened tree over primitives with these `boxes`, in full precision, and the leaf
 /// order: leaves of at most `max_leaf` primitives, paths of at most `max_depth` nodes.
 pub(super) fn build_tree(
-    bounds: Vec<Aabb>,
+    mut boxes: Vec<BoxA>,
     max_leaf: usize,
     max_depth: usize,
 ) -> (Vec<Node>, Vec<u32>) {
-    let centroids = bounds.par_iter().map(Aabb::centroid).collect();
-    let prims = Prims {
-        bounds,
-        centroids,
+    let limits = Limits {
         max_depth,
         max_leaf,
     };
-    let mut order: Vec<u32> = (0..prims.bounds.len() as u32).collect();
-    let root = if order.is_empty() {
+    let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
+    let root = if boxes.is_empty() {
         None
     } else {
-        Some(build_node(&prims, &mut order, 0, 0))
+        let extent = Extent::of(&boxes);
+        let span = Span {
+            boxes: &mut boxes,
+            ids: &mut order,
+            start: 0,
+            extent,
+        };
+        Some(build_node(&limits, span, 0))
     };
-    (flatten(root.as_ref()), order)
+    (flatten(root), order)
 }
 
 /// Packs flattened nodes that will sit at `first_position` onward in the node array.
@@ -92,56 +102,59 @@ pub(super) fn pack_all(nodes: &[Node], first_position: u32) -> Vec<PackedNode> {
         .collect()
 }
 
-/// Builds the subtree over `idx`, which starts at `start` in the final leaf order. `depth` is the
-/// number of interior nodes above this one.
-fn build_node(prims: &Prims, idx: &mut [u32], start: u32, depth: usize) -> BuildNode {
-    let (bounds, centroid_bounds) = scan(prims, idx);
-    let n = idx.len();
-    let Some(mid) = split(prims, idx, &bounds, &centroid_bounds, depth) else {
-        return BuildNode::Leaf {
-            bounds,
-            start,
-            count: n as u32,
+/// Builds the subtree over `span`. `depth` is the number of interior nodes above it.
+fn build_node(limits: &Limits, span: Span, depth: usize) -> BuildNode {
+    if span.len() < PARALLEL_MIN {
+        let bounds = span.extent.bounds.to_aabb();
+        let mut nodes = Vec::new();
+        let root = build_serial(limits, span, depth, &mut nodes);
+        return if root.is_leaf() {
+            BuildNode::Leaf(root)
+        } else {
+            BuildNode::Flat { bounds, nodes }
         };
-    };
-    let (left_idx, right_idx) = idx.split_at_mut(mid);
-    let right_start = start + mid as u32;
-    let (left, right) = if n >= PARALLEL_MIN {
-        rayon::join(
-            || build_node(prims, left_idx, start, depth + 1),
-            || build_node(prims, right_idx, right_start, depth + 1),
-        )
-    } else {
-        (
-            build_node(prims, left_idx, start, depth + 1),
-            build_node(prims, right_idx, right_start, depth + 1),
-        )
-    };
-    BuildNode::Interior {
-        bounds,
-        children: Box::new([left, right]),
+    }
+    let bounds = span.extent.bounds.to_aabb();
+    match split(limits, span, depth) {
+        Err(leaf) => BuildNode::Leaf(leaf),
+        Ok([left, right]) => {
+            let (left, right) = rayon::join(
+                || build_node(limits, left, depth + 1),
+                || build_node(limits, right, depth + 1),
+            );
+            BuildNode::Interior {
+                bounds,
+                children: Box::new([left, right]),
+            }
+        }
     }
 }
 
-/// The union of the triangles' bounds and the bounds of their centroids.
-fn scan(prims: &Prims, idx: &[u32]) -> (Aabb, Aabb) {
-    let fold = |(b, c): (Aabb, Aabb), &i: &u32| {
-        let i = i as usize;
-        let mut c = c;
-        c.grow(prims.centroids[i]);
-        (b.union(&prims.bounds[i]), c)
-    };
-    let empty = (Aabb::empty(), Aabb::empty());
-    if idx.len() >= PARALLEL_SCAN_MIN {
-        idx.par_iter()
-            .fold(|| empty, fold)
-            .reduce(|| empty, |x, y| (x.0.union(&y.0), x.1.union(&y.1)))
-    } else {
-        idx.iter().fold(empty, fold)
+/// Appends the subtree over `span` to `nodes`, depth first (each node's first interior child
+/// right after it, indices counted from the start of `nodes`), and returns its slot.
+fn build_serial(limits: &Limits, span: Span, depth: usize, nodes: &mut Vec<Node>) -> Child {
+    let bounds = span.extent.bounds.to_aabb();
+    match split(limits, span, depth) {
+        Err(leaf) => leaf,
+        Ok([left, right]) => {
+            let me = nodes.len();
+            nodes.push(Node {
+                children: [Child::NONE; 2],
+            });
+            let left = build_serial(limits, left, depth + 1, nodes);
+            let right = build_serial(limits, right, depth + 1, nodes);
+            nodes[me].children = [left, right];
+            Child {
+                min: bounds.min.to_array(),
+                index: me as u32,
+                max: bounds.max.to_array(),
+                count: 0,
+            }
+        }
     }
 }
 
-/// Levels of halving it takes to bring `n` triangles down to leaves: the depth a subtree needs
+/// Levels of halving it takes to bring `n` primitives down to leaves: the depth a subtree needs
 /// when split at medians.
 fn median_levels(n: usize, max_leaf: usize) -> usize {
     let mut levels = 0;
@@ -153,164 +166,103 @@ fn median_levels(n: usize, max_leaf: usize) -> usize {
     levels
 }
 
-/// Decides how to split the node over `idx` and partitions `idx` accordingly: `Some(mid)` puts
-/// `idx[..mid]` left and `idx[mid..]` right (both non-empty); `None` makes a leaf (only when
-/// `idx.len() <= prims.max_leaf`).
+/// Decides how to split `span` and partitions it accordingly into two non-empty spans, or
+/// makes it a leaf (only when it holds at most `limits.max_leaf` primitives).
 ///
 /// Depth bound: every node keeps `depth + median_levels(n) <= max_depth`. The SAH may peel off
-/// a single triangle, so it is used only while one more level still leaves that budget; below
+/// a single primitive, so it is used only while one more level still leaves that budget; below
 /// that, median splits halve the count and spend exactly one level each.
-fn split(
-    prims: &Prims,
-    idx: &mut [u32],
-    bounds: &Aabb,
-    centroid_bounds: &Aabb,
-    depth: usize,
-) -> Option<usize> {
-    let n = idx.len();
-    let can_leaf = n <= prims.max_leaf;
-    let extent =
-        |axis: usize| f64::from(centroid_bounds.max[axis]) - f64::from(centroid_bounds.min[axis]);
-    if (0..3).all(|axis| extent(axis) <= 0.0) {
-        // Coincident centroids: no plane separates them, so split the index range in the middle.
-        return (!can_leaf).then_some(n / 2);
+fn split<'a>(limits: &Limits, span: Span<'a>, depth: usize) -> Result<[Span<'a>; 2], Child> {
+    let n = span.len();
+    let can_leaf = n <= limits.max_leaf;
+    let leaf = |span: &Span| leaf_slot(&span.extent.bounds.to_aabb(), span.start, n as u32);
+    let binning = Binning::new(&span.extent.centroids, n);
+    if !binning.any_active() {
+        // Coincident centroids: no plane separates them, so split the range in the middle.
+        return if can_leaf {
+            Err(leaf(&span))
+        } else {
+            Ok(split_at(span, n / 2))
+        };
     }
-    if depth + 1 + median_levels(n, prims.max_leaf) <= prims.max_depth {
-        if let Some(best) = best_binned_split(prims, idx, bounds, centroid_bounds) {
-            let leaf_cost = n as f64 * bounds.surface_area_f64();
-            if can_leaf && leaf_cost <= best.cost {
-                return None;
+    if depth + 1 + median_levels(n, limits.max_leaf) <= limits.max_depth {
+        if n <= EXACT_MAX {
+            let best = best_exact_split(span.boxes, span.ids, &span.extent.bounds);
+            if can_leaf && best.leaf_cost <= best.cost {
+                return Err(leaf(&span));
             }
-            let (lo, scale) = (best.lo, best.scale);
-            let mid = partition(idx, |i| {
-                bin_index(prims.centroids[i as usize][best.axis], lo, scale) <= best.bin
-            });
-            if mid > 0 && mid < n {
-                return Some(mid);
+            exact::apply(span.boxes, span.ids, &best);
+            return Ok(split_at(span, best.mid));
+        }
+        if let Some(best) = best_split(span.boxes, &span.extent.bounds, &binning) {
+            if can_leaf && best.leaf_cost <= best.cost {
+                return Err(leaf(&span));
             }
+            return Ok(split_by_plane(span, &binning, &best));
         }
     }
     if can_leaf {
-        return None;
+        return Err(leaf(&span));
     }
-    Some(median_split(prims, idx, centroid_bounds))
+    Ok(median_split(span))
 }
 
-/// A candidate split plane: after bin `bin` on `axis`, whose bins start at `lo` and have
-/// `scale` bins per unit length.
-struct BinSplit {
-    axis: usize,
-    bin: usize,
-    lo: f64,
-    scale: f64,
-    /// The SAH cost times the node's area: `C_trav A + A_L N_L + A_R N_R`.
-    cost: f64,
+/// Partitions `span` at the plane `best`, whose sides the bins have already bounded.
+fn split_by_plane<'a>(span: Span<'a>, binning: &Binning, best: &Split) -> [Span<'a>; 2] {
+    let (mid, centroids) = partition(span.boxes, span.ids, binning, best);
+    // A plane with primitives on both sides, and the same function bins and partitions.
+    debug_assert!(mid > 0 && mid < span.boxes.len());
+    let (left_boxes, right_boxes) = span.boxes.split_at_mut(mid);
+    let (left_ids, right_ids) = span.ids.split_at_mut(mid);
+    [
+        Span {
+            boxes: left_boxes,
+            ids: left_ids,
+            start: span.start,
+            extent: Extent {
+                bounds: best.sides[0],
+                centroids: centroids[0],
+            },
+        },
+        Span {
+            boxes: right_boxes,
+            ids: right_ids,
+            start: span.start + mid as u32,
+            extent: Extent {
+                bounds: best.sides[1],
+                centroids: centroids[1],
+            },
+        },
+    ]
 }
 
-/// The bin a centroid coordinate falls in. f64 keeps `c - lo` and the scale finite for any f32
-/// coordinates; the same function bins and partitions, so the two always agree.
-fn bin_index(c: f32, lo: f64, scale: f64) -> usize {
-    // `as` saturates, and a coordinate on the upper bound lands in the last bin.
-    (((f64::from(c) - lo) * scale) as usize).min(BINS - 1)
-}
-
-/// The cheapest split at a bin boundary on any axis with extent, or `None` when every boundary
-/// leaves one side empty. Ties keep the first axis and plane, so the choice is deterministic.
-fn best_binned_split(
-    prims: &Prims,
-    idx: &[u32],
-    bounds: &Aabb,
-    centroid_bounds: &Aabb,
-) -> Option<BinSplit> {
-    let mut lo = [0.0f64; 3];
-    let mut scale = [0.0f64; 3];
-    let mut active = [false; 3];
-    for axis in 0..3 {
-        lo[axis] = f64::from(centroid_bounds.min[axis]);
-        let extent = f64::from(centroid_bounds.max[axis]) - lo[axis];
-        active[axis] = extent > 0.0;
-        if active[axis] {
-            scale[axis] = BINS as f64 / extent;
-        }
-    }
-
-    let mut counts = [[0usize; BINS]; 3];
-    let mut boxes = [[Aabb::empty(); BINS]; 3];
-    for &i in idx {
-        let c = prims.centroids[i as usize];
-        let b = &prims.bounds[i as usize];
-        for axis in 0..3 {
-            if active[axis] {
-                let bin = bin_index(c[axis], lo[axis], scale[axis]);
-                counts[axis][bin] += 1;
-                boxes[axis][bin] = boxes[axis][bin].union(b);
-            }
-        }
-    }
-
-    let node_term = TRAVERSAL_COST * bounds.surface_area_f64();
-    let mut best: Option<BinSplit> = None;
-    for axis in (0..3).filter(|&a| active[a]) {
-        // Right side of each plane, swept from the top bin down.
-        let mut right_area = [0.0f64; BINS - 1];
-        let mut right_count = [0usize; BINS - 1];
-        let mut acc = Aabb::empty();
-        let mut count = 0;
-        for plane in (0..BINS - 1).rev() {
-            acc = acc.union(&boxes[axis][plane + 1]);
-            count += counts[axis][plane + 1];
-            right_area[plane] = acc.surface_area_f64();
-            right_count[plane] = count;
-        }
-        let mut acc = Aabb::empty();
-        let mut count = 0;
-        for plane in 0..BINS - 1 {
-            acc = acc.union(&boxes[axis][plane]);
-            count += counts[axis][plane];
-            if count == 0 || right_count[plane] == 0 {
-                continue;
-            }
-            let cost = node_term
-                + acc.surface_area_f64() * count as f64
-                + right_area[plane] * right_count[plane] as f64;
-            let better = match &best {
-                Some(b) => cost < b.cost,
-                None => true,
-            };
-            if better {
-                best = Some(BinSplit {
-                    axis,
-                    bin: plane,
-                    lo: lo[axis],
-                    scale: scale[axis],
-                    cost,
-                });
-            }
-        }
-    }
-    best
-}
-
-/// Moves the entries for which `left` holds to the front and returns how many there are. The
-/// result depends only on the input slice, which is what keeps parallel builds deterministic.
-fn partition(idx: &mut [u32], mut left: impl FnMut(u32) -> bool) -> usize {
-    let mut i = 0;
-    let mut j = idx.len();
-    while i < j {
-        if left(idx[i]) {
-            i += 1;
-        } else {
-            j -= 1;
-            idx.swap(i, j);
-        }
-    }
-    i
+/// Splits `span` after its first `mid` primitives as they lie, bounding each side anew.
+fn split_at(span: Span, mid: usize) -> [Span; 2] {
+    let (left_boxes, right_boxes) = span.boxes.split_at_mut(mid);
+    let (left_ids, right_ids) = span.ids.split_at_mut(mid);
+    let left = Extent::of(left_boxes);
+    let right = Extent::of(right_boxes);
+    [
+        Span {
+            boxes: left_boxes,
+            ids: left_ids,
+            start: span.start,
+            extent: left,
+        },
+        Span {
+            boxes: right_boxes,
+            ids: right_ids,
+            start: span.start + mid as u32,
+            extent: right,
+        },
+    ]
 }
 
 /// Splits at the median centroid along the axis of largest centroid extent, ordering ties by
-/// triangle index so that the split is unique. Returns `n / 2`.
-fn median_split(prims: &Prims, idx: &mut [u32], centroid_bounds: &Aabb) -> usize {
-    let e = centroid_bounds.max.as_dvec3() - centroid_bounds.min.as_dvec3();
+/// original index so that the split is unique: `n / 2` primitives go left.
+fn median_split(span: Span) -> [Span; 2] {
+    let c = &span.extent.centroids;
+    let e = c.max - c.min;
     let axis = if e.x >= e.y && e.x >= e.z {
         0
     } else if e.y >= e.z {
@@ -318,13 +270,9 @@ fn median_split(prims: &Prims, idx: &mut [u32], centroid_bounds: &Aabb) -> usize
     } else {
         2
     };
-    let mid = idx.len() / 2;
-    idx.select_nth_unstable_by(mid, |&a, &b| {
-        let ca = prims.centroids[a as usize][axis];
-        let cb = prims.centroids[b as usize][axis];
-        ca.total_cmp(&cb).then(a.cmp(&b))
-    });
-    mid
+    let mid = span.len() / 2;
+    select_smallest(span.boxes, span.ids, axis, mid);
+    split_at(span, mid)
 }
 
 #[cfg(test)]
@@ -341,33 +289,6 @@ mod tests {
         assert_eq!(median_levels(1 << 20, 8), 17);
         assert_eq!(median_levels(2, 1), 1);
         assert_eq!(median_levels(1 << 20, 1), 20);
-    }
-
-    #[test]
-    fn bins_cover_the_range() {
-        let (lo, scale) = (-1.0, BINS as f64 / 2.0);
-        assert_eq!(bin_index(-1.0, lo, scale), 0);
-        assert_eq!(bin_index(1.0, lo, scale), BINS - 1);
-        assert_eq!(bin_index(0.0, lo, scale), BINS / 2);
-        // Extreme coordinates still bin within range.
-        let (lo, scale) = (
-            -f64::from(f32::MAX),
-            BINS as f64 / (2.0 * f64::from(f32::MAX)),
-        );
-        assert_eq!(bin_index(f32::MAX, lo, scale), BINS - 1);
-        assert_eq!(bin_index(-f32::MAX, lo, scale), 0);
-    }
-
-    #[test]
-    fn partition_is_stable_for_equal_input() {
-        let mut a: Vec<u32> = (0..100).collect();
-        let mut b = a.clone();
-        let ma = partition(&mut a, |i| i % 3 == 0);
-        let mb = partition(&mut b, |i| i % 3 == 0);
-        assert_eq!((ma, &a), (mb, &b));
-        assert_eq!(ma, 34);
-        assert!(a[..ma].iter().all(|i| i % 3 == 0));
-        assert!(a[ma..].iter().all(|i| i % 3 != 0));
     }
 
     #[test]

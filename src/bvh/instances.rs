@@ -17,7 +17,8 @@
 use glam::{DMat4, DVec3, Mat4, Vec3};
 use rayon::prelude::*;
 
-use super::build::{build_tree, pack_all, triangle_bounds};
+use super::bins::BoxA;
+use super::build::{build_tree, pack_all};
 use super::{Aabb, Bvh, Child, Node, Ray, EMPTY, MAX_LEAF_SIZE, STACK_SIZE};
 
 /// The most nodes on a path of the top-level tree: enough for 2^26 instances (one per leaf).
@@ -151,9 +152,11 @@ pub fn build_two_level(
     let trees: Vec<(Vec<Node>, Vec<u32>)> = meshes
         .par_iter()
         .map(|members| {
-            let local: Vec<[Vec3; 3]> = members.iter().map(|&i| triangles[i as usize]).collect();
-            let (nodes, order) =
-                build_tree(triangle_bounds(&local), MAX_LEAF_SIZE, BOTTOM_MAX_DEPTH);
+            let boxes = members
+                .iter()
+                .map(|&i| BoxA::from_triangle(&triangles[i as usize]))
+                .collect();
+            let (nodes, order) = build_tree(boxes, MAX_LEAF_SIZE, BOTTOM_MAX_DEPTH);
             // Leaf order in the mesh's numbering, back to indices into `triangles`.
             (nodes, order.iter().map(|&k| members[k as usize]).collect())
         })
@@ -171,7 +174,11 @@ pub fn build_two_level(
         .map(|p| placed_bounds(&mesh_bounds[p.mesh as usize], &p.world_from_mesh))
         .collect();
     let top_bounds = boxes.iter().fold(Aabb::empty(), |b, x| b.union(x));
-    let (top, top_order) = build_tree(boxes, 1, TOP_MAX_DEPTH);
+    let (top, top_order) = build_tree(
+        boxes.iter().map(BoxA::from_aabb).collect(),
+        1,
+        TOP_MAX_DEPTH,
+    );
 
     // The marker node, then the top level, then the mesh trees in mesh order.
     let marker = Node {

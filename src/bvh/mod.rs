@@ -5,7 +5,9 @@
 //! arithmetic, operation for operation, so that both agree on which triangle a ray hits.
 
 mod aabb;
+mod bins;
 mod build;
+mod exact;
 mod flatten;
 mod instances;
 mod packed;
