@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use super::bins::{best_split, partition, select_smallest, Binning, BoxA, Extent, Split};
 use super::exact::{self, best_exact_split, EXACT_MAX};
-use super::flatten::{flatten, leaf_slot, BuildNode};
+use super::flatten::{flatten, interior_slot, leaf_slot, BuildNode};
 use super::{Bvh, Child, Node, PackedNode, MAX_DEPTH, MAX_LEAF_SIZE};
 
 /// Subtrees with at least this many primitives build their two halves with `rayon::join`, at
@@ -104,8 +104,8 @@ pub(super) fn pack_all(nodes: &[Node], first_position: u32) -> Vec<PackedNode> {
 
 /// Builds the subtree over `span`. `depth` is the number of interior nodes above it.
 fn build_node(limits: &Limits, span: Span, depth: usize) -> BuildNode {
+    let bounds = span.extent.bounds.to_aabb();
     if span.len() < PARALLEL_MIN {
-        let bounds = span.extent.bounds.to_aabb();
         let mut nodes = Vec::new();
         let root = build_serial(limits, span, depth, &mut nodes);
         return if root.is_leaf() {
@@ -114,7 +114,6 @@ fn build_node(limits: &Limits, span: Span, depth: usize) -> BuildNode {
             BuildNode::Flat { bounds, nodes }
         };
     }
-    let bounds = span.extent.bounds.to_aabb();
     match split(limits, span, depth) {
         Err(leaf) => BuildNode::Leaf(leaf),
         Ok([left, right]) => {
@@ -144,12 +143,7 @@ fn build_serial(limits: &Limits, span: Span, depth: usize, nodes: &mut Vec<Node>
             let left = build_serial(limits, left, depth + 1, nodes);
             let right = build_serial(limits, right, depth + 1, nodes);
             nodes[me].children = [left, right];
-            Child {
-                min: bounds.min.to_array(),
-                index: me as u32,
-                max: bounds.max.to_array(),
-                count: 0,
-            }
+            interior_slot(&bounds, me as u32)
         }
     }
 }
@@ -212,36 +206,27 @@ fn split_by_plane<'a>(span: Span<'a>, binning: &Binning, best: &Split) -> [Span<
     let (mid, centroids) = partition(span.boxes, span.ids, binning, best);
     // A plane with primitives on both sides, and the same function bins and partitions.
     debug_assert!(mid > 0 && mid < span.boxes.len());
-    let (left_boxes, right_boxes) = span.boxes.split_at_mut(mid);
-    let (left_ids, right_ids) = span.ids.split_at_mut(mid);
-    [
-        Span {
-            boxes: left_boxes,
-            ids: left_ids,
-            start: span.start,
-            extent: Extent {
-                bounds: best.sides[0],
-                centroids: centroids[0],
-            },
-        },
-        Span {
-            boxes: right_boxes,
-            ids: right_ids,
-            start: span.start + mid as u32,
-            extent: Extent {
-                bounds: best.sides[1],
-                centroids: centroids[1],
-            },
-        },
-    ]
+    let extents = [0, 1].map(|side| Extent {
+        bounds: best.sides[side],
+        centroids: centroids[side],
+    });
+    halves(span, mid, extents)
 }
 
 /// Splits `span` after its first `mid` primitives as they lie, bounding each side anew.
 fn split_at(span: Span, mid: usize) -> [Span; 2] {
+    let extents = [
+        Extent::of(&span.boxes[..mid]),
+        Extent::of(&span.boxes[mid..]),
+    ];
+    halves(span, mid, extents)
+}
+
+/// `span`'s first `mid` primitives and the rest, whose extents are `extents`.
+fn halves(span: Span, mid: usize, extents: [Extent; 2]) -> [Span; 2] {
     let (left_boxes, right_boxes) = span.boxes.split_at_mut(mid);
     let (left_ids, right_ids) = span.ids.split_at_mut(mid);
-    let left = Extent::of(left_boxes);
-    let right = Extent::of(right_boxes);
+    let [left, right] = extents;
     [
         Span {
             boxes: left_boxes,

@@ -63,7 +63,7 @@ fn emit(children: &[BuildNode; 2], nodes: &mut Vec<Node>) -> u32 {
                 nodes: subtree,
             } => {
                 let base = nodes.len() as u32;
-                nodes.extend(subtree.iter().map(|n| rebased(n, base)));
+                nodes.extend(subtree.iter().map(|n| rebase(n, base, 0)));
                 interior_slot(bounds, base)
             }
         };
@@ -72,18 +72,23 @@ fn emit(children: &[BuildNode; 2], nodes: &mut Vec<Node>) -> u32 {
     me as u32
 }
 
-/// `node` of a flat subtree whose root now sits at `base`.
-fn rebased(node: &Node, base: u32) -> Node {
+/// Offsets a tree's indices to where it sits: interior children by `node_base`, leaves by
+/// `triangle_base` (a flat subtree's by its first node's position; a mesh tree's also by its
+/// first triangle's, `instances.rs`).
+pub(super) fn rebase(node: &Node, node_base: u32, triangle_base: u32) -> Node {
     let mut node = *node;
     for c in &mut node.children {
-        if c.is_interior() {
-            c.index += base;
+        if c.is_leaf() {
+            c.index += triangle_base;
+        } else if c.is_interior() {
+            c.index += node_base;
         }
     }
     node
 }
 
-fn interior_slot(bounds: &Aabb, index: u32) -> Child {
+/// The slot of an interior child whose node sits at `index`.
+pub(super) fn interior_slot(bounds: &Aabb, index: u32) -> Child {
     Child {
         min: bounds.min.to_array(),
         index,

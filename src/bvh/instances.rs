@@ -19,6 +19,7 @@ use rayon::prelude::*;
 
 use super::bins::BoxA;
 use super::build::{build_tree, pack_all};
+use super::flatten::rebase;
 use super::{Aabb, Bvh, Child, Node, Ray, EMPTY, MAX_LEAF_SIZE, STACK_SIZE};
 
 /// The most nodes on a path of the top-level tree: enough for 2^26 instances (one per leaf).
@@ -121,23 +122,6 @@ fn inverse_rows(world_from_mesh: &Mat4) -> [[f32; 4]; 3] {
         [r.x as f32, r.y as f32, r.z as f32, r.w as f32]
     };
     [row(0), row(1), row(2)]
-}
-
-/// Offsets a mesh tree's indices to where it sits: interior children by `node_base`, leaves
-/// by `triangle_base`.
-fn rebase(node: &Node, node_base: u32, triangle_base: u32) -> Node {
-    let child = |c: &Child| {
-        let mut c = *c;
-        if c.is_leaf() {
-            c.index += triangle_base;
-        } else if c.is_interior() {
-            c.index += node_base;
-        }
-        c
-    };
-    Node {
-        children: [child(&node.children[0]), child(&node.children[1])],
-    }
 }
 
 /// Builds the two-level tree: `meshes[m]` lists the original indices (into `triangles`, in

@@ -126,29 +126,33 @@ mod tests {
         );
     }
 
-    #[test]
-    fn a_lens_is_named_only_when_there_is_one() {
-        let settings = RenderSettings::default();
+    /// The camera framing the unit cube, as the identity tests see it.
+    fn unit_camera() -> Camera {
         let bounds = crate::scene::Bounds {
             min: glam::Vec3::ZERO,
             max: glam::Vec3::ONE,
         };
-        let mut camera = Camera::framing(&bounds, 1.0, 0.7);
-        let joined = |c: &Camera| join_identity(&identity_pairs(&settings, (8, 8), c));
-        assert!(!joined(&camera).contains("aperture"));
+        Camera::framing(&bounds, 1.0, 0.7)
+    }
+
+    /// The identity of an 8x8 render of the unit cube with `settings`.
+    fn joined(settings: &RenderSettings) -> String {
+        join_identity(&identity_pairs(settings, (8, 8), &unit_camera()))
+    }
+
+    #[test]
+    fn a_lens_is_named_only_when_there_is_one() {
+        let settings = RenderSettings::default();
+        let mut camera = unit_camera();
+        let seen_by = |c: &Camera| join_identity(&identity_pairs(&settings, (8, 8), c));
+        assert!(!seen_by(&camera).contains("aperture"));
         camera.aperture = 0.1;
         camera.focus_distance = 2.0;
-        assert!(joined(&camera).contains(";aperture=0.1;focus=2 "));
+        assert!(seen_by(&camera).contains(";aperture=0.1;focus=2 "));
     }
 
     #[test]
     fn unfiltered_textures_are_named_only_when_chosen() {
-        let bounds = crate::scene::Bounds {
-            min: glam::Vec3::ZERO,
-            max: glam::Vec3::ONE,
-        };
-        let camera = Camera::framing(&bounds, 1.0, 0.7);
-        let joined = |s: &RenderSettings| join_identity(&identity_pairs(s, (8, 8), &camera));
         let filtered = joined(&RenderSettings::default());
         assert!(!filtered.contains("texture_lod"));
         let raw = RenderSettings {
@@ -163,12 +167,6 @@ mod tests {
 
     #[test]
     fn a_variant_is_named_only_when_chosen_with_its_spaces_escaped() {
-        let bounds = crate::scene::Bounds {
-            min: glam::Vec3::ZERO,
-            max: glam::Vec3::ONE,
-        };
-        let camera = Camera::framing(&bounds, 1.0, 0.7);
-        let joined = |s: &RenderSettings| join_identity(&identity_pairs(s, (8, 8), &camera));
         let plain = joined(&RenderSettings::default());
         assert!(!plain.contains("variant"));
         let chosen = |name: &str| {

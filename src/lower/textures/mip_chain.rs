@@ -5,26 +5,23 @@
 use super::downscale_half;
 use crate::scene::TextureImage;
 
+/// The sizes of the levels of a chain whose base level is `width` x `height`, the base first:
+/// each level's sides are half the last one's, rounded up, down to 1x1.
+fn level_sizes(width: u32, height: u32) -> impl Iterator<Item = (u64, u64)> {
+    let base = (u64::from(width.max(1)), u64::from(height.max(1)));
+    std::iter::successors(Some(base), |&(w, h)| {
+        (w > 1 || h > 1).then(|| (w.div_ceil(2), h.div_ceil(2)))
+    })
+}
+
 /// The number of levels of a chain whose base level is `width` x `height`, the base included.
 pub fn level_count(width: u32, height: u32) -> u32 {
-    let (mut w, mut h, mut levels) = (width.max(1), height.max(1), 1);
-    while w > 1 || h > 1 {
-        w = w.div_ceil(2);
-        h = h.div_ceil(2);
-        levels += 1;
-    }
-    levels
+    level_sizes(width, height).count() as u32
 }
 
 /// The texels of the levels below the base of a `width` x `height` chain.
 pub fn below_base_texels(width: u32, height: u32) -> u64 {
-    let (mut w, mut h, mut sum) = (u64::from(width.max(1)), u64::from(height.max(1)), 0);
-    while w > 1 || h > 1 {
-        w = w.div_ceil(2);
-        h = h.div_ceil(2);
-        sum += w * h;
-    }
-    sum
+    level_sizes(width, height).skip(1).map(|(w, h)| w * h).sum()
 }
 
 /// The levels of `image`'s chain below the base, in order, texels concatenated; `srgb` as for

@@ -161,11 +161,11 @@ pub fn pack(
         pages[page].extend_from_slice(below);
     }
     let mut warnings = Vec::new();
+    let fit = format!(
+        "so that all texels fit the device ({TEXEL_PAGES} buffers of at most {} MiB)",
+        page_bytes >> 20
+    );
     for (i, (original, now)) in images.iter().zip(&working).enumerate() {
-        let fit = format!(
-            "so that all texels fit the device ({TEXEL_PAGES} buffers of at most {} MiB)",
-            page_bytes >> 20
-        );
         if wanted[i] && !chain[i] {
             warnings.push(format!(
                 "{} has no mip maps {fit}: from afar it aliases (noise that more samples remove)",
