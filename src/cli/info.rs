@@ -53,6 +53,17 @@ pub fn info(path: &Path) -> Result<()> {
             quoted.join(", ")
         );
     }
+    if !scene.animations.is_empty() {
+        let listed: Vec<String> = scene
+            .animations
+            .iter()
+            .map(|a| format!("{:?} ({:.2} s)", a.name, a.end))
+            .collect();
+        println!(
+            "animations {} (--animation NAME --frame-time SECONDS; default: the nodes' own transforms)",
+            listed.join(", ")
+        );
+    }
     println!(
         "emitters   {} emissive triangles",
         scene.emissive_triangle_count()

@@ -113,6 +113,14 @@ pub struct RenderArgs {
     /// materials; `bounce info` lists the variants).
     #[arg(long)]
     pub variant: Option<String>,
+    /// Pose the scene at this time on an animation's timeline, in seconds (skins, morph
+    /// targets and node animations; default: the nodes' own transforms).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_frame_time)]
+    pub frame_time: Option<f32>,
+    /// The animation --frame-time poses, by name or index (default: the first; `bounce
+    /// info` lists them). Alone, it poses the animation at time 0.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
     /// Place the camera here instead of the scene's (with --look-at).
     #[arg(long, value_name = "X,Y,Z", value_parser = render::parse_vec3, requires = "look_at",
           conflicts_with = "camera", allow_hyphen_values = true)]
@@ -262,6 +270,13 @@ fn parse_positive(s: &str) -> Result<f32, String> {
     }
 }
 
+fn parse_frame_time(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{s:?} is not a time in seconds")),
+    }
+}
+
 fn parse_intensity(s: &str) -> Result<f32, String> {
     match s.trim().parse::<f32>() {
         Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
@@ -274,7 +289,12 @@ fn parse_intensity(s: &str) -> Result<f32, String> {
 /// the map then fails to load.
 fn prepare(path: &Path, settings: &RenderSettings) -> Result<PreparedScene> {
     let started = Instant::now();
-    let scene = bounce::scene::load_variant(path, settings.variant.as_deref())?;
+    let options = bounce::scene::LoadOptions {
+        variant: settings.variant.clone(),
+        animation: settings.animation.clone(),
+        ..Default::default()
+    };
+    let scene = bounce::scene::load_with_options(path, &options)?;
     print_warnings(path, &scene.warnings);
     let prepared =
         PreparedScene::from_scene_with_environment(scene, started, settings.environment.as_ref())?;
@@ -409,6 +429,12 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
         }),
         camera: args.camera.clone(),
         variant: args.variant.clone(),
+        animation: (args.frame_time.is_some() || args.animation.is_some()).then(|| {
+            bounce::scene::AnimationChoice {
+                animation: args.animation.clone(),
+                time: args.frame_time.unwrap_or(0.0),
+            }
+        }),
         camera_overrides: render::CameraOverrides {
             look: args
                 .look_from
@@ -429,6 +455,11 @@ pub fn render(args: &RenderArgs) -> Result<Outcome> {
     let prepared = prepare(&args.scene, &settings)?;
     // Recorded by name, so a variant chosen by its index resumes and merges with it by name.
     settings.variant.clone_from(&prepared.scene.chosen_variant);
+    if let (Some(choice), Some((name, _))) =
+        (&mut settings.animation, &prepared.scene.chosen_animation)
+    {
+        choice.animation = Some(name.clone());
+    }
     if args.background.is_none() && args.env.is_none() && !prepared.has_lights() {
         settings.background = render::DEFAULT_LIGHTING;
         eprintln!(

@@ -101,6 +101,8 @@ mod tests {
             materials: vec![material],
             material_variants: Vec::new(),
             chosen_variant: None,
+            animations: Vec::new(),
+            chosen_animation: None,
             textures: vec![Texture {
                 name: "t".into(),
                 image: 0,

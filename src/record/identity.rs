@@ -73,6 +73,12 @@ pub fn identity_pairs(
         let escaped = variant.replace('%', "%25").replace(' ', "%20");
         pairs.push(("variant".into(), escaped));
     }
+    // Likewise the animation pose: by name (escaped the same way) and time.
+    if let Some(choice) = &settings.animation {
+        let name = choice.animation.as_deref().unwrap_or("0");
+        let escaped = name.replace('%', "%25").replace(' ', "%20");
+        pairs.push(("animation".into(), format!("{escaped}@{}", choice.time)));
+    }
     pairs
 }
 
@@ -180,6 +186,30 @@ mod tests {
         assert_eq!(
             identity_differences(&peacock, &chosen("Mango Velvet")),
             vec!["variant: Peacock%20Velvet vs Mango%20Velvet".to_string()]
+        );
+    }
+
+    #[test]
+    fn an_animation_pose_is_named_only_when_chosen_with_its_time() {
+        let plain = joined(&RenderSettings::default());
+        assert!(!plain.contains("animation"));
+        let posed = |time: f32| {
+            joined(&RenderSettings {
+                animation: Some(crate::scene::AnimationChoice {
+                    animation: Some("Walk cycle".into()),
+                    time,
+                }),
+                ..RenderSettings::default()
+            })
+        };
+        assert!(
+            posed(1.0).ends_with(" animation=Walk%20cycle@1"),
+            "{}",
+            posed(1.0)
+        );
+        assert_eq!(
+            identity_differences(&posed(1.0), &posed(1.5)),
+            vec!["animation: Walk%20cycle@1 vs Walk%20cycle@1.5".to_string()]
         );
     }
 }

@@ -16,7 +16,8 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
     let env = s.environment.as_ref();
     let optional = |v: Option<f32>| v.map(|x| x.to_string()).unwrap_or_default();
     let [r, g, b] = s.background;
-    let pairs: [(&str, String); 21] = [
+    let animation = s.animation.as_ref();
+    let pairs: [(&str, String); 23] = [
         ("width", size.0.to_string()),
         ("height", size.1.to_string()),
         ("seed", s.seed.to_string()),
@@ -30,6 +31,13 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
         ("camera", s.camera.clone().unwrap_or_default()),
         ("camera_overrides", s.camera_overrides.to_header()),
         ("variant", s.variant.clone().unwrap_or_default()),
+        (
+            "animation",
+            animation
+                .map(|a| a.animation.clone().unwrap_or_else(|| "0".into()))
+                .unwrap_or_default(),
+        ),
+        ("frame_time", optional(animation.map(|a| a.time))),
         (
             "env",
             env.map(|e| e.path.display().to_string())
@@ -60,7 +68,8 @@ pub fn settings_pairs(settings: &RenderSettings, size: (u32, u32)) -> Vec<(Strin
 }
 
 /// The settings [`settings_pairs`] wrote, from a header's `get`. Keys whose empty value means
-/// "none" (clamp, camera, its overrides, the variant, env, aovs, noise) may be absent; the
+/// "none" (clamp, camera, its overrides, the variant, the animation, env, aovs, noise) may
+/// be absent; the
 /// others must be there and well formed. Run-time choices take their defaults.
 pub fn settings_from_pairs<'h>(
     get: impl Fn(&str) -> Option<&'h str>,
@@ -120,6 +129,13 @@ pub fn settings_from_pairs<'h>(
         camera: Some(optional("camera").to_owned()).filter(|s| !s.is_empty()),
         camera_overrides,
         variant: Some(optional("variant").to_owned()).filter(|s| !s.is_empty()),
+        animation: match optional("animation") {
+            "" => None,
+            name => Some(crate::scene::AnimationChoice {
+                animation: Some(name.to_owned()),
+                time: required_value(&get, "frame_time")?,
+            }),
+        },
         batch: None,
         full_kernel: false,
         max_submission: DEFAULT_MAX_SUBMISSION,
@@ -195,6 +211,10 @@ mod tests {
                 aperture: 0.05,
                 focus_distance: Some(4.0),
             },
+            animation: Some(crate::scene::AnimationChoice {
+                animation: Some("Walk cycle".into()),
+                time: 1.25,
+            }),
             ..RenderSettings::default()
         }
     }

@@ -216,6 +216,8 @@ fn checkpoint_header_keys_are_the_file_format() {
             "camera",
             "camera_overrides",
             "variant",
+            "animation",
+            "frame_time",
             "env",
             "env_rotate",
             "env_intensity",

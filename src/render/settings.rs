@@ -50,6 +50,8 @@ pub struct RenderSettings {
     /// The `KHR_materials_variants` variant rendered, by name or index; `None` renders the
     /// primitives' own materials. (The scene is loaded with it: see `scene::load_variant`.)
     pub variant: Option<String>,
+    /// The animation pose loaded, if any (see `scene::LoadOptions::animation`).
+    pub animation: Option<crate::scene::AnimationChoice>,
     /// Samples per submission of each film band, submitted whole: fixed, without the bound of
     /// `max_submission` (for tests and measurements). `None` sizes submissions from measured
     /// times, cutting a band's samples into parts where they would not fit. Either way the
@@ -90,6 +92,7 @@ impl Default for RenderSettings {
             camera: None,
             camera_overrides: super::CameraOverrides::default(),
             variant: None,
+            animation: None,
             batch: None,
             full_kernel: false,
             max_submission: DEFAULT_MAX_SUBMISSION,

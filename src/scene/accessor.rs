@@ -7,7 +7,7 @@
 //! KHR_mesh_quantization (extra integer types for POSITION, NORMAL, TANGENT and TEXCOORD_n).
 
 use super::budget::HostBudget;
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Mat4, Vec2, Vec3, Vec4};
 use gltf::json;
 use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
@@ -33,6 +33,20 @@ pub(crate) enum Role {
     InstanceTranslation,
     InstanceRotation,
     InstanceScale,
+    /// JOINTS_n and WEIGHTS_n of a skinned primitive (glTF 2.0 §3.7.3.3).
+    Joints(u8),
+    Weights(u8),
+    /// A skin's inverseBindMatrices (MAT4).
+    InverseBindMatrices,
+    /// A morph target's POSITION, NORMAL and TANGENT displacements (glTF 2.0 §3.7.2.2).
+    TargetPosition,
+    TargetNormal,
+    TargetTangent,
+    /// An animation sampler's input (key times) and its outputs by target path (§3.11).
+    AnimationInput,
+    AnimationVec3,
+    AnimationRotation,
+    AnimationWeights,
 }
 
 impl Role {
@@ -49,6 +63,18 @@ impl Role {
             Role::InstanceTranslation => "TRANSLATION",
             Role::InstanceRotation => "ROTATION",
             Role::InstanceScale => "SCALE",
+            Role::Joints(0) => "JOINTS_0",
+            Role::Joints(_) => "JOINTS_1",
+            Role::Weights(0) => "WEIGHTS_0",
+            Role::Weights(_) => "WEIGHTS_1",
+            Role::InverseBindMatrices => "inverseBindMatrices",
+            Role::TargetPosition => "morph target POSITION",
+            Role::TargetNormal => "morph target NORMAL",
+            Role::TargetTangent => "morph target TANGENT",
+            Role::AnimationInput => "animation sampler input",
+            Role::AnimationVec3 => "translation or scale output",
+            Role::AnimationRotation => "rotation output",
+            Role::AnimationWeights => "weights output",
         }
     }
 
@@ -60,7 +86,11 @@ impl Role {
             Role::Tangent | Role::InstanceRotation => &[Type::Vec4],
             Role::Texcoord(_) => &[Type::Vec2],
             Role::Color => &[Type::Vec3, Type::Vec4],
-            Role::Indices => &[Type::Scalar],
+            Role::Indices | Role::AnimationInput | Role::AnimationWeights => &[Type::Scalar],
+            Role::Joints(_) | Role::Weights(_) | Role::AnimationRotation => &[Type::Vec4],
+            Role::InverseBindMatrices => &[Type::Mat4],
+            Role::TargetPosition | Role::TargetNormal | Role::TargetTangent => &[Type::Vec3],
+            Role::AnimationVec3 => &[Type::Vec3],
         }
     }
 
@@ -75,8 +105,19 @@ impl Role {
             Role::InstanceRotation => {
                 component == F32 && !normalized || matches!(component, I8 | I16) && normalized
             }
-            Role::Texcoord(_) | Role::Color => {
+            Role::Texcoord(_) | Role::Color | Role::Weights(_) => {
                 component == F32 && !normalized || matches!(component, U8 | U16) && normalized
+            }
+            Role::Joints(_) => matches!(component, U8 | U16) && !normalized,
+            Role::InverseBindMatrices
+            | Role::TargetPosition
+            | Role::TargetNormal
+            | Role::TargetTangent
+            | Role::AnimationInput
+            | Role::AnimationVec3 => component == F32 && !normalized,
+            Role::AnimationRotation | Role::AnimationWeights => {
+                component == F32 && !normalized
+                    || matches!(component, I8 | U8 | I16 | U16) && normalized
             }
         }
     }
@@ -86,6 +127,12 @@ impl Role {
         use ComponentType::*;
         match self {
             Role::Indices | Role::Color | Role::InstanceRotation => false,
+            Role::Joints(_) | Role::Weights(_) | Role::InverseBindMatrices => false,
+            Role::AnimationInput | Role::AnimationVec3 => false,
+            Role::AnimationRotation | Role::AnimationWeights => false,
+            // Morph displacements: signed bytes and shorts, normalised or not for positions.
+            Role::TargetPosition => matches!(component, I8 | I16),
+            Role::TargetNormal | Role::TargetTangent => matches!(component, I8 | I16) && normalized,
             // EXT_mesh_gpu_instancing allows what KHR_mesh_quantization allows for POSITION.
             Role::InstanceTranslation | Role::InstanceScale => {
                 matches!(component, I8 | U8 | I16 | U16)
@@ -306,6 +353,23 @@ impl<'a> AccessorReader<'a> {
         } else {
             self.vec4(index, Role::Color)
         }
+    }
+
+    /// Reads a SCALAR float accessor (animation key times and morph weights).
+    pub(crate) fn scalars(&self, index: usize, role: Role) -> Result<Vec<f32>, AccessorError> {
+        let flat = self.read::<f32, 1>(index, role, decode_f32_fn)?;
+        Ok(flat.into_iter().map(|[x]| x).collect())
+    }
+
+    /// Reads a MAT4 float accessor (column-major, as glTF stores it).
+    pub(crate) fn mat4(&self, index: usize, role: Role) -> Result<Vec<Mat4>, AccessorError> {
+        let flat = self.read::<f32, 16>(index, role, decode_f32_fn)?;
+        Ok(flat.iter().map(Mat4::from_cols_array).collect())
+    }
+
+    /// Reads a JOINTS_n accessor (VEC4 of UNSIGNED_BYTE/SHORT joint indices).
+    pub(crate) fn joints(&self, index: usize, set: u8) -> Result<Vec<[u32; 4]>, AccessorError> {
+        self.read::<u32, 4>(index, Role::Joints(set), decode_u32_fn)
     }
 
     /// Reads an index accessor (SCALAR of UNSIGNED_BYTE/SHORT/INT).

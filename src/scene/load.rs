@@ -3,14 +3,16 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat3, Mat4, Quat, Vec3, Vec4};
+use glam::{Mat3, Mat4, Vec3, Vec4};
 use gltf::json;
 
 use super::accessor::AccessorReader;
+use super::animation::{self, AnimationChoice, Pose};
 use super::attributes::{self, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
 use super::budget::HostBudget;
 use super::camera;
 use super::container;
+use super::deform::{self, Deformation};
 use super::document;
 use super::error::{label, SceneError};
 use super::instancing::{self, Instancing};
@@ -19,6 +21,7 @@ use super::material::{self, Material, TextureSlot};
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
 use super::tangents;
 use super::texture;
+use super::transform;
 use super::uri;
 use super::variants;
 use super::{Bounds, Instance, MeshInstance, Scene, SharedMesh, TriangleAttributes};
@@ -89,6 +92,8 @@ pub struct LoadOptions {
     pub variant: Option<String>,
     /// Which meshes placed more than once are kept once (see [`Instancing`]).
     pub instancing: Instancing,
+    /// The animation to pose the scene in, and when; `None` draws the nodes' own TRS.
+    pub animation: Option<AnimationChoice>,
 }
 
 /// [`load`] with `options`.
@@ -144,6 +149,22 @@ pub(crate) fn load_with(
         .chain(&root.extensions_required)
         .any(|e| e == "KHR_mesh_quantization");
     let reader = AccessorReader::new(&root, &buffers, quantization).with_budget(&budget);
+    let animations = animation::summaries(&root);
+    let (pose, chosen_animation) = match &options.animation {
+        None => (Pose::default(), None),
+        Some(choice) => {
+            let posed = animation::find(&root, choice.animation.as_deref()).and_then(|i| {
+                let pose = animation::evaluate(&root, &reader, i, choice.time)
+                    .map_err(|cause| format!("{}: {cause}", animations[i].name))?;
+                Ok((pose, Some((animations[i].name.clone(), choice.time))))
+            });
+            posed.map_err(|cause| SceneError::Object {
+                file: file.clone(),
+                object: "animations".into(),
+                cause,
+            })?
+        }
+    };
     let mut materials = material::convert_all(&file, &root, &mut warnings)?;
     let (textures, images) = texture::resolve_all(
         &file,
@@ -167,6 +188,8 @@ pub(crate) fn load_with(
         placements: instancing::placements_per_mesh(&root),
         shared: HashMap::new(),
         shared_bounds: Vec::new(),
+        pose,
+        worlds: None,
         scene: Scene {
             positions: Vec::new(),
             normals: Vec::new(),
@@ -178,6 +201,8 @@ pub(crate) fn load_with(
             extensions_used: root.extensions_used.clone(),
             chosen_variant: variant.map(|i| material_variants[i].clone()),
             material_variants,
+            animations,
+            chosen_animation,
             meshes: Vec::new(),
             shared_meshes: Vec::new(),
             instances: Vec::new(),
@@ -192,25 +217,6 @@ pub(crate) fn load_with(
     };
     builder.walk_scene()?;
     builder.finish()
-}
-
-/// The node's local transform: `matrix` (column-major) or T * R * S (glTF 2.0 §3.5.3).
-fn local_transform(node: &json::Node) -> Result<Mat4, String> {
-    if let Some(m) = node.matrix {
-        return Ok(Mat4::from_cols_array(&m));
-    }
-    let t = Vec3::from_array(node.translation.unwrap_or([0.0; 3]));
-    let s = Vec3::from_array(node.scale.unwrap_or([1.0; 3]));
-    let [x, y, z, w] = node.rotation.map_or([0.0, 0.0, 0.0, 1.0], |r| r.0);
-    let q = Quat::from_xyzw(x, y, z, w);
-    // The spec requires unit quaternions; renormalising absorbs exporters' rounding.
-    let length = q.length();
-    if !(length > 0.0 && length.is_finite()) {
-        return Err(format!(
-            "rotation [{x}, {y}, {z}, {w}] is not a unit quaternion"
-        ));
-    }
-    Ok(Mat4::from_scale_rotation_translation(s, q / length, t))
 }
 
 /// Node state during the depth-first walk.
@@ -249,6 +255,10 @@ struct Builder<'a> {
     shared: HashMap<usize, Option<u32>>,
     /// Per shared mesh, the bounds of its triangles in its own space.
     shared_bounds: Vec<crate::bvh::Aabb>,
+    /// What the chosen animation sets at the chosen time (empty without one).
+    pose: Pose,
+    /// Every node's world transform under `pose`, computed when a skin first needs it.
+    worlds: Option<Vec<Mat4>>,
     scene: Scene,
 }
 
@@ -351,26 +361,32 @@ impl Builder<'_> {
         if let Some(slot) = visit.get_mut(index) {
             *slot = Visit::OnPath;
         }
-        let local =
-            local_transform(node).map_err(|cause| self.object_error(name.clone(), cause))?;
+        let local = transform::local_transform(node, index, &self.pose)
+            .map_err(|cause| self.object_error(name.clone(), cause))?;
         let world = parent * local;
         if !world.is_finite() {
             return Err(self.object_error(name, "world transform is not finite".into()));
         }
         if let Some(mesh) = node.mesh {
-            if node.skin.is_some() {
-                self.scene.warnings.push(format!(
-                    "{name}: skinning is not supported; mesh drawn in its bind pose"
-                ));
-            }
+            let deformation = self
+                .deformation(index, node)
+                .map_err(|cause| self.object_error(name.clone(), cause))?;
+            // glTF 2.0 §3.7.3.1: a skin places its vertices in world space by itself; the
+            // skinned node's transform is not applied.
+            let world = if deformation.joints.is_some() {
+                Mat4::IDENTITY
+            } else {
+                world
+            };
             let placements = instancing::gpu_instances(&self.reader, node)
                 .map_err(|cause| self.object_error(name.clone(), cause))?;
             match placements {
-                None => self.instance_mesh(mesh.value(), node, &name, world)?,
+                None => self.instance_mesh(mesh.value(), node, &name, world, &deformation)?,
                 Some(locals) => {
                     for (i, local) in locals.iter().enumerate() {
                         let label = format!("{name} instance {i}");
-                        self.instance_mesh(mesh.value(), node, &label, world * *local)?;
+                        let placed = world * *local;
+                        self.instance_mesh(mesh.value(), node, &label, placed, &deformation)?;
                     }
                 }
             }
@@ -402,14 +418,47 @@ impl Builder<'_> {
         Ok(())
     }
 
+    /// How node `index` deforms its mesh: its skin's joint matrices, and its morph weights
+    /// (the pose's, else the node's, else the mesh's; glTF 2.0 §3.7.2.2).
+    fn deformation(&mut self, index: usize, node: &json::Node) -> Result<Deformation, String> {
+        let root = self.root;
+        let mesh = node.mesh.and_then(|m| root.meshes.get(m.value()));
+        let weights = self
+            .pose
+            .weights
+            .get(&index)
+            .cloned()
+            .or_else(|| node.weights.clone())
+            .or_else(|| mesh.and_then(|m| m.weights.clone()))
+            .unwrap_or_default();
+        let joints = match node.skin {
+            None => None,
+            Some(skin) => {
+                let Some(skin_object) = root.skins.get(skin.value()) else {
+                    return Err(format!("skin {} does not exist", skin.value()));
+                };
+                if self.worlds.is_none() {
+                    self.worlds = Some(transform::node_worlds(root, &self.pose, MAX_DEPTH)?);
+                }
+                let worlds = self.worlds.as_deref().unwrap_or_default();
+                let matrices = deform::joint_matrices(&self.reader, skin_object, worlds)
+                    .map_err(|cause| format!("skin {}: {cause}", skin.value()))?;
+                Some(matrices)
+            }
+        };
+        Ok(Deformation { weights, joints })
+    }
+
     /// Places mesh `mesh_index` by `world`: as an instance of the mesh kept once where it is
-    /// instanced (see `instancing`), else by copying its triangles into world space.
+    /// instanced (see `instancing`) and not deformed, else by copying its triangles (morphed
+    /// and skinned by `deformation`) into world space.
     fn instance_mesh(
         &mut self,
         mesh_index: usize,
         node: &json::Node,
         node_label: &str,
         world: Mat4,
+        deformation: &Deformation,
     ) -> Result<(), SceneError> {
         let root = self.root;
         let Some(mesh) = root.meshes.get(mesh_index) else {
@@ -434,15 +483,23 @@ impl Builder<'_> {
             .as_deref()
             .or(node.name.as_deref())
             .map_or_else(|| format!("mesh {mesh_index}"), str::to_string);
+        let normal_matrix = Some(linear.inverse().transpose());
+        if deformation.is_active() {
+            // Each deformed placement has triangles of its own.
+            let flip = det < 0.0;
+            return self.emit_mesh(
+                mesh_index,
+                node_label,
+                &instance_name,
+                world,
+                normal_matrix,
+                flip,
+                Some(deformation),
+            );
+        }
         let shared = match self.shared.get(&mesh_index) {
             Some(&decided) => decided,
             None => {
-                // Said once per mesh, however often it is placed.
-                if mesh.primitives.iter().any(|p| p.targets.is_some()) {
-                    self.scene.warnings.push(format!(
-                        "{mesh_label}: morph targets are not supported; base shape drawn"
-                    ));
-                }
                 let decided = self.share(mesh_index, &mesh_label, &instance_name)?;
                 self.shared.insert(mesh_index, decided);
                 decided
@@ -455,8 +512,9 @@ impl Builder<'_> {
                 node_label,
                 &instance_name,
                 world,
-                Some(linear.inverse().transpose()),
+                normal_matrix,
                 det < 0.0,
+                None,
             ),
         }
     }
@@ -503,7 +561,15 @@ impl Builder<'_> {
             return Ok(None);
         }
         let first_triangle = self.scene.positions.len() as u32;
-        self.emit_mesh(mesh_index, mesh_label, name, Mat4::IDENTITY, None, false)?;
+        self.emit_mesh(
+            mesh_index,
+            mesh_label,
+            name,
+            Mat4::IDENTITY,
+            None,
+            false,
+            None,
+        )?;
         let triangle_count = self.scene.positions.len() as u32 - first_triangle;
         if triangle_count == 0 {
             // Every primitive was skipped: nothing to place, and each placement says nothing.
@@ -557,9 +623,10 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// Emits every triangle primitive of mesh `mesh_index` transformed by `world`, with
-    /// shading normals by `normal_matrix` (`None`: `world` is the identity) and the winding
-    /// swapped where `flip`.
+    /// Emits every triangle primitive of mesh `mesh_index`, deformed by `deformation` where
+    /// given, transformed by `world`, with shading normals by `normal_matrix` (`None`:
+    /// `world` is the identity) and the winding swapped where `flip`.
+    #[allow(clippy::too_many_arguments)]
     fn emit_mesh(
         &mut self,
         mesh_index: usize,
@@ -568,6 +635,7 @@ impl Builder<'_> {
         world: Mat4,
         normal_matrix: Option<Mat3>,
         flip: bool,
+        deformation: Option<&Deformation>,
     ) -> Result<(), SceneError> {
         let root = self.root;
         let mesh = &root.meshes[mesh_index];
@@ -606,9 +674,21 @@ impl Builder<'_> {
                 };
                 self.cache.insert((mesh_index, p_index), geometry);
             }
-            let Some(Some(geometry)) = self.cache.get(&(mesh_index, p_index)) else {
+            let Some(Some(cached)) = self.cache.get(&(mesh_index, p_index)) else {
                 continue;
             };
+            let deformed = match deformation {
+                Some(d) => Some(d.apply(&self.reader, prim, cached).map_err(|e| match e {
+                    PrimitiveError::Accessor(source) => SceneError::Accessor {
+                        file: self.file.clone(),
+                        object: object.clone(),
+                        source: Box::new(source),
+                    },
+                    PrimitiveError::Data(cause) => self.object_error(object.clone(), cause),
+                })?),
+                None => None,
+            };
+            let geometry = deformed.as_ref().unwrap_or(cached);
             if self.scene.positions.len() + geometry.triangles.len() > MAX_TRIANGLES {
                 return Err(self.object_error(
                     object,

@@ -1,14 +1,17 @@
 //! glTF 2.0 import into a flat, world-space scene: triangles and their vertex attributes,
-//! materials, textures, mesh instances, cameras, punctual lights.
+//! materials, textures, mesh instances, cameras, punctual lights; posed by an animation,
+//! skinned and morphed where the file says so.
 //!
 //! The scene is plain `Vec`s of plain values with `u32` indices, ready to upload as storage
 //! buffers. Pure CPU: this module knows glTF, not Vulkan.
 
 mod accessor;
+mod animation;
 mod attributes;
 mod budget;
 mod camera;
 mod container;
+mod deform;
 mod document;
 mod environment_map;
 mod error;
@@ -19,6 +22,7 @@ mod material;
 mod primitive;
 mod tangents;
 pub mod texture;
+mod transform;
 mod uri;
 pub mod variants;
 
@@ -28,6 +32,7 @@ mod tests;
 use glam::{Mat4, Vec3};
 
 pub use accessor::{AccessorError, AccessorFault};
+pub use animation::{AnimationChoice, AnimationSummary};
 pub use attributes::{TriangleAttributes, DEFAULT_COLOR, DEFAULT_TANGENT, DEFAULT_TEXCOORD};
 pub use document::is_supported as extension_supported;
 pub use environment_map::{EnvironmentError, EnvironmentMap, EnvironmentSettings, MAX_ENV_TEXELS};
@@ -65,6 +70,10 @@ pub struct Scene {
     pub material_variants: Vec<String>,
     /// The name of the variant loaded (`load_variant`), however it was chosen.
     pub chosen_variant: Option<String>,
+    /// Its animations, in document order.
+    pub animations: Vec<AnimationSummary>,
+    /// The animation posed (`LoadOptions::animation`) by name, and the time.
+    pub chosen_animation: Option<(String, f32)>,
     /// One per (node, primitive) placement flattened into world space, and one per primitive
     /// of each shared mesh (in its own space), in traversal order.
     pub meshes: Vec<MeshInstance>,

@@ -219,6 +219,8 @@ pub fn scene_of_triangles(positions: Vec<[glam::Vec3; 3]>) -> bounce::scene::Sce
         extensions_used: Vec::new(),
         material_variants: Vec::new(),
         chosen_variant: None,
+        animations: Vec::new(),
+        chosen_animation: None,
         meshes: Vec::new(),
         shared_meshes: Vec::new(),
         instances: Vec::new(),

@@ -4,6 +4,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod animation;
 mod anisotropy;
 mod assets;
 mod bsdf;

@@ -211,3 +211,74 @@ fn sample_model_specifics() {
         }
     }
 }
+
+/// The Fox (a skinned mesh of 24 joints with three animations). Unposed, its joints' own
+/// transforms reproduce the bind pose, so the skinned mesh fills exactly the POSITION
+/// accessor's declared bounds (which a missing or misapplied inverse bind matrix moves by
+/// tens of units). Posed mid-walk, the legs move (the pose differs from the first frame's),
+/// while the skin keeps its size (area within 10%) and its feet on the ground.
+#[test]
+fn the_fox_walks() {
+    use crate::scene::{load_with_options, AnimationChoice, LoadOptions};
+    let Some(dir) = corpus_dir("BOUNCE_GLTF_ASSETS", "../shared/gltf-assets") else {
+        return;
+    };
+    let path = dir.join("Fox/Fox.glb");
+    let posed = |time: f32| {
+        let options = LoadOptions {
+            animation: Some(AnimationChoice {
+                animation: Some("Walk".into()),
+                time,
+            }),
+            ..LoadOptions::default()
+        };
+        load_with_options(&path, &options).unwrap()
+    };
+    let area = |s: &crate::scene::Scene| -> f32 {
+        s.positions
+            .iter()
+            .map(|t| 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length())
+            .sum()
+    };
+    let rest = load(&path).unwrap();
+    let document = gltf::Gltf::open(&path).unwrap();
+    let accessor = document
+        .meshes()
+        .next()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap();
+    let accessor = accessor.get(&gltf::Semantic::Positions).unwrap();
+    let declared = |v: Option<json::Value>| -> glam::Vec3 {
+        let v: Vec<f32> = serde_json::from_value(v.unwrap()).unwrap();
+        glam::Vec3::from_slice(&v)
+    };
+    let (min, max) = (declared(accessor.min()), declared(accessor.max()));
+    assert!(
+        (rest.bounds.min - min).abs().max_element() < 1e-3
+            && (rest.bounds.max - max).abs().max_element() < 1e-3,
+        "{:?} vs {min} .. {max}",
+        rest.bounds
+    );
+    let (start, mid) = (posed(0.0), posed(0.35));
+    assert!(mid.warnings.is_empty(), "{:?}", mid.warnings);
+    assert_eq!(mid.chosen_animation, Some(("Walk".to_string(), 0.35)));
+    assert_eq!(mid.positions.len(), rest.positions.len());
+    let moved = start
+        .positions
+        .iter()
+        .flatten()
+        .zip(mid.positions.iter().flatten())
+        .filter(|(a, b)| (**a - **b).length() > 1.0)
+        .count();
+    assert!(moved > 100, "only {moved} corners moved between the frames");
+    for s in [&start, &mid] {
+        let ratio = area(s) / area(&rest);
+        assert!((0.9..1.1).contains(&ratio), "area ratio {ratio}");
+        assert!(s.bounds.min.y.abs() < 5.0, "feet at y = {}", s.bounds.min.y);
+        let height = s.bounds.max.y - s.bounds.min.y;
+        let rest_height = rest.bounds.max.y - rest.bounds.min.y;
+        assert!(height < 1.2 * rest_height, "{height} vs {rest_height}");
+    }
+}

@@ -4,8 +4,8 @@
 use glam::Vec3;
 
 pub use crate::harness::gltf_doc::{
-    base64, glb, write, write_file, Container, Doc, FLOAT, UNSIGNED_BYTE, UNSIGNED_INT,
-    UNSIGNED_SHORT,
+    base64, glb, write, write_file, write_value, Container, Doc, FLOAT, UNSIGNED_BYTE,
+    UNSIGNED_INT, UNSIGNED_SHORT,
 };
 
 /// The error and its causes, outermost first (what `{:#}` and the CLI print, joined).

@@ -1,5 +1,6 @@
 //! Tests of `scene::load` on small generated files and on the shared glTF corpora.
 
+mod animation;
 mod attributes;
 mod bounds;
 mod corpus;
