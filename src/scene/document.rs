@@ -19,6 +19,7 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_variants",
     "EXT_mesh_gpu_instancing",
+    "EXT_texture_webp",
 ];
 
 /// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when

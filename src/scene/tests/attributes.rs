@@ -146,9 +146,88 @@ fn textures_share_images_and_unusable_ones_are_dropped_with_a_warning() {
     assert!(m.texture(TextureSlot::Emissive).is_none());
     assert!(
         scene.warnings.iter().any(|w| w.contains(
-            "texture 2 has no PNG or JPEG source (its image comes from KHR_texture_basisu)"
+            "texture 2 has no PNG, JPEG or WebP source (its image comes from KHR_texture_basisu)"
         )),
         "{:?}",
         scene.warnings
     );
+}
+
+/// A textured quad whose texture's image is `images[source]`, with `texture` the texture's
+/// JSON members and `images` the data URIs; declares EXT_texture_webp as `declared`.
+fn write_textured(
+    dir: &std::path::Path,
+    name: &str,
+    texture: &str,
+    images: &[String],
+    declared: &str,
+) -> std::path::PathBuf {
+    let mut doc = Doc::default();
+    let p = doc.vec3(&POSITIONS);
+    let uv = doc.floats(&UVS.map(|v| v.to_array()), false);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_BYTE);
+    let images: Vec<String> = images
+        .iter()
+        .map(|u| format!(r#"{{"uri":"{u}"}}"#))
+        .collect();
+    let rest = format!(
+        r#"{declared}"meshes":[{{"primitives":[{{"attributes":{{"POSITION":{p},"TEXCOORD_0":{uv}}},
+                              "indices":{indices},"material":0}}]}}],
+           "materials":[{{"pbrMetallicRoughness":{{"baseColorTexture":{{"index":0}}}}}}],
+           "textures":[{{{texture}}}],
+           "images":[{}],
+           "nodes":[{{"mesh":0}}],"scenes":[{{"nodes":[0]}}]"#,
+        images.join(",")
+    );
+    fixture::write(dir, name, &doc, &rest, Container::DataUri)
+}
+
+/// EXT_texture_webp: a lossless WebP decodes to exactly the texels of the PNG it was made
+/// from, and the extension's source wins over the texture's own (a PNG fallback), whether
+/// the extension is merely used or required (with no fallback at all).
+#[test]
+fn webp_textures_decode_to_the_texels_of_the_same_png() {
+    let dir = fixture::temp_dir("webp");
+    let (width, height) = (5u32, 3u32);
+    let texels: Vec<u8> = (0..width * height * 4)
+        .map(|i| (i * 37 % 251) as u8)
+        .collect();
+    let picture = image::RgbaImage::from_raw(width, height, texels.clone()).unwrap();
+    let encode = |format: image::ImageFormat| {
+        let mut out = std::io::Cursor::new(Vec::new());
+        picture.write_to(&mut out, format).unwrap();
+        out.into_inner()
+    };
+    let uri = |mime: &str, bytes: &[u8]| format!("data:{mime};base64,{}", fixture::base64(bytes));
+    let png = uri("image/png", &encode(image::ImageFormat::Png));
+    let webp = uri("image/webp", &encode(image::ImageFormat::WebP));
+    let fallback = uri("image/png", &png_2x2());
+    let from_png = load(&write_textured(&dir, "png", r#""source":0"#, &[png], "")).unwrap();
+    let used = write_textured(
+        &dir,
+        "webp-used",
+        r#""source":0,"extensions":{"EXT_texture_webp":{"source":1}}"#,
+        &[fallback, webp.clone()],
+        r#""extensionsUsed":["EXT_texture_webp"],"#,
+    );
+    let required = write_textured(
+        &dir,
+        "webp-required",
+        r#""extensions":{"EXT_texture_webp":{"source":0}}"#,
+        &[webp],
+        r#""extensionsUsed":["EXT_texture_webp"],"extensionsRequired":["EXT_texture_webp"],"#,
+    );
+    let expected: Vec<u32> = texels
+        .chunks_exact(4)
+        .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
+        .collect();
+    assert_eq!(from_png.images[0].texels, expected);
+    for path in [used, required] {
+        let scene = load(&path).unwrap();
+        assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+        assert_eq!(scene.images.len(), 1);
+        let image = &scene.images[0];
+        assert_eq!((image.width, image.height), (width, height));
+        assert_eq!(image.texels, expected, "{}", path.display());
+    }
 }

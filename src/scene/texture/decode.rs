@@ -1,6 +1,6 @@
 //! A glTF image's bytes (buffer view, data URI or external file; glTF 2.0 §3.8.3) decoded to
-//! RGBA8 with the `image` crate. PNG and JPEG are recognised by their signatures, whatever
-//! the declared mimeType says.
+//! RGBA8 with the `image` crate. PNG, JPEG and WebP (EXT_texture_webp) are recognised by
+//! their signatures, whatever the declared mimeType says.
 
 use std::io::Cursor;
 use std::path::Path;
@@ -20,7 +20,7 @@ const MAX_SIDE: u32 = 16384;
 pub(crate) enum DecodeError {
     /// Bad data or a missing file: the scene is refused.
     Invalid(String),
-    /// A format bounce does not read (e.g. WebP, KTX2): the textures using it are ignored.
+    /// A format bounce does not read (e.g. KTX2): the textures using it are ignored.
     Unsupported(String),
 }
 
@@ -98,13 +98,15 @@ pub(crate) fn decode(
         image::ImageFormat::Png
     } else if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
         image::ImageFormat::Jpeg
+    } else if bytes.len() >= 12 && bytes.starts_with(b"RIFF") && &bytes[8..12] == b"WEBP" {
+        image::ImageFormat::WebP
     } else {
         let declared = image
             .mime_type
             .as_ref()
             .map_or(String::new(), |m| format!(" (mimeType {})", m.0));
         return Err(DecodeError::Unsupported(format!(
-            "is neither PNG nor JPEG{declared}"
+            "is not PNG, JPEG or WebP{declared}"
         )));
     };
     // The size from the header, charged before the texels are allocated: images can share
@@ -123,10 +125,10 @@ pub(crate) fn decode(
     limits.max_image_height = Some(MAX_SIDE);
     reader.limits(limits);
     let decoded = reader.decode().map_err(|e| {
-        let kind = if format == image::ImageFormat::Png {
-            "PNG"
-        } else {
-            "JPEG"
+        let kind = match format {
+            image::ImageFormat::Png => "PNG",
+            image::ImageFormat::WebP => "WebP",
+            _ => "JPEG",
         };
         DecodeError::Invalid(format!("cannot decode its {kind} data: {e}"))
     })?;

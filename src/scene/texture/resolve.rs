@@ -15,8 +15,29 @@ use crate::scene::error::SceneError;
 use crate::scene::Material;
 
 /// Texture extensions whose images bounce cannot decode (a texture using one needs a
-/// PNG/JPEG `source` as fallback).
-const IMAGE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "EXT_texture_webp", "MSFT_texture_dds"];
+/// PNG, JPEG or WebP `source` as fallback).
+const IMAGE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "MSFT_texture_dds"];
+
+/// The extension naming a WebP image in place of the texture's `source` (which, when
+/// present, is a PNG or JPEG fallback for viewers without WebP).
+pub(crate) const WEBP_EXTENSION: &str = "EXT_texture_webp";
+
+/// The image `texture` shows: its EXT_texture_webp source where it has one, else its own
+/// (`None` where it has neither).
+fn texture_source(texture: &json::Texture) -> Result<Option<usize>, String> {
+    let webp = texture
+        .extensions
+        .as_ref()
+        .and_then(|e| e.others.get(WEBP_EXTENSION));
+    if let Some(webp) = webp {
+        return match webp.get("source").and_then(json::Value::as_u64) {
+            Some(source) => Ok(Some(source as usize)),
+            None => Err(format!("{WEBP_EXTENSION} has no image index as its source")),
+        };
+    }
+    let source = texture.source.value();
+    Ok((source != u32::MAX as usize).then_some(source))
+}
 
 struct Resolver<'a> {
     file: &'a Path,
@@ -107,8 +128,8 @@ impl Resolver<'_> {
             return Err(self.error(format!("texture {index}"), "does not exist".into()));
         };
         let name = label("texture", index, texture.name.as_deref());
-        let source = texture.source.value();
-        if source == u32::MAX as usize {
+        let source = texture_source(texture).map_err(|cause| self.error(name.clone(), cause))?;
+        let Some(source) = source else {
             let extension = texture
                 .extensions
                 .as_ref()
@@ -119,10 +140,10 @@ impl Resolver<'_> {
                 })
                 .map_or(String::new(), |k| format!(" (its image comes from {k})"));
             self.warnings.push(format!(
-                "{name} has no PNG or JPEG source{extension}; materials use their factors instead"
+                "{name} has no PNG, JPEG or WebP source{extension}; materials use their factors instead"
             ));
             return Ok(None);
-        }
+        };
         let sampler = match texture.sampler {
             None => Sampler::default(),
             Some(s) => {

@@ -54,7 +54,7 @@ fn a_required_extension_bounce_lacks_is_an_error_naming_it() {
 fn an_optional_extension_bounce_lacks_is_a_warning_naming_it() {
     let dir = common::temp_dir("tex-optional");
     let mut plane = Plane::new(Texels::distinct(2, 2));
-    plane.extensions_used = vec!["KHR_materials_iridescence", "EXT_texture_webp"];
+    plane.extensions_used = vec!["KHR_materials_iridescence", "MSFT_texture_dds"];
     let path = plane.write(&dir, "optional");
     let o = common::bounce(&["info", arg(&path)]);
     let err = common::stderr(&o);
@@ -62,7 +62,7 @@ fn an_optional_extension_bounce_lacks_is_a_warning_naming_it() {
     assert!(err.starts_with("warning: "), "{err}");
     assert!(
         err.contains(
-            "optional.gltf: ignoring unsupported optional extension(s): KHR_materials_iridescence, EXT_texture_webp"
+            "optional.gltf: ignoring unsupported optional extension(s): KHR_materials_iridescence, MSFT_texture_dds"
         ),
         "{err}"
     );
@@ -116,7 +116,7 @@ fn broken_images_are_errors_and_unknown_formats_warnings() {
     let err = common::stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("image 0 (used by texture 0) is neither PNG nor JPEG"),
+        err.contains("image 0 (used by texture 0) is not PNG, JPEG or WebP"),
         "{err}"
     );
     assert!(common::stdout(&o).contains("textures   0"));
