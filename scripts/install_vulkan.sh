@@ -3,6 +3,7 @@
 # validation layer and lavapipe (Mesa's software Vulkan driver) from Mesa 24 or later, which
 # runs bounce's kernel about 3x faster than Mesa 22.3. Debian 12 ships 22.3, so there the
 # driver comes from bookworm-backports (25.0.x); Debian 13 and Ubuntu 24.04 ship Mesa >= 24.
+# Also g++, for the meshoptimizer decoders (EXT_meshopt_compression) the build compiles.
 # Runs as root, or with sudo where that exists. Does nothing when all is already installed.
 set -eu
 
@@ -14,7 +15,7 @@ mesa_major() {
   dpkg-query -W -f='${Version}' mesa-vulkan-drivers 2>/dev/null | sed 's/^[0-9]*://; s/\..*//'
 }
 
-packages="mesa-vulkan-drivers libvulkan1 vulkan-validationlayers"
+packages="mesa-vulkan-drivers libvulkan1 vulkan-validationlayers g++"
 codename=$(. /etc/os-release && echo "${VERSION_CODENAME:-}")
 major=$(mesa_major)
 if dpkg -s $packages >/dev/null 2>&1 && [ "${major:-0}" -ge 24 ]; then

@@ -20,6 +20,7 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_variants",
     "EXT_mesh_gpu_instancing",
     "EXT_texture_webp",
+    "EXT_meshopt_compression",
 ];
 
 /// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when

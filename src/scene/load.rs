@@ -18,6 +18,7 @@ use super::error::{label, SceneError};
 use super::instancing::{self, Instancing};
 use super::light;
 use super::material::{self, Material, TextureSlot};
+use super::meshopt;
 use super::primitive::{self, LocalGeometry, Outcome, PrimitiveError};
 use super::tangents;
 use super::texture;
@@ -131,7 +132,7 @@ pub(crate) fn load_with(
             container.trailing_bytes
         ));
     }
-    let root = document::parse(&file, container.json, &mut warnings)?;
+    let mut root = document::parse(&file, container.json, &mut warnings)?;
     let material_variants = variants::names(&root);
     let variant = variant
         .map(|choice| variants::find(&material_variants, choice))
@@ -141,8 +142,15 @@ pub(crate) fn load_with(
             object: variants::EXTENSION.into(),
             cause,
         })?;
-    let buffers = container::load_buffers(path, &root, container.bin);
+    let mut buffers = container::load_buffers(path, &root, container.bin);
     let budget = HostBudget::for_input(input_bytes(path, bytes.len(), &root, &buffers));
+    meshopt::decompress(&mut root, &mut buffers, &budget).map_err(|(object, cause)| {
+        SceneError::Object {
+            file: file.clone(),
+            object,
+            cause,
+        }
+    })?;
     let quantization = root
         .extensions_used
         .iter()

@@ -19,6 +19,7 @@ mod instancing;
 mod light;
 mod load;
 mod material;
+mod meshopt;
 mod primitive;
 mod tangents;
 pub mod texture;

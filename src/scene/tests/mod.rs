@@ -8,3 +8,4 @@ mod errors;
 mod fixture;
 mod geometry;
 mod lights;
+mod meshopt;

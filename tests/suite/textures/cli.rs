@@ -27,11 +27,7 @@ fn fails(args: &[&str], expect: &[&str]) {
 #[test]
 fn a_required_extension_bounce_lacks_is_an_error_naming_it() {
     let dir = common::temp_dir("tex-required");
-    for extension in [
-        "KHR_texture_basisu",
-        "KHR_draco_mesh_compression",
-        "EXT_meshopt_compression",
-    ] {
+    for extension in ["KHR_texture_basisu", "KHR_draco_mesh_compression"] {
         let mut plane = Plane::new(Texels::distinct(2, 2));
         plane.extensions_used = vec![extension];
         plane.extensions_required = vec![extension];
