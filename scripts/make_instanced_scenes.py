@@ -14,7 +14,9 @@ It writes, deterministically, into DIR:
   ``EXT_mesh_gpu_instancing`` (100M placed triangles), on a 40 x 25 grid;
 * ``rocks-10.glb``: 10 placements by nodes (1M placed triangles), the size the flat BVH
   still renders, for comparing the two;
-* ``one-rock-10m.glb``: a single such sphere of 10,008,338 unique triangles.
+* ``one-rock-10m.glb``: a single such sphere of 10,008,338 unique triangles;
+* ``one-rock-10m-attributes.glb``: the same with TEXCOORD_0 and COLOR_0, whose per-triangle
+  arrays (240 MB each) exceed one storage binding on lavapipe (128 MiB).
 
 Each has a camera that sees the whole field, and a sun (KHR_lights_punctual).
 """
@@ -40,11 +42,20 @@ def rock(segments: int, rings: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return positions, smooth_normals(positions, tris), tris
 
 
-def field(name: str, out: Path, count: int, columns: int, gpu_instancing: bool, mesh) -> None:
+def field(
+    name: str, out: Path, count: int, columns: int, gpu_instancing: bool, mesh, attributes: bool = False
+) -> None:
     b = GltfBuilder(f"bounce scripts/make_instanced_scenes.py ({name})")
     material = b.material("clay", (0.7, 0.4, 0.3))
     positions, normals, tris = mesh
     rock_mesh = b.mesh("rock", positions, normals, tris, material)
+    if attributes:
+        # Spherical UVs and a colour from the normal: attributes to carry, not to look at.
+        d = positions / np.linalg.norm(positions, axis=1, keepdims=True)
+        uv = np.stack([np.arctan2(d[:, 2], d[:, 0]) / (2 * math.pi) + 0.5, np.arccos(np.clip(d[:, 1], -1, 1)) / math.pi], 1)
+        primitive = b.doc["meshes"][rock_mesh]["primitives"][0]
+        primitive["attributes"]["TEXCOORD_0"] = b.floats(uv, "VEC2")
+        primitive["attributes"]["COLOR_0"] = b.floats(0.5 + 0.5 * normals, "VEC3")
     rows = math.ceil(count / columns)
     k = np.arange(count)
     row, col = np.divmod(k, columns)
@@ -96,7 +107,9 @@ def main() -> None:
     field("rocks-10", args.out, 10, 5, False, small)
     field("rocks-100", args.out, 100, 10, False, small)
     field("rocks-1000", args.out, 1000, 40, True, small)
-    field("one-rock-10m", args.out, 1, 1, False, rock(2237, 2238))  # 10,008,338 triangles
+    big = rock(2237, 2238)  # 10,008,338 triangles
+    field("one-rock-10m", args.out, 1, 1, False, big)
+    field("one-rock-10m-attributes", args.out, 1, 1, False, big, attributes=True)
 
 
 if __name__ == "__main__":

@@ -108,9 +108,9 @@ class GltfBuilder:
         return len(self.doc["accessors"]) - 1
 
     def floats(self, values: np.ndarray, kind: str) -> int:
-        """A FLOAT accessor of ``kind`` (VEC3 or VEC4) that is not a vertex attribute (no
-        bufferView target), such as EXT_mesh_gpu_instancing's per-instance transforms."""
-        width = {"VEC3": 3, "VEC4": 4}[kind]
+        """A FLOAT accessor of ``kind`` (VEC2, VEC3 or VEC4) without a bufferView target, such
+        as EXT_mesh_gpu_instancing's per-instance transforms or extra vertex attributes."""
+        width = {"VEC2": 2, "VEC3": 3, "VEC4": 4}[kind]
         values = np.ascontiguousarray(values, dtype="<f4").reshape(-1, width)
         self.bin.extend(b"\0" * (-len(self.bin) % 4))
         view = {"buffer": 0, "byteOffset": len(self.bin), "byteLength": values.nbytes}

@@ -25,10 +25,7 @@ fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
             alpha *= sample_slot(mask, first, SLOT_BASE_COLOR, hit_uvs(prim, bary), no_footprint()).a;
         }
         if ((mask >> SLOT_VERTEX_COLOR) & 1u) != 0u {
-            let c = tri_colors[prim];
-            let color = bary.x * unpack_unorm4(c.c0) + bary.y * unpack_unorm4(c.c1)
-                + bary.z * unpack_unorm4(c.c2);
-            alpha *= color.a;
+            alpha *= hit_color(prim, bary).a;
         }
     }
     return alpha;

@@ -89,7 +89,10 @@ const BVH_EMPTY: u32 = 0xffffffffu;
 
 // The BVH nodes (two rows each, see BvhPackedNode), the triangle vertices and their shading
 // data (three rows each) are tables (lib/table.wgsl): traversal reads the first two most,
-// and every hit reads all three, each lane at its own offset.
+// and every hit reads all three, each lane at its own offset. The shading table also holds
+// the vertex attributes (src/lower/shading_table.rs): row 0 is a header with the first row
+// of each attribute's region (x: UV set 0, y: UV set 1, z: COLOR_0, w: tangents; 0: the
+// scene has none), the triangles' shading rows follow, then the regions.
 @group(0) @binding(0) var bvh_nodes: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(1) var tri_verts: texture_storage_2d<rgba32uint, read>;
 @group(0) @binding(2) var tri_shading: texture_storage_2d<rgba32uint, read>;
@@ -141,8 +144,32 @@ fn bvh_node(i: u32) -> BvhNode {
     return BvhNode(a, b);
 }
 
+// Shading row i (after the header row).
 fn shading_row(i: u32) -> vec4f {
-    return bitcast<vec4f>(textureLoad(tri_shading, table_texel(i)));
+    return bitcast<vec4f>(textureLoad(tri_shading, table_texel(i + 1u)));
+}
+
+// The first rows of the attribute regions (the header; 0: absent). Every lane reads the
+// same row.
+fn attribute_bases() -> vec4u {
+    return textureLoad(tri_shading, table_texel(0u));
+}
+
+// One triangle's 24 bytes of a vertex attribute: two words per corner.
+struct TriangleWords {
+    c0: vec2u,
+    c1: vec2u,
+    c2: vec2u,
+}
+
+// Triangle t of the attribute region starting at row `base`: its words start at word 6t,
+// row 1.5t, so it spans that row and the next, from their first or last three pairs.
+fn triangle_attribute(base: u32, t: u32) -> TriangleWords {
+    let row = base + ((3u * t) >> 1u);
+    let a = textureLoad(tri_shading, table_texel(row));
+    let b = textureLoad(tri_shading, table_texel(row + 1u));
+    let odd = (t & 1u) != 0u;
+    return TriangleWords(select(a.xy, a.zw, odd), select(a.zw, b.xy, odd), select(b.xy, b.zw, odd));
 }
 
 fn triangle_shading(i: u32) -> TriangleShading {

@@ -52,13 +52,25 @@ struct TrianglePacked {
     c2: vec2u,
 }
 
-// Per leaf-order triangle: UV set 0 (empty without UVs) and set 1 (empty without a second set).
-@group(0) @binding(22) var<storage, read> tri_texcoords: array<TriangleTexcoords>;
-@group(0) @binding(26) var<storage, read> tri_texcoords_1: array<TriangleTexcoords>;
-// COLOR_0 as RGBA unorm16.
-@group(0) @binding(23) var<storage, read> tri_colors: array<TrianglePacked>;
-// World-space tangent xyz and handedness w as snorm16 (w = ±1; zero: no tangent frame).
-@group(0) @binding(24) var<storage, read> tri_tangents: array<TrianglePacked>;
+// The vertex attributes of leaf-order triangles are regions of the shading table
+// (lib/scene.wgsl `triangle_attribute`): UV sets 0 and 1, COLOR_0 as RGBA unorm16, and the
+// world-space tangent xyz with handedness w as snorm16 (w = ±1; zero: no tangent frame).
+fn triangle_texcoords(base: u32, prim: u32) -> TriangleTexcoords {
+    let w = triangle_attribute(base, prim);
+    return TriangleTexcoords(bitcast<vec2f>(w.c0), bitcast<vec2f>(w.c1), bitcast<vec2f>(w.c2));
+}
+
+fn triangle_packed(base: u32, prim: u32) -> TrianglePacked {
+    let w = triangle_attribute(base, prim);
+    return TrianglePacked(w.c0, w.c1, w.c2);
+}
+
+// The interpolated COLOR_0 at the hit (only read where the material applies it, so the
+// scene has colours).
+fn hit_color(prim: u32, bary: vec3f) -> vec4f {
+    let c = triangle_packed(attribute_bases().z, prim);
+    return bary.x * unpack_unorm4(c.c0) + bary.y * unpack_unorm4(c.c1) + bary.z * unpack_unorm4(c.c2);
+}
 
 struct Surface {
     // Linear rgb: baseColorFactor × baseColorTexture × COLOR_0.
@@ -118,10 +130,11 @@ fn unpack_snorm4(p: vec2u) -> vec4f {
 // The UVs of both sets at the hit, xy: set 0, zw: set 1 (zeros where the scene has none).
 fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
     var out = vec4f(0.0);
-    if prim < arrayLength(&tri_texcoords) {
-        out = vec4f(interpolate_uv(tri_texcoords[prim], bary), 0.0, 0.0);
-        if prim < arrayLength(&tri_texcoords_1) {
-            out = vec4f(out.xy, interpolate_uv(tri_texcoords_1[prim], bary));
+    let bases = attribute_bases();
+    if bases.x != 0u {
+        out = vec4f(interpolate_uv(triangle_texcoords(bases.x, prim), bary), 0.0, 0.0);
+        if bases.y != 0u {
+            out = vec4f(out.xy, interpolate_uv(triangle_texcoords(bases.y, prim), bary));
         }
     }
     return out;
@@ -153,10 +166,11 @@ fn uv_area(t: TriangleTexcoords) -> f32 {
 // that hit different points decide independently.
 fn hit_footprint(prim: u32, inst: u32, bary: vec3f, log2_relative_width: f32) -> HitFootprint {
     var out = no_footprint();
-    if prim < arrayLength(&tri_texcoords) {
-        out.log2_width.x = log2_relative_width + 0.5 * log2(uv_area(tri_texcoords[prim]));
-        if prim < arrayLength(&tri_texcoords_1) {
-            out.log2_width.y = log2_relative_width + 0.5 * log2(uv_area(tri_texcoords_1[prim]));
+    let bases = attribute_bases();
+    if bases.x != 0u {
+        out.log2_width.x = log2_relative_width + 0.5 * log2(uv_area(triangle_texcoords(bases.x, prim)));
+        if bases.y != 0u {
+            out.log2_width.y = log2_relative_width + 0.5 * log2(uv_area(triangle_texcoords(bases.y, prim)));
         }
     }
     let b = bitcast<vec2u>(bary.yz);
@@ -246,10 +260,11 @@ fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
 // scene has none. An instance moves it with its surface, and a mirroring one flips the
 // bitangent's side.
 fn hit_tangent(prim: u32, inst: u32, bary: vec3f) -> vec4f {
-    if prim >= arrayLength(&tri_tangents) {
+    let base = attribute_bases().w;
+    if base == 0u {
         return vec4f(0.0);
     }
-    let t = tri_tangents[prim];
+    let t = triangle_packed(base, prim);
     let tangent = bary.x * unpack_snorm4(t.c0) + bary.y * unpack_snorm4(t.c1) + bary.z * unpack_snorm4(t.c2);
     if FEATURE_INSTANCES && inst != NO_INSTANCE {
         // Moved to world space at the length it had, so that a tiny or huge instance scale
@@ -321,9 +336,7 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
             let slot = firstTrailingBit(pending);
             pending &= pending - 1u;
             if slot == SLOT_VERTEX_COLOR {
-                let c = tri_colors[prim];
-                let color = bary.x * unpack_unorm4(c.c0) + bary.y * unpack_unorm4(c.c1)
-                    + bary.z * unpack_unorm4(c.c2);
+                let color = hit_color(prim, bary);
                 base_color *= color.rgb;
                 alpha *= color.a;
                 continue;

@@ -63,9 +63,11 @@ impl Buffer {
         })
     }
 
-    /// Copies `bytes` into the start of a host-visible buffer; the rest of it becomes zeros.
-    pub(crate) fn write(&mut self, bytes: &[u8]) -> Result<(), GpuError> {
+    /// Copies `parts`, one after the other, into the start of a host-visible buffer; the rest
+    /// of it becomes zeros. (Spares the caller concatenating large arrays first.)
+    pub(crate) fn write_parts(&mut self, parts: &[&[u8]]) -> Result<(), GpuError> {
         let size = self.size as usize;
+        let total: usize = parts.iter().map(|p| p.len()).sum();
         let slice = self
             .memory
             .as_mut()
@@ -73,10 +75,14 @@ impl Buffer {
             .ok_or_else(|| GpuError::Allocation(format!("{} is not host visible", self.name)))?;
         let dst = slice
             .get_mut(..size)
-            .filter(|dst| bytes.len() <= dst.len())
+            .filter(|dst| total <= dst.len())
             .ok_or_else(|| GpuError::Allocation(format!("{} is too small", self.name)))?;
-        let (head, tail) = dst.split_at_mut(bytes.len());
-        head.copy_from_slice(bytes);
+        let (mut head, tail) = dst.split_at_mut(total);
+        for part in parts {
+            let (now, rest) = head.split_at_mut(part.len());
+            now.copy_from_slice(part);
+            head = rest;
+        }
         tail.fill(0);
         Ok(())
     }

@@ -282,11 +282,18 @@ impl Context {
     /// A table holding `rows` (16 bytes each; a partial last row is padded with zeros),
     /// copied through a staging buffer.
     pub fn upload_table(&self, name: &str, rows: &[u8]) -> Result<Table, GpuError> {
-        let count = rows.len().div_ceil(16) as u64;
+        self.upload_table_parts(name, &[rows])
+    }
+
+    /// [`Context::upload_table`] of the rows `parts` make one after the other, without
+    /// concatenating them on the host first.
+    pub fn upload_table_parts(&self, name: &str, parts: &[&[u8]]) -> Result<Table, GpuError> {
+        let bytes: usize = parts.iter().map(|p| p.len()).sum();
+        let count = bytes.div_ceil(16) as u64;
         Table::check_rows(name, count, &self.info)?;
         let table = Table::new(&self.shared, name, count)?;
         // The image has at least one texel; zeros stand in for an empty table.
-        let staging = self.staging(name, rows, count.max(1) * 16)?;
+        let staging = self.staging_parts(name, parts, count.max(1) * 16)?;
         self.submit(&format!("uploading {name}"), |device, cb| {
             // SAFETY: the staging buffer is alive until the submission completes.
             unsafe { table.record_upload(device, cb, &staging) }
@@ -297,6 +304,11 @@ impl Context {
     /// A host-visible buffer of `size` bytes holding `bytes` and zeros after them, the
     /// source of an upload of `name`.
     fn staging(&self, name: &str, bytes: &[u8], size: u64) -> Result<Buffer, GpuError> {
+        self.staging_parts(name, &[bytes], size)
+    }
+
+    /// [`Context::staging`] holding `parts` one after the other.
+    fn staging_parts(&self, name: &str, parts: &[&[u8]], size: u64) -> Result<Buffer, GpuError> {
         let mut staging = Buffer::new(
             &self.shared,
             &format!("{name} (staging)"),
@@ -304,7 +316,7 @@ impl Context {
             vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::CpuToGpu,
         )?;
-        staging.write(bytes)?;
+        staging.write_parts(parts)?;
         Ok(staging)
     }
 

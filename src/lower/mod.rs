@@ -8,6 +8,7 @@ mod environment;
 mod lights;
 mod scene_arrays;
 mod scene_bvh;
+mod shading_table;
 pub mod textures;
 
 pub use emission_mean::emissive_texture_mean;
@@ -15,3 +16,4 @@ pub use environment::EnvironmentArrays;
 pub use lights::{alias_table, LightArrays};
 pub use scene_arrays::{material_features, scene_features, used_materials, SceneArrays};
 pub use scene_bvh::{instance_records, scene_bvh};
+pub use shading_table::ShadingTable;

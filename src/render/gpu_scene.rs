@@ -1,12 +1,13 @@
 //! The scene on the device: the lowered arrays (`lower::SceneArrays`, their textures packed
-//! into pages for the device) uploaded once into table textures (BVH nodes, triangle
-//! vertices) and storage buffers, and the bindings the kernels read them through.
+//! into pages for the device) uploaded once into tables (BVH nodes, triangle vertices, their
+//! shading data and vertex attributes: `lower::ShadingTable`) and storage buffers,
+//! and the bindings the kernels read them through.
 
 use crate::gpu::{Buffer, BufferBinding, Context, Table, TableBinding};
 use crate::gpu_types::TEXEL_PAGES;
 use crate::kernel_features::FeatureSet;
 use crate::lower::textures::PackedTextures;
-use crate::lower::{scene_features, SceneArrays};
+use crate::lower::{scene_features, SceneArrays, ShadingTable};
 use crate::scene::EnvironmentSettings;
 
 use super::RenderError;
@@ -16,16 +17,13 @@ pub struct GpuScene {
     /// The BVH nodes, then a two-level scene's instance records.
     pub nodes: Table,
     pub verts: Table,
+    /// Shading normals and materials, then the vertex attributes (UVs, colours, tangents).
     pub shading: Table,
     pub materials: Buffer,
     pub texture_refs: Buffer,
     pub texture_headers: Buffer,
     /// Exactly [`TEXEL_PAGES`] buffers; unused pages are minimal placeholders.
     pub texel_pages: Vec<Buffer>,
-    pub texcoords: Buffer,
-    pub texcoords_1: Buffer,
-    pub colors: Buffer,
-    pub tangents: Buffer,
     /// The BSDF's directional-albedo tables (crate::ggx_albedo), for energy compensation.
     pub ggx_albedo: Buffer,
     pub lights: Buffer,
@@ -58,13 +56,26 @@ impl GpuScene {
         arrays: &SceneArrays,
         textures: &PackedTextures,
     ) -> Result<GpuScene, RenderError> {
-        let mut node_rows: Vec<u8> = bytemuck::cast_slice(&arrays.nodes).to_vec();
-        node_rows.extend_from_slice(bytemuck::cast_slice(&arrays.instances));
-        let nodes = context.upload_table("BVH nodes", &node_rows)?;
+        let nodes = context.upload_table_parts(
+            "BVH nodes",
+            &[
+                bytemuck::cast_slice(&arrays.nodes),
+                bytemuck::cast_slice(&arrays.instances),
+            ],
+        )?;
         let verts =
             context.upload_table("triangle vertices", bytemuck::cast_slice(&arrays.verts))?;
-        let shading =
-            context.upload_table("triangle shading", bytemuck::cast_slice(&arrays.shading))?;
+        let shading_table = ShadingTable::new(
+            &arrays.shading,
+            [
+                bytemuck::cast_slice(&arrays.texcoords),
+                bytemuck::cast_slice(&arrays.texcoords_1),
+                bytemuck::cast_slice(&arrays.colors),
+                bytemuck::cast_slice(&arrays.tangents),
+            ],
+        );
+        let shading = context
+            .upload_table_parts("triangle shading and attributes", &shading_table.parts())?;
         let materials = context.upload("materials", bytemuck::cast_slice(&arrays.materials))?;
         let texture_refs = context.upload(
             "texture references",
@@ -84,17 +95,6 @@ impl GpuScene {
                 context.upload(names[p], bytemuck::cast_slice(texels))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let texcoords = context.upload(
-            "triangle texcoords",
-            bytemuck::cast_slice(&arrays.texcoords),
-        )?;
-        let texcoords_1 = context.upload(
-            "triangle texcoords (set 1)",
-            bytemuck::cast_slice(&arrays.texcoords_1),
-        )?;
-        let colors = context.upload("triangle colours", bytemuck::cast_slice(&arrays.colors))?;
-        let tangents =
-            context.upload("triangle tangents", bytemuck::cast_slice(&arrays.tangents))?;
         let ggx_albedo = context.upload(
             "GGX albedo table",
             bytemuck::cast_slice(&crate::ggx_albedo::gpu_table()),
@@ -130,10 +130,6 @@ impl GpuScene {
             texture_refs,
             texture_headers,
             texel_pages,
-            texcoords,
-            texcoords_1,
-            colors,
-            tangents,
             ggx_albedo,
             lights,
             light_alias,
@@ -197,10 +193,6 @@ impl GpuScene {
         let mut out = vec![
             BufferBinding::whole("texture_refs", &self.texture_refs),
             BufferBinding::whole("texture_headers", &self.texture_headers),
-            BufferBinding::whole("tri_texcoords", &self.texcoords),
-            BufferBinding::whole("tri_texcoords_1", &self.texcoords_1),
-            BufferBinding::whole("tri_colors", &self.colors),
-            BufferBinding::whole("tri_tangents", &self.tangents),
             BufferBinding::whole("ggx_albedo_table", &self.ggx_albedo),
         ];
         out.extend(

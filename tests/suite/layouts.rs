@@ -175,7 +175,8 @@ fn surface_structs_match_wgsl() {
 
 #[test]
 fn surface_bindings_start_at_16() {
-    // Bindings 14 and 15 are the environment map's; texture and attribute data follow.
+    // Bindings 14 and 15 are the environment map's; texture data follows (the vertex
+    // attributes are in the shading table, binding 2).
     let names = [
         "texture_refs",
         "texture_headers",
@@ -183,9 +184,6 @@ fn surface_bindings_start_at_16() {
         "texels_1",
         "texels_2",
         "texels_3",
-        "tri_texcoords",
-        "tri_colors",
-        "tri_tangents",
     ];
     for (i, name) in names.iter().enumerate() {
         let b = TRACE.binding(name).unwrap_or_else(|| panic!("no {name}"));
