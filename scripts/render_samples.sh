@@ -1,0 +1,25 @@
+#!/bin/sh
+# Renders, at 1024 samples per pixel, one sample model for each glTF feature added with the
+# animation and compression work, into OUT (default target/samples), and prints each
+# render's summary line: the figures the release notes quote, and the PNGs they show.
+#
+#     sh scripts/render_samples.sh [OUT] [path/to/gltf-assets]
+#
+# - fox-walk.png: the Fox as gltfpack compresses it (EXT_meshopt_compression,
+#   KHR_mesh_quantization), skinned and posed mid-walk (--animation, --frame-time);
+# - milk-truck.png: CesiumMilkTruck's node animation (its wheels) half a second in;
+# - sheen-chair-peacock.png: SheenChair's "Peacock Velvet" (KHR_materials_variants).
+set -eu
+cd "$(dirname "$0")/.."
+out="${1:-target/samples}"
+assets="${2:-../shared/gltf-assets}"
+mkdir -p "$out"
+cargo build --release --quiet
+bounce=target/release/bounce
+common="--spp 1024 --width 256 --height 192"
+$bounce render tests/data/fox-meshopt.glb -o "$out/fox-walk.png" $common \
+  --animation Walk --frame-time 0.35 --look-from 260,40,-10 --look-at 0,40,-10
+$bounce render "$assets/CesiumMilkTruck/CesiumMilkTruck.glb" -o "$out/milk-truck.png" $common \
+  --frame-time 0.5
+$bounce render "$assets/SheenChair/SheenChair.gltf" -o "$out/sheen-chair-peacock.png" $common \
+  --variant "Peacock Velvet"
