@@ -38,10 +38,16 @@ pub(crate) fn parse(
     text: &[u8],
     warnings: &mut Vec<String>,
 ) -> Result<json::Root, SceneError> {
-    let root = deserialize(text).map_err(|source| SceneError::Json {
+    let (root, dropped_channels) = deserialize(text).map_err(|source| SceneError::Json {
         file: file.to_path_buf(),
         source,
     })?;
+    if dropped_channels > 0 {
+        warnings.push(format!(
+            "ignoring {dropped_channels} animation channel(s) that target no node \
+             (KHR_animation_pointer, which bounce does not read)"
+        ));
+    }
     check_extensions(file, &root, warnings)?;
     check_position_indices(file, &root)?;
     check_light_indices(file, &root)?;
@@ -52,26 +58,39 @@ pub(crate) fn parse(
 /// Deserializes the document. When the gltf crate's schema is stricter than glTF 2.0 in parts
 /// bounce does not read, a second attempt relaxes the JSON first; if that fails too, the first
 /// error (which has a line and column) is reported.
-fn deserialize(text: &[u8]) -> Result<json::Root, json::Error> {
+/// Also gives the number of animation channels the relaxation dropped.
+fn deserialize(text: &[u8]) -> Result<(json::Root, usize), json::Error> {
     let first = match json::deserialize::from_slice::<json::Root>(text) {
-        Ok(root) => return Ok(root),
+        Ok(root) => return Ok((root, 0)),
         Err(e) => e,
     };
     let Ok(mut value) = json::deserialize::from_slice::<json::Value>(text) else {
         return Err(first);
     };
-    relax(&mut value);
-    json::deserialize::from_value(value).map_err(|_| first)
+    let dropped = relax(&mut value);
+    let root = json::deserialize::from_value(value).map_err(|_| first)?;
+    Ok((root, dropped))
 }
 
 /// Rewrites valid glTF 2.0 that gltf-json 1.4 refuses into an equivalent it accepts:
-/// animations are dropped (bounce renders the static scene; KHR_animation_pointer channels
-/// omit `target.node`, which gltf-json requires), scenes without `nodes` get an empty list
-/// (§5.27: `nodes` is optional), and integral numbers written as floats (`1.0`, valid JSON
-/// numbers for glTF integer properties) become integers.
-fn relax(value: &mut json::Value) {
+/// animation channels without `target.node` (KHR_animation_pointer's, which gltf-json
+/// refuses) are dropped (their animations stay, so indices keep naming the same ones);
+/// scenes without `nodes` get an empty list (§5.27: `nodes` is optional); and integral
+/// numbers written as floats (`1.0`, valid JSON numbers for glTF integer properties) become
+/// integers. Returns the number of channels dropped.
+fn relax(value: &mut json::Value) -> usize {
+    let mut dropped = 0;
     if let Some(object) = value.as_object_mut() {
-        object.remove("animations");
+        if let Some(animations) = object.get_mut("animations").and_then(|a| a.as_array_mut()) {
+            for animation in animations.iter_mut() {
+                if let Some(channels) = animation.get_mut("channels").and_then(|c| c.as_array_mut())
+                {
+                    let before = channels.len();
+                    channels.retain(|c| c.get("target").and_then(|t| t.get("node")).is_some());
+                    dropped += before - channels.len();
+                }
+            }
+        }
         if let Some(scenes) = object.get_mut("scenes").and_then(|s| s.as_array_mut()) {
             for scene in scenes.iter_mut().filter_map(|s| s.as_object_mut()) {
                 scene
@@ -81,6 +100,7 @@ fn relax(value: &mut json::Value) {
         }
     }
     integral_floats_to_integers(value);
+    dropped
 }
 
 fn integral_floats_to_integers(value: &mut json::Value) {

@@ -294,3 +294,38 @@ fn morph_targets_add_weighted_displacements_from_the_pose_node_or_mesh() {
     expected.extend([Vec3::X + up, Vec3::X + up, Vec3::Y + up]);
     assert_near(&corners(&posed), &expected);
 }
+
+/// KHR_animation_pointer channels name no node, which the JSON schema bounce reads refuses:
+/// they are dropped with a warning, and the animation's node channels still pose the scene.
+#[test]
+fn pointer_channels_are_ignored_with_a_warning_and_node_channels_still_apply() {
+    let dir = fixture::temp_dir("animation-pointer");
+    let mut doc = Doc::default();
+    let position = doc.floats(&TRIANGLE.map(|v| v.to_array()), true);
+    let times = doc.floats(&[[0.0f32], [1.0]], true);
+    let slide = doc.floats(&[[0.0f32, 0.0, 0.0], [2.0, 0.0, 0.0]], false);
+    let rest = json!({
+        "extensionsUsed": ["KHR_animation_pointer"],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": position}}]}],
+        "nodes": [{"mesh": 0}],
+        "scenes": [{"nodes": [0]}],
+        "animations": [{"name": "Slide",
+            "samplers": [{"input": times, "output": slide}],
+            "channels": [
+                {"sampler": 0, "target": {"path": "pointer",
+                    "extensions": {"KHR_animation_pointer": {"pointer": "/nodes/0/translation"}}}},
+                {"sampler": 0, "target": {"node": 0, "path": "translation"}}
+            ]}]
+    });
+    let path = fixture::write_value(&dir, "pointer", &doc, &rest, Container::Glb);
+    let scene = load_posed(&path, Some(("Slide", 0.5))).unwrap();
+    assert_near(&corners(&scene), &TRIANGLE.map(|v| v + Vec3::X));
+    assert!(
+        scene
+            .warnings
+            .iter()
+            .any(|w| w.contains("ignoring 1 animation channel(s) that target no node")),
+        "{:?}",
+        scene.warnings
+    );
+}
