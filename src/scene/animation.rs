@@ -91,21 +91,14 @@ pub(crate) fn find(root: &json::Root, choice: Option<&str>) -> Result<usize, Str
     let Some(choice) = choice else {
         return Ok(0);
     };
-    if let Some(i) = names.iter().position(|n| n == choice) {
-        return Ok(i);
-    }
-    match choice.parse::<usize>() {
-        Ok(i) if i < names.len() => Ok(i),
-        _ => Err(format!(
-            "has no animation {choice:?}; it has: {}",
-            names
-                .iter()
-                .enumerate()
-                .map(|(i, n)| format!("{i} {n:?}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )),
-    }
+    super::named_or_numbered(&names, choice).ok_or_else(|| {
+        let listed: Vec<String> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| format!("{i} {n:?}"))
+            .collect();
+        format!("has no animation {choice:?}; it has: {}", listed.join(", "))
+    })
 }
 
 /// The pose animation `index` of `root` sets at `time` seconds. Errors name the channel.

@@ -43,6 +43,18 @@ pub use load::{load, load_variant, load_with_options, LoadOptions};
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
 pub use texture::{Filter, MipMaps, Sampler, Texture, TextureImage, Wrap};
 
+/// The position of what `choice` names among `names`: a name first, else an index from 0
+/// (`--variant`, `--animation`).
+pub(crate) fn named_or_numbered(names: &[String], choice: &str) -> Option<usize> {
+    names.iter().position(|n| n == choice).or_else(|| {
+        choice
+            .trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|&i| i < names.len())
+    })
+}
+
 /// Everything the renderer needs from a glTF file: triangles flattened into world space, and
 /// meshes kept once in their own space with the instances that place them (see
 /// [`Instancing`]).

@@ -31,13 +31,8 @@ pub fn names(root: &json::Root) -> Vec<String> {
 /// The index of the variant `choice` names among `names`: its name, else its index. The
 /// error lists what there is.
 pub fn find(names: &[String], choice: &str) -> Result<usize, String> {
-    if let Some(i) = names.iter().position(|n| n == choice) {
+    if let Some(i) = super::named_or_numbered(names, choice) {
         return Ok(i);
-    }
-    if let Ok(i) = choice.trim().parse::<usize>() {
-        if i < names.len() {
-            return Ok(i);
-        }
     }
     Err(if names.is_empty() {
         format!("there is no material variant {choice:?}: the file defines none")
