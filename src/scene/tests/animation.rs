@@ -329,3 +329,63 @@ fn pointer_channels_are_ignored_with_a_warning_and_node_channels_still_apply() {
         scene.warnings
     );
 }
+
+/// Cameras and punctual lights ride the animated hierarchy like meshes: a parent node slid
+/// by "Slide" carries a camera node and a point light node with it.
+#[test]
+fn animated_parents_carry_cameras_and_lights() {
+    let dir = fixture::temp_dir("animation-camera");
+    let mut doc = Doc::default();
+    let position = doc.floats(&TRIANGLE.map(|v| v.to_array()), true);
+    let times = doc.floats(&[[0.0f32], [1.0]], true);
+    let slide = doc.floats(&[[0.0f32, 0.0, 0.0], [0.0, 4.0, 0.0]], false);
+    let rest = json!({
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 1.0}]}},
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.01}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": position}}]}],
+        "nodes": [
+            {"mesh": 0},
+            {"children": [2, 3]},
+            {"camera": 0, "translation": [0.0, 0.0, 5.0]},
+            {"translation": [1.0, 0.0, 0.0], "extensions": {"KHR_lights_punctual": {"light": 0}}}
+        ],
+        "scenes": [{"nodes": [0, 1]}],
+        "animations": [{"name": "Slide",
+            "samplers": [{"input": times, "output": slide}],
+            "channels": [{"sampler": 0, "target": {"node": 1, "path": "translation"}}]}]
+    });
+    let path = fixture::write_value(&dir, "rig", &doc, &rest, Container::Glb);
+    let still = load_posed(&path, None).unwrap();
+    let moved = load_posed(&path, Some(("Slide", 0.25))).unwrap();
+    let camera_at = |s: &Scene| s.cameras[0].world_from_camera.w_axis.truncate();
+    assert_eq!(camera_at(&still), Vec3::new(0.0, 0.0, 5.0));
+    assert_eq!(camera_at(&moved), Vec3::new(0.0, 1.0, 5.0));
+    assert_eq!(still.lights[0].position, Vec3::X);
+    assert_eq!(moved.lights[0].position, Vec3::new(1.0, 1.0, 0.0));
+    // The mesh's node is not under the animated one.
+    assert_near(&corners(&moved), &TRIANGLE);
+}
+
+/// Morph targets move normals too (then renormalised): a NORMAL displacement of (1, 0, -1)
+/// at weight 1 turns +z normals to +x.
+#[test]
+fn morph_targets_displace_normals() {
+    let dir = fixture::temp_dir("animation-morph-normals");
+    let mut doc = Doc::default();
+    let position = doc.floats(&TRIANGLE.map(|v| v.to_array()), true);
+    let normal = doc.floats(&[[0.0f32, 0.0, 1.0]; 3], false);
+    let turn = doc.floats(&[[1.0f32, 0.0, -1.0]; 3], true);
+    let rest = json!({
+        "meshes": [{"weights": [1.0], "primitives": [{
+            "attributes": {"POSITION": position, "NORMAL": normal},
+            "targets": [{"NORMAL": turn}]}]}],
+        "nodes": [{"mesh": 0}],
+        "scenes": [{"nodes": [0]}]
+    });
+    let path = fixture::write_value(&dir, "morph-normals", &doc, &rest, Container::Glb);
+    let scene = load_posed(&path, None).unwrap();
+    for n in scene.normals.iter().flatten() {
+        assert!((*n - Vec3::X).length() < 1e-6, "{n}");
+    }
+}
