@@ -233,6 +233,17 @@ pub(crate) fn decompress(
     buffers: &mut Vec<Result<Vec<u8>, String>>,
     budget: &HostBudget,
 ) -> Result<(), (String, String)> {
+    // Decoded buffers are appended below; the extension may only name the file's own, and
+    // never a fallback buffer (which holds no data).
+    let declared = root.buffers.len();
+    let is_fallback = |b: &json::Buffer| {
+        b.extensions
+            .as_ref()
+            .and_then(|e| e.others.get(EXTENSION))
+            .and_then(|e| e.get("fallback"))
+            .and_then(json::Value::as_bool)
+            == Some(true)
+    };
     for index in 0..root.buffer_views.len() {
         let object = root.buffer_views[index]
             .extensions
@@ -243,6 +254,30 @@ pub(crate) fn decompress(
         let name = format!("buffer view {index}");
         let fail = |cause: String| (name.clone(), format!("{EXTENSION}: {cause}"));
         let c = parse(&object).map_err(fail)?;
+        if c.buffer >= declared {
+            return Err(fail(format!("buffer {} does not exist", c.buffer)));
+        }
+        if root.buffers.get(c.buffer).is_some_and(is_fallback) {
+            return Err(fail(format!(
+                "names buffer {}, a fallback buffer",
+                c.buffer
+            )));
+        }
+        // The view describes the decoded data: its stride (if any) and length must agree.
+        let view = &root.buffer_views[index];
+        if let Some(stride) = view.byte_stride.filter(|s| s.0 != c.stride) {
+            return Err(fail(format!(
+                "byteStride {} differs from the view's {}",
+                c.stride, stride.0
+            )));
+        }
+        let size = (c.count as u64).saturating_mul(c.stride as u64);
+        if view.byte_length.0 != size {
+            return Err(fail(format!(
+                "decodes to {size} bytes ({} x {}) but the view's byteLength is {}",
+                c.count, c.stride, view.byte_length.0
+            )));
+        }
         let source = match buffers.get(c.buffer) {
             Some(Ok(bytes)) => bytes,
             Some(Err(cause)) => {
@@ -262,7 +297,6 @@ pub(crate) fn decompress(
                 source.len()
             )));
         };
-        let size = (c.count as u64).saturating_mul(c.stride as u64);
         budget
             .charge(size)
             .map_err(|why| fail(format!("decodes to {size} bytes, which {why}")))?;

@@ -47,6 +47,15 @@ fn plain(dir: &std::path::Path) -> std::path::PathBuf {
 /// The cube compressed, its indices by `index_mode` (TRIANGLES or INDICES); the views
 /// point into a fallback buffer with no data, as glTF-Transform writes them.
 fn compressed(dir: &std::path::Path, index_mode: &str) -> std::path::PathBuf {
+    compressed_with(dir, index_mode, |_| {})
+}
+
+/// [`compressed`] with `edit` applied to the document first.
+fn compressed_with(
+    dir: &std::path::Path,
+    index_mode: &str,
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> std::path::PathBuf {
     let (positions, normals, indices) = cube();
     let count = positions.len();
     let mut bin: Vec<u8> = Vec::new();
@@ -112,7 +121,7 @@ fn compressed(dir: &std::path::Path, index_mode: &str) -> std::path::PathBuf {
     for (v, stride) in [(p_view, 12), (n_view, 4), (uv_view, 8)] {
         views[v]["byteStride"] = json!(stride);
     }
-    let document = json!({
+    let mut document = json!({
         "asset": {"version": "2.0"},
         "extensionsUsed": ["EXT_meshopt_compression", "KHR_mesh_quantization"],
         "extensionsRequired": ["EXT_meshopt_compression", "KHR_mesh_quantization"],
@@ -134,6 +143,7 @@ fn compressed(dir: &std::path::Path, index_mode: &str) -> std::path::PathBuf {
                                     "indices": 3}]}],
         "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}]
     });
+    edit(&mut document);
     let name = format!("compressed-{index_mode}.glb");
     fixture::write_file(dir, &name, &fixture::glb(&document.to_string(), &bin))
 }
@@ -197,4 +207,33 @@ fn a_compressed_view_that_does_not_decode_is_an_error_naming_it() {
             && error.contains("EXT_meshopt_compression: its ATTRIBUTES data does not decode"),
         "{error}"
     );
+}
+
+/// The extension may name only the file's own buffers, never a fallback one, and the view
+/// it sits on must describe the decoded data (stride and length).
+#[test]
+fn views_that_misdescribe_their_compressed_data_are_errors() {
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit); 4] = [
+        ("buffer 2 does not exist", |d| {
+            d["bufferViews"][0]["extensions"]["EXT_meshopt_compression"]["buffer"] = json!(2)
+        }),
+        ("names buffer 1, a fallback buffer", |d| {
+            d["bufferViews"][0]["extensions"]["EXT_meshopt_compression"]["buffer"] = json!(1)
+        }),
+        ("byteStride 12 differs from the view's 16", |d| {
+            d["bufferViews"][0]["byteStride"] = json!(16)
+        }),
+        ("but the view's byteLength is 4", |d| {
+            d["bufferViews"][0]["byteLength"] = json!(4)
+        }),
+    ];
+    for (i, (expected, edit)) in cases.into_iter().enumerate() {
+        let dir = fixture::temp_dir(&format!("meshopt-misdescribed-{i}"));
+        let error = fixture::message(&load(&compressed_with(&dir, "TRIANGLES", edit)).unwrap_err());
+        assert!(
+            error.contains("buffer view 0") && error.contains(expected),
+            "{expected}: {error}"
+        );
+    }
 }
