@@ -131,10 +131,21 @@ pub fn settings_from_pairs<'h>(
         variant: Some(optional("variant").to_owned()).filter(|s| !s.is_empty()),
         animation: match optional("animation") {
             "" => None,
-            name => Some(crate::scene::AnimationChoice {
-                animation: Some(name.to_owned()),
-                time: required_value(&get, "frame_time")?,
-            }),
+            name => {
+                let time: f32 = required_value(&get, "frame_time")?;
+                if !time.is_finite() {
+                    let text = optional("frame_time");
+                    return Err(RecordError::invalid(
+                        "frame_time",
+                        text,
+                        "not a finite time",
+                    ));
+                }
+                Some(crate::scene::AnimationChoice {
+                    animation: Some(name.to_owned()),
+                    time,
+                })
+            }
         },
         batch: None,
         full_kernel: false,

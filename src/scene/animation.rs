@@ -112,6 +112,9 @@ pub(crate) fn evaluate(
         .animations
         .get(index)
         .ok_or_else(|| format!("animation {index} does not exist"))?;
+    if !time.is_finite() {
+        return Err(format!("cannot be posed at t = {time}"));
+    }
     let mut pose = Pose::default();
     for (c, channel) in animation.channels.iter().enumerate() {
         let object = format!("channel {c}");
@@ -303,7 +306,11 @@ impl Track<'_> {
         match self.mode {
             Interpolation::Step => self.value(k).to_vec(),
             Interpolation::Linear if rotation => {
-                let (a, b) = (quat(self.value(k)), quat(self.value(k + 1)));
+                // Keys decoded from normalised integers are only nearly unit; slerp wants unit.
+                let (a, b) = (
+                    quat(self.value(k)).normalize(),
+                    quat(self.value(k + 1)).normalize(),
+                );
                 a.slerp(b, s).to_array().to_vec()
             }
             Interpolation::Linear => self

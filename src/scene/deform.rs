@@ -4,7 +4,8 @@
 //! Morphing comes first: each target's POSITION, NORMAL and TANGENT displacements are added,
 //! scaled by the node's weights. Skinning follows: each vertex is moved by the weighted sum
 //! of its joints' matrices (joint world transform × inverse bind matrix), which places it in
-//! world space, so the skinned node's own transform is not applied (§3.7.3.1). Normals move
+//! world space, so the skinned node's own transform is not applied (§3.7.3.1). Every
+//! JOINTS_n/WEIGHTS_n pair counts, four influences each. Normals move
 //! by the inverse transpose of that blended matrix and tangents by the matrix itself; where
 //! it mirrors (negative determinant) the tangent's handedness flips, and a triangle most of
 //! whose corners are mirrored has its winding swapped, as a mirroring node transform would.
@@ -116,6 +117,9 @@ fn morph(
     Ok(())
 }
 
+/// JOINTS_n/WEIGHTS_n pairs read (four influences each): more than any exporter writes.
+const MAX_INFLUENCE_SETS: u8 = 16;
+
 /// Each vertex's blended skin matrix: Σ weight × joint matrix over its JOINTS_n/WEIGHTS_n
 /// sets, the weights divided by their sum (exporters round them; a vertex whose weights are
 /// all zero keeps the first joint's matrix).
@@ -134,7 +138,7 @@ fn vertex_matrices(
     let mut sums = vec![Mat4::ZERO; count];
     let mut totals = vec![0.0f32; count];
     let mut any_set = false;
-    for set in 0..2u8 {
+    for set in 0..MAX_INFLUENCE_SETS {
         let (Some(j), Some(w)) = (
             attribute(Semantic::Joints(u32::from(set))),
             attribute(Semantic::Weights(u32::from(set))),
@@ -249,12 +253,12 @@ fn cofactor(m: &Mat3) -> Mat3 {
     )
 }
 
-/// The joint matrices of `skin` given every node's world transform: joint world ×
-/// inverse bind matrix (identity where the skin has none, §3.7.3.1).
+/// The joint matrices of `skin` given its joints' world transforms (in joint order):
+/// joint world × inverse bind matrix (identity where the skin has none, §3.7.3.1).
 pub(crate) fn joint_matrices(
     reader: &AccessorReader<'_>,
     skin: &json::Skin,
-    worlds: &[Mat4],
+    joint_worlds: &[Mat4],
 ) -> Result<Vec<Mat4>, String> {
     let inverse_bind = match skin.inverse_bind_matrices {
         Some(index) => {
@@ -276,16 +280,11 @@ pub(crate) fn joint_matrices(
         }
         None => vec![Mat4::IDENTITY; skin.joints.len()],
     };
-    skin.joints
+    Ok(joint_worlds
         .iter()
         .zip(inverse_bind)
-        .map(|(joint, ibm)| {
-            let world = worlds
-                .get(joint.value())
-                .ok_or_else(|| format!("joint node {} does not exist", joint.value()))?;
-            Ok(*world * ibm)
-        })
-        .collect()
+        .map(|(world, ibm)| *world * ibm)
+        .collect())
 }
 
 #[cfg(test)]

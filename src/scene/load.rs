@@ -197,7 +197,7 @@ pub(crate) fn load_with(
         shared: HashMap::new(),
         shared_bounds: Vec::new(),
         pose,
-        worlds: None,
+        worlds: transform::NodeWorlds::new(&root, MAX_DEPTH),
         scene: Scene {
             positions: Vec::new(),
             normals: Vec::new(),
@@ -265,8 +265,8 @@ struct Builder<'a> {
     shared_bounds: Vec<crate::bvh::Aabb>,
     /// What the chosen animation sets at the chosen time (empty without one).
     pose: Pose,
-    /// Every node's world transform under `pose`, computed when a skin first needs it.
-    worlds: Option<Vec<Mat4>>,
+    /// World transforms of the nodes skins use as joints, under `pose`.
+    worlds: transform::NodeWorlds,
     scene: Scene,
 }
 
@@ -445,11 +445,13 @@ impl Builder<'_> {
                 let Some(skin_object) = root.skins.get(skin.value()) else {
                     return Err(format!("skin {} does not exist", skin.value()));
                 };
-                if self.worlds.is_none() {
-                    self.worlds = Some(transform::node_worlds(root, &self.pose, MAX_DEPTH)?);
-                }
-                let worlds = self.worlds.as_deref().unwrap_or_default();
-                let matrices = deform::joint_matrices(&self.reader, skin_object, worlds)
+                let joint_worlds = skin_object
+                    .joints
+                    .iter()
+                    .map(|j| self.worlds.world(root, &self.pose, j.value()))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|cause| format!("skin {}: {cause}", skin.value()))?;
+                let matrices = deform::joint_matrices(&self.reader, skin_object, &joint_worlds)
                     .map_err(|cause| format!("skin {}: {cause}", skin.value()))?;
                 Some(matrices)
             }

@@ -1,6 +1,5 @@
 //! Node transforms (glTF 2.0 §3.5.3): a node's local matrix, with what an animation pose
-//! sets in place of its own TRS, and every node's world matrix (which skins need for their
-//! joints, wherever those sit in the hierarchy).
+//! sets in place of its own TRS, and world matrices of the nodes skins use as joints.
 
 use glam::{Mat4, Quat, Vec3};
 use gltf::json;
@@ -55,50 +54,63 @@ pub(crate) fn local_transform(
     Ok(Mat4::from_scale_rotation_translation(s, q / length, t))
 }
 
-/// Every node's world transform under `pose`, in node order. A node with no parent is a
-/// root; the hierarchy's own faults (cycles, several parents) are reported by the scene
-/// walk, so here a chain deeper than `max_depth` is simply an error.
-pub(crate) fn node_worlds(
-    root: &json::Root,
-    pose: &Pose,
+/// World transforms of nodes under a pose, computed on demand along each node's chain of
+/// parents and remembered (skins need their joints', wherever those sit in the hierarchy;
+/// nodes no skin needs are never evaluated, so their faults cost nothing). A chain deeper
+/// than `max_depth` is an error (it is how a cycle shows here; the scene walk reports the
+/// hierarchy's own faults).
+pub(crate) struct NodeWorlds {
+    parent: Vec<Option<usize>>,
+    known: Vec<Option<Mat4>>,
     max_depth: usize,
-) -> Result<Vec<Mat4>, String> {
-    let count = root.nodes.len();
-    let mut parent = vec![None; count];
-    for (p, node) in root.nodes.iter().enumerate() {
-        for child in node.children.iter().flatten() {
-            if let Some(slot) = parent.get_mut(child.value()) {
-                slot.get_or_insert(p);
+}
+
+impl NodeWorlds {
+    pub fn new(root: &json::Root, max_depth: usize) -> Self {
+        let count = root.nodes.len();
+        let mut parent = vec![None; count];
+        for (p, node) in root.nodes.iter().enumerate() {
+            for child in node.children.iter().flatten() {
+                if let Some(slot) = parent.get_mut(child.value()) {
+                    slot.get_or_insert(p);
+                }
             }
         }
+        NodeWorlds {
+            parent,
+            known: vec![None; count],
+            max_depth,
+        }
     }
-    let mut worlds: Vec<Option<Mat4>> = vec![None; count];
-    let mut chain = Vec::new();
-    for start in 0..count {
-        // Climb to the nearest node whose world is known (or a root), then come back down.
-        let mut at = Some(start);
+
+    /// Node `index`'s world transform under `pose`.
+    pub fn world(&mut self, root: &json::Root, pose: &Pose, index: usize) -> Result<Mat4, String> {
+        if index >= self.known.len() {
+            return Err(format!("node {index} does not exist"));
+        }
+        // Climb to the nearest node whose world is known (or past a root), then come back down.
+        let mut chain = Vec::new();
+        let mut at = Some(index);
         while let Some(i) = at {
-            if worlds[i].is_some() {
+            if self.known[i].is_some() {
                 break;
             }
             chain.push(i);
-            if chain.len() > max_depth {
+            if chain.len() > self.max_depth {
                 return Err(format!(
-                    "node {start} has more than {max_depth} ancestors (or the hierarchy has a cycle)"
+                    "node {index} has more than {} ancestors (or the hierarchy has a cycle)",
+                    self.max_depth
                 ));
             }
-            at = parent[i];
+            at = self.parent[i];
         }
-        let mut world = at.and_then(|i| worlds[i]).unwrap_or(Mat4::IDENTITY);
+        let mut world = at.and_then(|i| self.known[i]).unwrap_or(Mat4::IDENTITY);
         while let Some(i) = chain.pop() {
             let local = local_transform(&root.nodes[i], i, pose)
                 .map_err(|cause| format!("node {i}: {cause}"))?;
             world *= local;
-            worlds[i] = Some(world);
+            self.known[i] = Some(world);
         }
+        Ok(world)
     }
-    Ok(worlds
-        .into_iter()
-        .map(|w| w.unwrap_or(Mat4::IDENTITY))
-        .collect())
 }

@@ -112,6 +112,12 @@ fn an_unknown_animation_is_an_error_listing_them() {
         error.contains(r#"has no animation "Run"; it has: 0 "Slide", 1 "Grow""#),
         "{error}"
     );
+    // A time that is not a number (a hand-edited checkpoint, say) is refused, not sampled.
+    let error = load_posed(&path, Some(("Slide", f32::NAN))).unwrap_err();
+    assert!(
+        error.contains("Slide: cannot be posed at t = NaN"),
+        "{error}"
+    );
     let mut doc = Doc::default();
     let position = doc.floats(&TRIANGLE.map(|v| v.to_array()), true);
     let still = json!({
@@ -127,7 +133,9 @@ fn an_unknown_animation_is_an_error_listing_them() {
 /// 0, at y = 2 joint 1, at y = 1 both equally. Joint 0 (node 1) sits at z = 3, joint 1
 /// (node 2, its child) one unit up; "Bend" turns joint 1 by 90° about z over 1 s. The
 /// skinned node 0 is translated far away, which skinning must ignore.
-fn skinned_file(dir: &std::path::Path, joint_of_top: u8) -> std::path::PathBuf {
+/// With `split_sets`, the middle row's second influence comes from JOINTS_1/WEIGHTS_1
+/// instead, which must skin the same.
+fn skinned_file(dir: &std::path::Path, joint_of_top: u8, split_sets: bool) -> std::path::PathBuf {
     let mut doc = Doc::default();
     let vertices: Vec<Vec3> = [0.0, 1.0, 2.0]
         .into_iter()
@@ -150,11 +158,12 @@ fn skinned_file(dir: &std::path::Path, joint_of_top: u8) -> std::path::PathBuf {
     let joints = doc.accessor(format!(
         r#"{{"bufferView":{view},"componentType":{UNSIGNED_BYTE},"count":6,"type":"VEC4"}}"#
     ));
-    let weight_rows = [
-        [1.0f32, 0.0, 0.0, 0.0],
-        [0.5, 0.5, 0.0, 0.0],
-        [1.0, 0.0, 0.0, 0.0],
-    ];
+    let middle = if split_sets {
+        [0.5f32, 0.0, 0.0, 0.0]
+    } else {
+        [0.5, 0.5, 0.0, 0.0]
+    };
+    let weight_rows = [[1.0f32, 0.0, 0.0, 0.0], middle, [1.0, 0.0, 0.0, 0.0]];
     let weights = doc.floats(
         &weight_rows
             .iter()
@@ -162,6 +171,22 @@ fn skinned_file(dir: &std::path::Path, joint_of_top: u8) -> std::path::PathBuf {
             .collect::<Vec<_>>(),
         false,
     );
+    // Set 1: joint 1 at weight 0.5 for the middle row, nothing elsewhere.
+    let set_1 = split_sets.then(|| {
+        let view = doc.view(&[[1u8, 0, 0, 0]; 6].concat(), None);
+        let joints = doc.accessor(format!(
+            r#"{{"bufferView":{view},"componentType":{UNSIGNED_BYTE},"count":6,"type":"VEC4"}}"#
+        ));
+        let rows = [
+            [0.0f32; 4],
+            [0.0; 4],
+            [0.5, 0.0, 0.0, 0.0],
+            [0.5, 0.0, 0.0, 0.0],
+            [0.0; 4],
+            [0.0; 4],
+        ];
+        (joints, doc.floats(&rows, false))
+    });
     let bind = [
         Mat4::from_translation(Vec3::new(0.0, 0.0, 3.0)),
         Mat4::from_translation(Vec3::new(0.0, 1.0, 3.0)),
@@ -178,7 +203,7 @@ fn skinned_file(dir: &std::path::Path, joint_of_top: u8) -> std::path::PathBuf {
     let times = doc.floats(&[[0.0f32], [1.0]], true);
     let turn = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2).to_array();
     let rotations = doc.floats(&[[0.0f32, 0.0, 0.0, 1.0], turn], false);
-    let rest = json!({
+    let mut rest = json!({
         "meshes": [{"primitives": [{"attributes": {
             "POSITION": position, "JOINTS_0": joints, "WEIGHTS_0": weights}, "indices": indices}]}],
         "skins": [{"joints": [1, 2], "inverseBindMatrices": inverse_bind}],
@@ -192,6 +217,11 @@ fn skinned_file(dir: &std::path::Path, joint_of_top: u8) -> std::path::PathBuf {
             "samplers": [{"input": times, "output": rotations}],
             "channels": [{"sampler": 0, "target": {"node": 2, "path": "rotation"}}]}]
     });
+    if let Some((joints_1, weights_1)) = set_1 {
+        let attributes = &mut rest["meshes"][0]["primitives"][0]["attributes"];
+        attributes["JOINTS_1"] = json!(joints_1);
+        attributes["WEIGHTS_1"] = json!(weights_1);
+    }
     fixture::write_value(dir, "skinned", &doc, &rest, Container::Glb)
 }
 
@@ -210,7 +240,7 @@ fn vertex_set(scene: &Scene) -> Vec<Vec3> {
 #[test]
 fn skins_blend_their_joints_and_ignore_the_skinned_nodes_transform() {
     let dir = fixture::temp_dir("animation-skin");
-    let path = skinned_file(&dir, 1);
+    let path = skinned_file(&dir, 1, false);
     // At rest each joint's matrix is the identity (its world times its inverse bind), so the
     // mesh lies where it was bound, not 100 units along x where its node is.
     let rest = load_posed(&path, None).unwrap();
@@ -234,6 +264,10 @@ fn skins_blend_their_joints_and_ignore_the_skinned_nodes_transform() {
     let mut expected = expected;
     expected.sort_by(|a, b| (a.y, a.x).partial_cmp(&(b.y, b.x)).unwrap());
     assert_near(&vertex_set(&bent), &expected);
+    // The middle row's second influence moved to JOINTS_1/WEIGHTS_1: the same skin.
+    let split = fixture::temp_dir("animation-skin-split");
+    let split = load_posed(&skinned_file(&split, 1, true), Some(("Bend", 1.0))).unwrap();
+    assert_near(&vertex_set(&split), &expected);
     // Triangles still face +z, and their shading normals (face normals here) agree.
     for (t, n) in bent.positions.iter().zip(&bent.normals) {
         let face = (t[1] - t[0]).cross(t[2] - t[0]);
@@ -244,7 +278,7 @@ fn skins_blend_their_joints_and_ignore_the_skinned_nodes_transform() {
 #[test]
 fn a_joint_index_beyond_the_skin_is_an_error_naming_the_primitive() {
     let dir = fixture::temp_dir("animation-bad-joint");
-    let path = skinned_file(&dir, 7);
+    let path = skinned_file(&dir, 7, false);
     let error = load_posed(&path, None).unwrap_err();
     assert!(error.contains("mesh 0 primitive 0"), "{error}");
     assert!(
