@@ -698,6 +698,17 @@ impl Builder<'_> {
                 })?),
                 None => None,
             };
+            // Generated tangents follow the surface they were made on: a morph changes the
+            // surface (its displacements carry no tangents of their own), so they are made
+            // again on the deformed one.
+            let deformed = deformed.map(|mut g| {
+                let morphed = deformation.is_some_and(|d| d.weights.iter().any(|&w| w != 0.0));
+                if morphed && g.generated_tangents.is_some() {
+                    g.generated_tangents = None;
+                    add_tangents(&mut g, &self.scene.materials[material as usize]);
+                }
+                g
+            });
             let geometry = deformed.as_ref().unwrap_or(cached);
             if self.scene.positions.len() + geometry.triangles.len() > MAX_TRIANGLES {
                 return Err(self.object_error(

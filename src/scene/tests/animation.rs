@@ -423,3 +423,49 @@ fn morph_targets_displace_normals() {
         assert!((*n - Vec3::X).length() < 1e-6, "{n}");
     }
 }
+
+/// Tangents generated for a normal map (the primitive has no TANGENT) are made again on the
+/// morphed surface: a target that folds a quad from the xy into the xz plane, with u running
+/// along y, turns the tangent from +y (now the normal's direction) to +z.
+#[test]
+fn generated_tangents_follow_the_morphed_surface() {
+    let dir = fixture::temp_dir("animation-morph-tangents");
+    let mut doc = Doc::default();
+    let quad = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+    let position = doc.floats(&quad.map(|v| v.to_array()), true);
+    let normal = doc.floats(&[[0.0f32, 0.0, 1.0]; 4], false);
+    let uv = doc.floats(&quad.map(|v| [v.y, v.x]), false);
+    let fold = doc.floats(&quad.map(|v| [0.0, -v.y, v.y]), true);
+    let turn = doc.floats(&[[0.0f32, -1.0, -1.0]; 4], false);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_BYTE);
+    let picture = image::RgbaImage::from_raw(1, 1, vec![128, 128, 255, 255]).unwrap();
+    let mut png = std::io::Cursor::new(Vec::new());
+    picture.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    let png = format!(
+        "data:image/png;base64,{}",
+        fixture::base64(&png.into_inner())
+    );
+    let rest = json!({
+        "meshes": [{"weights": [1.0], "primitives": [{
+            "attributes": {"POSITION": position, "NORMAL": normal, "TEXCOORD_0": uv},
+            "indices": indices, "material": 0,
+            "targets": [{"POSITION": fold, "NORMAL": turn}]}]}],
+        "materials": [{"normalTexture": {"index": 0}}],
+        "textures": [{"source": 0}],
+        "images": [{"uri": png}],
+        "nodes": [{"mesh": 0}],
+        "scenes": [{"nodes": [0]}]
+    });
+    let path = fixture::write_value(&dir, "fold", &doc, &rest, Container::Glb);
+    let scene = load_posed(&path, None).unwrap();
+    assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);
+    let tangents = scene.attributes.tangents.as_ref().unwrap();
+    for (t, n) in tangents
+        .iter()
+        .flatten()
+        .zip(scene.normals.iter().flatten())
+    {
+        assert!((*n - Vec3::NEG_Y).length() < 1e-6, "{n}");
+        assert!(t.truncate().z.abs() > 0.999, "tangent {t} on normal {n}");
+    }
+}
