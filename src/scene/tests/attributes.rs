@@ -222,6 +222,25 @@ fn webp_textures_decode_to_the_texels_of_the_same_png() {
         .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
         .collect();
     assert_eq!(from_png.images[0].texels, expected);
+    // A WebP that does not decode, over a PNG fallback: the fallback, with a warning.
+    let broken = uri("image/webp", b"RIFF\x10\0\0\0WEBPVP8 broken");
+    let png_fallback = uri("image/png", &encode(image::ImageFormat::Png));
+    let rescued = write_textured(
+        &dir,
+        "webp-broken",
+        r#""source":0,"extensions":{"EXT_texture_webp":{"source":1}}"#,
+        &[png_fallback, broken],
+        r#""extensionsUsed":["EXT_texture_webp"],"#,
+    );
+    let scene = load(&rescued).unwrap();
+    assert_eq!(scene.images[0].texels, expected);
+    assert!(
+        scene.warnings.iter().any(|w| w.contains(
+            "texture 0: its EXT_texture_webp image 1 could not be used; showing its fallback image 0"
+        )),
+        "{:?}",
+        scene.warnings
+    );
     for path in [used, required] {
         let scene = load(&path).unwrap();
         assert!(scene.warnings.is_empty(), "{:?}", scene.warnings);

@@ -23,20 +23,21 @@ const IMAGE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "MSFT_texture_dds"];
 pub(crate) const WEBP_EXTENSION: &str = "EXT_texture_webp";
 
 /// The image `texture` shows: its EXT_texture_webp source where it has one, else its own
-/// (`None` where it has neither).
-fn texture_source(texture: &json::Texture) -> Result<Option<usize>, String> {
+/// (`None` where it has neither); and, with a WebP source, its own as the fallback.
+fn texture_source(texture: &json::Texture) -> Result<(Option<usize>, Option<usize>), String> {
+    let own = texture.source.value();
+    let own = (own != u32::MAX as usize).then_some(own);
     let webp = texture
         .extensions
         .as_ref()
         .and_then(|e| e.others.get(WEBP_EXTENSION));
     if let Some(webp) = webp {
         return match webp.get("source").and_then(json::Value::as_u64) {
-            Some(source) => Ok(Some(source as usize)),
+            Some(source) => Ok((Some(source as usize), own)),
             None => Err(format!("{WEBP_EXTENSION} has no image index as its source")),
         };
     }
-    let source = texture.source.value();
-    Ok((source != u32::MAX as usize).then_some(source))
+    Ok((own, None))
 }
 
 struct Resolver<'a> {
@@ -128,7 +129,8 @@ impl Resolver<'_> {
             return Err(self.error(format!("texture {index}"), "does not exist".into()));
         };
         let name = label("texture", index, texture.name.as_deref());
-        let source = texture_source(texture).map_err(|cause| self.error(name.clone(), cause))?;
+        let (source, fallback) =
+            texture_source(texture).map_err(|cause| self.error(name.clone(), cause))?;
         let Some(source) = source else {
             let extension = texture
                 .extensions
@@ -168,7 +170,17 @@ impl Resolver<'_> {
                 }
             }
         };
-        let Some(image) = self.image(source, &name)? else {
+        let image = match (self.image(source, &name), fallback) {
+            // A WebP that cannot be used: the PNG or JPEG fallback the file offers, said once.
+            (Err(_) | Ok(None), Some(fallback)) => {
+                self.warnings.push(format!(
+                    "{name}: its {WEBP_EXTENSION} image {source} could not be used; showing its fallback image {fallback}"
+                ));
+                self.image(fallback, &name)?
+            }
+            (result, _) => result?,
+        };
+        let Some(image) = image else {
             return Ok(None);
         };
         self.textures.push(Texture {
