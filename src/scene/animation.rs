@@ -83,8 +83,8 @@ pub(crate) fn summaries(root: &json::Root) -> Vec<AnimationSummary> {
 }
 
 /// The index of the animation `choice` names (a name, else an index), or an error listing them.
-pub(crate) fn find(root: &json::Root, choice: Option<&str>) -> Result<usize, String> {
-    let names: Vec<String> = summaries(root).into_iter().map(|s| s.name).collect();
+pub(crate) fn find(animations: &[AnimationSummary], choice: Option<&str>) -> Result<usize, String> {
+    let names: Vec<String> = animations.iter().map(|s| s.name.clone()).collect();
     if names.is_empty() {
         return Err("the file has no animations to pose".into());
     }

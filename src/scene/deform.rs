@@ -28,9 +28,14 @@ pub(crate) struct Deformation {
 }
 
 impl Deformation {
-    /// Whether it changes anything: a skin, or a nonzero morph weight.
+    /// Whether it changes anything: a skin, or a morph.
     pub fn is_active(&self) -> bool {
-        self.joints.is_some() || self.weights.iter().any(|&w| w != 0.0)
+        self.joints.is_some() || self.morphs()
+    }
+
+    /// Whether a morph weight is nonzero.
+    pub fn morphs(&self) -> bool {
+        self.weights.iter().any(|&w| w != 0.0)
     }
 
     /// `geometry` (primitive `primitive`'s, undeformed) morphed and skinned.
@@ -41,14 +46,8 @@ impl Deformation {
         geometry: &LocalGeometry,
     ) -> Result<LocalGeometry, PrimitiveError> {
         let mut g = LocalGeometry {
-            positions: geometry.positions.clone(),
-            normals: geometry.normals.clone(),
-            texcoords: geometry.texcoords.clone(),
-            colors: geometry.colors.clone(),
-            tangents: geometry.tangents.clone(),
-            generated_tangents: geometry.generated_tangents.clone(),
-            triangles: geometry.triangles.clone(),
             note: None,
+            ..geometry.clone()
         };
         morph(reader, primitive, &self.weights, &mut g)?;
         if let Some(joints) = &self.joints {

@@ -161,7 +161,7 @@ pub(crate) fn load_with(
     let (pose, chosen_animation) = match &options.animation {
         None => (Pose::default(), None),
         Some(choice) => {
-            let posed = animation::find(&root, choice.animation.as_deref()).and_then(|i| {
+            let posed = animation::find(&animations, choice.animation.as_deref()).and_then(|i| {
                 let pose = animation::evaluate(&root, &reader, i, choice.time)
                     .map_err(|cause| format!("{}: {cause}", animations[i].name))?;
                 Ok((pose, Some((animations[i].name.clone(), choice.time))))
@@ -276,6 +276,18 @@ impl Builder<'_> {
             file: self.file.clone(),
             object,
             cause,
+        }
+    }
+
+    /// Primitive `object`'s fault as the scene's error: an accessor's keeps its source.
+    fn primitive_error(&self, object: String, e: PrimitiveError) -> SceneError {
+        match e {
+            PrimitiveError::Accessor(source) => SceneError::Accessor {
+                file: self.file.clone(),
+                object,
+                source: Box::new(source),
+            },
+            PrimitiveError::Data(cause) => self.object_error(object, cause),
         }
     }
 
@@ -671,16 +683,7 @@ impl Builder<'_> {
                         self.scene.warnings.push(format!("{object}: {why}"));
                         None
                     }
-                    Err(PrimitiveError::Accessor(source)) => {
-                        return Err(SceneError::Accessor {
-                            file: self.file.clone(),
-                            object,
-                            source: Box::new(source),
-                        })
-                    }
-                    Err(PrimitiveError::Data(cause)) => {
-                        return Err(self.object_error(object, cause))
-                    }
+                    Err(e) => return Err(self.primitive_error(object, e)),
                 };
                 self.cache.insert((mesh_index, p_index), geometry);
             }
@@ -688,27 +691,21 @@ impl Builder<'_> {
                 continue;
             };
             let deformed = match deformation {
-                Some(d) => Some(d.apply(&self.reader, prim, cached).map_err(|e| match e {
-                    PrimitiveError::Accessor(source) => SceneError::Accessor {
-                        file: self.file.clone(),
-                        object: object.clone(),
-                        source: Box::new(source),
-                    },
-                    PrimitiveError::Data(cause) => self.object_error(object.clone(), cause),
-                })?),
+                Some(d) => {
+                    let mut g = d
+                        .apply(&self.reader, prim, cached)
+                        .map_err(|e| self.primitive_error(object.clone(), e))?;
+                    // Generated tangents follow the surface they were made on: a morph changes
+                    // it (its displacements carry no tangents of their own), so they are made
+                    // again on the deformed one.
+                    if d.morphs() && g.generated_tangents.is_some() {
+                        g.generated_tangents = None;
+                        add_tangents(&mut g, &self.scene.materials[material as usize]);
+                    }
+                    Some(g)
+                }
                 None => None,
             };
-            // Generated tangents follow the surface they were made on: a morph changes the
-            // surface (its displacements carry no tangents of their own), so they are made
-            // again on the deformed one.
-            let deformed = deformed.map(|mut g| {
-                let morphed = deformation.is_some_and(|d| d.weights.iter().any(|&w| w != 0.0));
-                if morphed && g.generated_tangents.is_some() {
-                    g.generated_tangents = None;
-                    add_tangents(&mut g, &self.scene.materials[material as usize]);
-                }
-                g
-            });
             let geometry = deformed.as_ref().unwrap_or(cached);
             if self.scene.positions.len() + geometry.triangles.len() > MAX_TRIANGLES {
                 return Err(self.object_error(

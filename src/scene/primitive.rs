@@ -8,7 +8,7 @@ use gltf::json::validation::Checked;
 use super::accessor::{AccessorError, AccessorReader, Role};
 
 /// A primitive's triangles in mesh (local) space, as vertex-index triples.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub(crate) struct LocalGeometry {
     pub positions: Vec<Vec3>,
     /// Present when the primitive has a NORMAL attribute; same length as `positions`.

@@ -88,6 +88,21 @@ pub fn resume_ok(checkpoint: &Path, args: &[&str]) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// The pixels of the EXR at `path`.
+pub fn exr_pixels(path: &Path) -> Vec<[f32; 4]> {
+    bounce::output::read_exr(path).unwrap().0.pixels
+}
+
+/// The settings identity a film EXR at `path` records (its `bounce:settings` attribute).
+pub fn recorded_settings(path: &Path) -> String {
+    let (_, _, _, metadata) = bounce::output::read_film_exr(path).unwrap();
+    metadata
+        .into_iter()
+        .find(|(k, _)| k == "bounce:settings")
+        .unwrap()
+        .1
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }

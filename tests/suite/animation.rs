@@ -5,9 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use bounce::output::{read_exr, read_film_exr};
-
 use crate::common;
+use crate::common::{exr_pixels as pixels, recorded_settings as settings};
 
 fn fox() -> Option<PathBuf> {
     Some(common::gltf_assets()?.join("Fox/Fox.glb"))
@@ -31,19 +30,6 @@ fn render(fox: &Path, out: &Path, extra: &[&str]) {
     let mut args = SIDE.to_vec();
     args.extend_from_slice(extra);
     common::render_ok(fox, out, &args);
-}
-
-fn pixels(path: &Path) -> Vec<[f32; 4]> {
-    read_exr(path).unwrap().0.pixels
-}
-
-fn settings(path: &Path) -> String {
-    let (_, _, _, metadata) = read_film_exr(path).unwrap();
-    metadata
-        .into_iter()
-        .find(|(k, _)| k == "bounce:settings")
-        .unwrap()
-        .1
 }
 
 #[test]

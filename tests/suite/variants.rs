@@ -5,9 +5,8 @@
 
 use std::path::{Path, PathBuf};
 
-use bounce::output::{read_exr, read_film_exr};
-
 use crate::common;
+use crate::common::exr_pixels as pixels;
 
 fn chair() -> Option<PathBuf> {
     Some(common::gltf_assets()?.join("SheenChair/SheenChair.gltf"))
@@ -17,10 +16,6 @@ fn render(chair: &Path, out: &Path, extra: &[&str]) {
     let mut args = vec!["--width", "32", "--height", "32", "--spp", "4"];
     args.extend_from_slice(extra);
     common::render_ok(chair, out, &args);
-}
-
-fn pixels(path: &Path) -> Vec<[f32; 4]> {
-    read_exr(path).unwrap().0.pixels
 }
 
 #[test]
@@ -40,14 +35,7 @@ fn a_variant_swaps_the_materials_it_maps_and_the_default_is_the_primitives_own()
     assert_ne!(pixels(&out("peacock.exr")), pixels(&out("default.exr")));
     assert_eq!(pixels(&out("index1.exr")), pixels(&out("peacock.exr")));
     // Chosen by index or by name, the render records the name: one identity, so they merge.
-    let settings = |name: &str| {
-        let (_, _, _, metadata) = read_film_exr(&out(name)).unwrap();
-        metadata
-            .into_iter()
-            .find(|(k, _)| k == "bounce:settings")
-            .unwrap()
-            .1
-    };
+    let settings = |name: &str| common::recorded_settings(&out(name));
     assert_eq!(settings("index1.exr"), settings("peacock.exr"));
     assert!(settings("peacock.exr").contains("variant=Peacock%20Velvet"));
     assert!(!settings("default.exr").contains("variant"));
