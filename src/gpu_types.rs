@@ -64,6 +64,9 @@ pub struct Material {
     /// KHR_materials_anisotropy: x = anisotropyStrength, (y, z) = (cos, sin) of
     /// anisotropyRotation; w unused.
     pub anisotropy: [f32; 4],
+    /// KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
+    /// diffuseTransmissionFactor.
+    pub diffuse_transmission: [f32; 4],
 }
 
 // `Material::texture_mask` bits (SLOT_* of each texture slot, and SLOT_VERTEX_COLOR above
@@ -162,6 +165,9 @@ pub struct Surface {
     /// KHR_materials_anisotropy: unit world direction of the stretched width, and strength.
     pub anisotropy_direction: [f32; 3],
     pub anisotropy: f32,
+    /// KHR_materials_diffuse_transmission: colour and factor, textures applied.
+    pub diffuse_transmission_color: [f32; 3],
+    pub diffuse_transmission: f32,
 }
 
 /// shaders/surface_test.wgsl `SurfaceQuery`: a hit point to evaluate.
@@ -325,8 +331,8 @@ pub use crate::shader_constants::{
 };
 
 /// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
-/// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen, _clearcoat and
-/// _anisotropy).
+/// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen, _clearcoat,
+/// _anisotropy and _diffuse_transmission).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct PbrParams {
@@ -361,11 +367,16 @@ pub struct PbrParams {
     /// (0: isotropic).
     pub anisotropy_direction: [f32; 3],
     pub anisotropy: f32,
+    /// KHR_materials_diffuse_transmission colour, and the share of the diffuse base that is
+    /// transmitted (0: none).
+    pub diffuse_transmission_color: [f32; 3],
+    pub diffuse_transmission: f32,
 }
 
 impl Default for PbrParams {
     /// The glTF defaults: white, fully metallic, fully rough, ior 1.5, specular 1, no
-    /// transmission, sheen, clearcoat or anisotropy, thin-walled; energy compensation on.
+    /// transmission, sheen, clearcoat, anisotropy or diffuse transmission, thin-walled; energy
+    /// compensation on.
     fn default() -> PbrParams {
         PbrParams {
             base_color: [1.0; 3],
@@ -386,6 +397,8 @@ impl Default for PbrParams {
             _pad: 0,
             anisotropy_direction: [1.0, 0.0, 0.0],
             anisotropy: 0.0,
+            diffuse_transmission_color: [1.0; 3],
+            diffuse_transmission: 0.0,
         }
     }
 }

@@ -65,6 +65,8 @@ features! {
     INDEPENDENT = 14, "FEATURE_INDEPENDENT", "independent";
     // Two-level scenes (instanced meshes): instance leaves and transforms.
     INSTANCES = 15, "FEATURE_INSTANCES", "instances";
+    // KHR_materials_diffuse_transmission: the diffuse base's transmitted lobe.
+    DIFFUSE_TRANSMISSION = 16, "FEATURE_DIFFUSE_TRANSMISSION", "diffuse-transmission";
 }
 
 /// A set of features, as bits.

@@ -37,3 +37,5 @@ override FEATURE_SOBOL: bool = true;
 override FEATURE_INDEPENDENT: bool = true;
 // Two-level scenes: instance leaves in traversal, instance transforms in shading.
 override FEATURE_INSTANCES: bool = true;
+// KHR_materials_diffuse_transmission.
+override FEATURE_DIFFUSE_TRANSMISSION: bool = true;

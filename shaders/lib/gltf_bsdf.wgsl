@@ -1,6 +1,6 @@
 //! The glTF 2.0 metallic-roughness BSDF (specification, Appendix B) with KHR_materials_ior,
-//! KHR_materials_specular, KHR_materials_transmission (+ KHR_materials_volume) and
-//! KHR_materials_anisotropy, as pbr_eval
+//! KHR_materials_specular, KHR_materials_transmission (+ KHR_materials_volume),
+//! KHR_materials_anisotropy and KHR_materials_diffuse_transmission, as pbr_eval
 //! / pbr_pdf / pbr_sample in the local shading frame of bsdf.wgsl (+z = shading normal on the
 //! side of wo; wo and wi point away from the surface; transmitted directions have wi.z < 0):
 //!
@@ -43,6 +43,19 @@
 //! tests/suite/bsdf/transmission.rs measures (reflected + transmitted flux into glass of ior
 //! 1.5 at cos theta_o 0.9 / 0.2: 0.999 / 0.957 at roughness 0.3, 0.86 / 0.70 at roughness 1;
 //! out of it 0.99 / 0.91 and 0.45 / 0.50; so rough glass renders darker than it should).
+//!
+//! KHR_materials_diffuse_transmission (share d > 0) splits the diffuse base into a reflected
+//! Lambertian lobe of colour (1 - d) base and a transmitted one of colour d
+//! diffuse_transmission_color, the extension's mix(diffuse_brdf, diffuse_btdf, d) under the
+//! same Fresnel mix. The transmitted lobe is the reflected one mirrored through the surface
+//! plane: its coupling to the dielectric layer is evaluated at wi' = (wi.x, wi.y, -wi.z),
+//! which keeps it reciprocal (f(wo, wi) = f(-wi, -wo)) and makes its cosine-weighted integral
+//! over the lower hemisphere the reflected lobe's over the upper one, so a white material
+//! with a white transmission colour still keeps all the energy (tests/suite/bsdf/
+//! diffuse_transmission.rs). It is cosine sampled below the surface. Light passes the layer
+//! once on wo's side and once, as the coupling says, on wi's: the far side of the sheet is
+//! the same material. KHR_materials_transmission takes the share transmission of the base
+//! before the diffuse base is split, as the extension says.
 //!
 //! KHR_materials_anisotropy (strength > 0) makes the GGX lobe shared by the metal, the
 //! dielectric layer and the glass the extension's anisotropic GGX (anisotropic_ggx.wgsl:
@@ -99,6 +112,10 @@ struct PbrParams {
     // (z = 0) and the strength in [0, 1] (0: isotropic GGX, exactly).
     anisotropy_direction: vec3f,
     anisotropy: f32,
+    // KHR_materials_diffuse_transmission: the colour of the transmitted diffuse light and the
+    // share of the diffuse base that is transmitted (0: none).
+    diffuse_transmission_color: vec3f,
+    diffuse_transmission: f32,
 }
 
 fn pbr_max_component(v: vec3f) -> f32 {
@@ -167,6 +184,24 @@ fn pbr_glass_share(m: PbrParams) -> f32 {
     return (1.0 - clamp(m.metallic, 0.0, 1.0)) * clamp(m.transmission, 0.0, 1.0);
 }
 
+// The share of the diffuse base that is transmitted (KHR_materials_diffuse_transmission).
+fn pbr_diffuse_transmission(m: PbrParams) -> f32 {
+    if !FEATURE_DIFFUSE_TRANSMISSION {
+        return 0.0;
+    }
+    return clamp(m.diffuse_transmission, 0.0, 1.0);
+}
+
+// The colour of the transmitted diffuse lobe, its share included.
+fn pbr_transmitted_diffuse_color(m: PbrParams) -> vec3f {
+    return pbr_diffuse_transmission(m) * clamp(m.diffuse_transmission_color, vec3f(0.0), vec3f(1.0));
+}
+
+// The share of the material that is the opaque dielectric: neither metal nor glass.
+fn pbr_opaque_share(m: PbrParams) -> f32 {
+    return 1.0 - clamp(m.metallic, 0.0, 1.0) - pbr_glass_share(m);
+}
+
 // Directional albedo of the compensated dielectric layer with scalar f0, f90, from the table
 // values e = (E, E_s): (f0 E + (f90 - f0) E_s) (1 + f0 (1 - E) / E).
 fn pbr_layer_albedo(f0: f32, f90: f32, e: vec2f) -> f32 {
@@ -183,33 +218,47 @@ fn pbr_layer_albedo_average(f0: f32, f90: f32, a: vec3f) -> f32 {
 // below it unless the material transmits.
 fn pbr_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     let glass_share = pbr_glass_share(m);
-    if wo.z <= 0.0 || wi.z == 0.0 || (wi.z < 0.0 && glass_share <= 0.0) {
+    let diffuse_transmission = pbr_diffuse_transmission(m);
+    if wo.z <= 0.0 || wi.z == 0.0 || (wi.z < 0.0 && glass_share <= 0.0 && diffuse_transmission <= 0.0) {
         return vec3f(0.0);
     }
     if wi.z < 0.0 {
-        return glass_share * pbr_glass_eval(m, wo, wi);
+        var f = vec3f(0.0);
+        if glass_share > 0.0 {
+            f = glass_share * pbr_glass_eval(m, wo, wi);
+        }
+        if diffuse_transmission > 0.0 {
+            let mirrored = vec3f(wi.xy, -wi.z);
+            let transmitted = pbr_eval_reflection(m, wo, mirrored, pbr_transmitted_diffuse_color(m));
+            f += pbr_opaque_share(m) * transmitted.diffuse;
+        }
+        return f;
     }
     if pbr_is_lambertian(m) {
         // The same value the general path computes (the coupling is exactly 1 without a
         // specular layer), without its microfacet terms and table lookups.
         return lambert_eval(clamp(m.base_color, vec3f(0.0), vec3f(1.0)), wo, wi);
     }
-    let opaque = pbr_eval_reflection(m, wo, wi);
-    var dielectric = opaque.dielectric;
+    let reflected_color = clamp(m.base_color, vec3f(0.0), vec3f(1.0)) * (1.0 - diffuse_transmission);
+    let opaque = pbr_eval_reflection(m, wo, wi, reflected_color);
+    var dielectric = opaque.layer + opaque.diffuse;
     if glass_share > 0.0 {
         dielectric = mix(dielectric, pbr_glass_eval(m, wo, wi), clamp(m.transmission, 0.0, 1.0));
     }
     return mix(dielectric, opaque.metal, clamp(m.metallic, 0.0, 1.0));
 }
 
-// The opaque lobes at wo, wi above the surface: the dielectric (layer over the diffuse base)
-// and the metal.
+// The opaque lobes at wo, wi above the surface: the dielectric's specular layer and the
+// diffuse base under it, and the metal.
 struct PbrReflection {
-    dielectric: vec3f,
+    layer: vec3f,
+    diffuse: vec3f,
     metal: vec3f,
 }
 
-fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
+// diffuse_color is the Lambertian albedo of the base: its reflected or (evaluated at the
+// mirrored direction) its transmitted lobe's.
+fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f, diffuse_color: vec3f) -> PbrReflection {
     let ggx = pbr_ggx_lobe(m);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     let f0 = pbr_dielectric_f0(m);
@@ -219,7 +268,7 @@ fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
     let lobe = ggx_lobe_d(ggx, h) * ggx_lobe_visibility(ggx, wo, wi);
     var dielectric_fresnel = f0 + (f90 - f0) * w;
     var metal_fresnel = base + (1.0 - base) * w;
-    var diffuse = base * INV_PI;
+    var diffuse = diffuse_color * INV_PI;
     if m.energy_compensation == 0u {
         diffuse *= 1.0 - pbr_max_component(dielectric_fresnel);
     } else {
@@ -237,7 +286,7 @@ fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f) -> PbrReflection {
         let transmitted = max(1.0 - layer_o, 0.0) * max(1.0 - layer_i, 0.0);
         diffuse *= transmitted / max(1.0 - layer_average, 1e-6);
     }
-    return PbrReflection(dielectric_fresnel * lobe + diffuse, metal_fresnel * lobe);
+    return PbrReflection(dielectric_fresnel * lobe, diffuse, metal_fresnel * lobe);
 }
 
 // The probabilities with which pbr_sample picks each of its lobes; they sum to 1.
@@ -246,6 +295,8 @@ struct PbrLobeProbabilities {
     specular: f32,
     // The diffuse base (lambert.wgsl).
     diffuse: f32,
+    // The diffuse base's transmitted lobe (cosine sampled below); 0 without it.
+    transmitted: f32,
     // The glass lobe (dielectric_bsdf.wgsl); 0 without transmission.
     glass: f32,
 }
@@ -265,7 +316,13 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> PbrLobeProbabilities {
     let metal_fresnel = fresnel_schlick(base, vec3f(1.0), wo.z);
     let specular = mix(opaque * pbr_mean_component(dielectric_fresnel), pbr_mean_component(metal_fresnel), metallic);
     let towards_normal = fresnel_schlick(f0, f90, sqrt(0.5 + 0.5 * wo.z));
-    let diffuse = (1.0 - metallic) * opaque * (1.0 - pbr_max_component(towards_normal)) * pbr_mean_component(base);
+    let coupling = (1.0 - metallic) * opaque * (1.0 - pbr_max_component(towards_normal));
+    let diffuse_transmission = pbr_diffuse_transmission(m);
+    let diffuse = coupling * pbr_mean_component(base) * (1.0 - diffuse_transmission);
+    var transmitted = 0.0;
+    if diffuse_transmission > 0.0 {
+        transmitted = coupling * pbr_mean_component(pbr_transmitted_diffuse_color(m));
+    }
     var glass = 0.0;
     let glass_share = pbr_glass_share(m);
     if glass_share > 0.0 {
@@ -273,20 +330,21 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> PbrLobeProbabilities {
         let reflected = fresnel * pbr_mean_component(pbr_glass_reflection_tint(m));
         glass = glass_share * (reflected + (1.0 - fresnel) * pbr_mean_component(base));
     }
-    let total = specular + diffuse + glass;
+    let total = specular + diffuse + glass + transmitted;
     // All zero only for a black material: the GGX lobe then covers the hemisphere.
     if total <= 0.0 {
-        return PbrLobeProbabilities(1.0, 0.0, 0.0);
+        return PbrLobeProbabilities(1.0, 0.0, 0.0, 0.0);
     }
-    return PbrLobeProbabilities(specular / total, diffuse / total, glass / total);
+    return PbrLobeProbabilities(specular / total, diffuse / total, transmitted / total, glass / total);
 }
 
-// True when only the diffuse base is left (metallic 0, specular 0, no transmission): the
-// material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
+// True when only the diffuse base is left (metallic 0, specular 0, no transmission of either
+// kind): the material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
 // the base colour as the weight without the rounding of pi / pi (so a white furnace stays
 // exactly 1). Kernels for scenes whose every material is Lambertian compile the rest out.
 fn pbr_is_lambertian(m: PbrParams) -> bool {
-    return !FEATURE_GLOSSY || m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0;
+    return !FEATURE_GLOSSY || m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0
+        && pbr_diffuse_transmission(m) <= 0.0;
 }
 
 // The mixture density of pbr_sample at wi given the lobe probabilities p.
@@ -294,6 +352,8 @@ fn pbr_mixture_pdf(m: PbrParams, p: PbrLobeProbabilities, wo: vec3f, wi: vec3f) 
     var pdf = 0.0;
     if wi.z > 0.0 {
         pdf = p.specular * ggx_schlick_pdf(pbr_ggx_lobe(m), wo, wi) + p.diffuse * pdf_cosine_hemisphere(wi.z);
+    } else if p.transmitted > 0.0 {
+        pdf = p.transmitted * pdf_cosine_hemisphere(-wi.z);
     }
     if p.glass > 0.0 {
         pdf += p.glass * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
@@ -302,7 +362,7 @@ fn pbr_mixture_pdf(m: PbrParams, p: PbrLobeProbabilities, wo: vec3f, wi: vec3f) 
 }
 
 // Solid-angle density of pbr_sample: the mixture of visible-normal GGX reflection, cosine
-// sampling and the glass lobe's sampler, over the whole sphere of wi.
+// sampling above and below and the glass lobe's sampler, over the whole sphere of wi.
 fn pbr_pdf(m: PbrParams, wo: vec3f, wi: vec3f) -> f32 {
     if wo.z <= 0.0 || wi.z == 0.0 {
         return 0.0;
@@ -325,15 +385,20 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     let p = pbr_lobe_probabilities(m, wo);
     let ggx = pbr_ggx_lobe(m);
     var wi: vec3f;
-    let from_glass = u_lobe >= p.specular + p.diffuse && p.glass > 0.0;
+    // u_lobe's range is cut in the order specular, diffuse, transmitted, glass.
+    let from_glass = u_lobe >= p.specular + p.diffuse + p.transmitted && p.glass > 0.0;
+    let from_transmitted = !from_glass && u_lobe >= p.specular + p.diffuse && p.transmitted > 0.0;
     if u_lobe < p.specular {
         wi = ggx_lobe_sample_reflection(ggx, wo, u);
+    } else if from_transmitted {
+        let up = sample_cosine_hemisphere(u);
+        wi = vec3f(up.xy, -up.z);
     } else if !from_glass {
-        // Also where rounding leaves u_lobe above specular + diffuse without a glass lobe.
+        // Also where rounding leaves u_lobe above the lower lobes' share without them.
         wi = sample_cosine_hemisphere(u);
     } else {
         // The rest of u_lobe's range, rescaled, picks the glass lobe's branch.
-        let u_branch = min((u_lobe - p.specular - p.diffuse) / p.glass, 0.99999994);
+        let u_branch = min((u_lobe - p.specular - p.diffuse - p.transmitted) / p.glass, 0.99999994);
         let s = dielectric_sample(ggx, pbr_glass_eta(m), m.thin_walled != 0u, wo, u_branch, u);
         if s.pdf <= 0.0 {
             return bsdf_sample_lost();
@@ -342,7 +407,7 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     }
     // The reflection lobes lose what they send below the surface (their densities in
     // pbr_mixture_pdf cover the upper hemisphere only); the glass sampler checked its own.
-    if wi.z == 0.0 || (!from_glass && wi.z < 0.0) {
+    if wi.z == 0.0 || (!from_glass && !from_transmitted && wi.z < 0.0) {
         return bsdf_sample_lost();
     }
     let pdf = pbr_mixture_pdf(m, p, wo, wi);

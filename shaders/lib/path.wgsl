@@ -399,7 +399,10 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     let origin = offset_ray_origin(p, select(-n_geo, n_geo, s.wi.z > 0.0));
     throughput *= s.weight;
     // Crossing the boundary of a volume: entering through its front face, leaving through
-    // its back face (a thin-walled surface bounds none).
+    // its back face (a thin-walled surface bounds none). Diffuse transmission crosses it too.
+    // Its lobe does not scale radiance by 1 / eta^2, so eta_scale is then only an estimate
+    // for Russian roulette, which stays unbiased for any survival probability; entering and
+    // leaving cancel in it whichever lobes crossed.
     if FEATURE_TRANSMISSION && s.wi.z < 0.0 && material.thin_walled == 0u {
         st.absorption = select(vec3f(0.0), volume_absorption(surface), front);
         st.eta_scale *= material.eta * material.eta;

@@ -82,7 +82,9 @@ struct Material {
     first_texture: u32,
     // KHR_materials_anisotropy: x = anisotropyStrength, (y, z) = (cos, sin) of
     // anisotropyRotation; w unused.
-    anisotropy: vec4f,
+    anisotropy: vec4f,    // KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
+    // diffuseTransmissionFactor.
+    diffuse_transmission: vec4f,
 }
 
 const BVH_EMPTY: u32 = 0xffffffffu;

@@ -69,6 +69,8 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool, energ
         0u,
         anisotropy_direction,
         anisotropy,
+        surface.diffuse_transmission_color,
+        surface.diffuse_transmission,
     );
 }
 

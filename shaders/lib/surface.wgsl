@@ -33,9 +33,11 @@ const SLOT_CLEARCOAT_NORMAL: u32 = 10u;
 const SLOT_SHEEN_COLOR: u32 = 11u;
 const SLOT_SHEEN_ROUGHNESS: u32 = 12u;
 const SLOT_ANISOTROPY: u32 = 13u;
+const SLOT_DIFFUSE_TRANSMISSION: u32 = 14u;
+const SLOT_DIFFUSE_TRANSMISSION_COLOR: u32 = 15u;
 // Not a texture: set in every mask when the scene has COLOR_0, which multiplies the base
 // colour and alpha. Above the texture slots, so it never shifts a reference's position.
-const SLOT_VERTEX_COLOR: u32 = 14u;
+const SLOT_VERTEX_COLOR: u32 = 16u;
 
 // The UVs of one triangle's corners in one set.
 struct TriangleTexcoords {
@@ -106,6 +108,10 @@ struct Surface {
     // world space, in the surface (along the vertex tangent frame), and the strength (0: none).
     anisotropy_direction: vec3f,
     anisotropy: f32,
+    // KHR_materials_diffuse_transmission: the transmitted light's colour and the share of the
+    // diffuse base that is transmitted.
+    diffuse_transmission_color: vec3f,
+    diffuse_transmission: f32,
 }
 
 // The reference of `slot` (which must be set in `mask`): references are stored per material
@@ -322,6 +328,8 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
     // KHR_materials_anisotropy: direction (1, 0) in the tangent frame, rotated below.
     var anisotropy = material.anisotropy.x;
     var anisotropy_tangent = vec2f(1.0, 0.0);
+    var diffuse_transmission = material.diffuse_transmission.w;
+    var diffuse_transmission_color = material.diffuse_transmission.xyz;
 
     // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
     // material has. Inside a constant `if` (not only a zero count) so that the build without
@@ -387,6 +395,12 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
                     anisotropy_tangent = texel.rg * 2.0 - vec2f(1.0);
                     anisotropy *= texel.b;
                 }
+                case SLOT_DIFFUSE_TRANSMISSION: {
+                    diffuse_transmission *= texel.a;
+                }
+                case SLOT_DIFFUSE_TRANSMISSION_COLOR: {
+                    diffuse_transmission_color *= texel.rgb;
+                }
                 default: {
                     // SLOT_SHEEN_ROUGHNESS.
                     sheen_roughness *= texel.a;
@@ -425,5 +439,7 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
         0u,
         anisotropy_direction,
         anisotropy,
+        diffuse_transmission_color,
+        diffuse_transmission,
     );
 }

@@ -301,7 +301,14 @@ impl<'a> Wavefront<'a> {
 /// The features a material class decides: the lobes and the unlit path. Every other feature
 /// is the scene's in every shade kernel: textures and area lights are read by light sampling
 /// at every vertex, and the volume a path is inside outlasts the material that let it in.
-const CLASS_FEATURES: [Feature; 5] = [f::GLOSSY, f::CLEARCOAT, f::SHEEN, f::ANISOTROPY, f::UNLIT];
+const CLASS_FEATURES: [Feature; 6] = [
+    f::GLOSSY,
+    f::CLEARCOAT,
+    f::SHEEN,
+    f::ANISOTROPY,
+    f::DIFFUSE_TRANSMISSION,
+    f::UNLIT,
+];
 
 /// The shade kernels' feature sets (in a fixed order) and each material's class among them:
 /// the scene's `features`, less the class features its used materials do not need. Unused

@@ -200,6 +200,7 @@ fn gpu_material(
             let (sin, cos) = m.anisotropy_rotation.sin_cos();
             [m.anisotropy_strength, cos, sin, 0.0]
         },
+        diffuse_transmission: vec4(m.diffuse_transmission_color, m.diffuse_transmission),
     }
 }
 
@@ -390,15 +391,25 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
     use crate::kernel_features as f;
     // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
     let positive = |x: f32| x > 0.0 || x.is_nan();
+    let diffuse_transmission = positive(m.diffuse_transmission[3]);
     FeatureSet::EMPTY
         // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
         .with(f::TEXTURES, m.texture_mask != 0)
         // shaders/lib/gltf_bsdf.wgsl `pbr_is_lambertian`.
         .with(
             f::GLOSSY,
-            positive(m.metallic) || positive(m.specular[3]) || positive(m.transmission),
+            positive(m.metallic)
+                || positive(m.specular[3])
+                || positive(m.transmission)
+                || diffuse_transmission,
         )
-        .with(f::TRANSMISSION, positive(m.transmission))
+        // Diffuse transmission through the boundary of a volume (thickness > 0) enters it,
+        // so the path needs the volume's absorption.
+        .with(
+            f::TRANSMISSION,
+            positive(m.transmission) || diffuse_transmission && positive(m.thickness),
+        )
+        .with(f::DIFFUSE_TRANSMISSION, diffuse_transmission)
         .with(f::CLEARCOAT, positive(m.clearcoat))
         .with(f::SHEEN, m.sheen[..3].iter().any(|c| positive(*c)))
         .with(f::ANISOTROPY, positive(m.anisotropy[0]))

@@ -5,6 +5,7 @@ pub(crate) mod albedo_table;
 mod anisotropy;
 mod chi_square;
 mod consistency;
+mod diffuse_transmission;
 mod furnace;
 mod layers;
 mod quadrature;
@@ -97,6 +98,14 @@ impl Case {
         } else {
             String::new()
         };
+        let diffuse_transmission = if m.diffuse_transmission > 0.0 {
+            format!(
+                " diffuse transmission {} {:?}",
+                m.diffuse_transmission, m.diffuse_transmission_color
+            )
+        } else {
+            String::new()
+        };
         let anisotropy = if m.anisotropy > 0.0 {
             format!(
                 " anisotropy {} along {:?}",
@@ -107,7 +116,7 @@ impl Case {
             String::new()
         };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{layers}{anisotropy} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{diffuse_transmission}{layers}{anisotropy} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,

@@ -92,7 +92,8 @@ fn scene_structs_match_wgsl() {
                 flags,
                 texture_mask,
                 first_texture,
-                anisotropy
+                anisotropy,
+                diffuse_transmission
             ]
         );
     }
@@ -161,7 +162,9 @@ fn surface_structs_match_wgsl() {
                 _pad0,
                 _pad1,
                 anisotropy_direction,
-                anisotropy
+                anisotropy,
+                diffuse_transmission_color,
+                diffuse_transmission
             ]
         );
     }
@@ -330,7 +333,9 @@ fn material_structs_match_wgsl() {
             thin_walled,
             _pad,
             anisotropy_direction,
-            anisotropy
+            anisotropy,
+            diffuse_transmission_color,
+            diffuse_transmission
         ]
     );
 }

@@ -24,6 +24,18 @@ fn floor_with_light(
     light: serde_json::Value,
     light_node: serde_json::Value,
 ) -> PreparedScene {
+    let material = common::lambertian_json([ALBEDO as f32; 3]);
+    floor_of(test, material, light, light_node)
+}
+
+/// The floor of `floor_with_light` in `material` (which may use KHR_materials_specular and
+/// KHR_materials_diffuse_transmission).
+fn floor_of(
+    test: &str,
+    material: serde_json::Value,
+    light: serde_json::Value,
+    light_node: serde_json::Value,
+) -> PreparedScene {
     let dir = common::temp_dir(test);
     let mut doc = Doc::default();
     let positions = doc.floats(
@@ -42,7 +54,7 @@ fn floor_with_light(
         .extend(light_node.as_object().unwrap().clone());
     let half = std::f64::consts::FRAC_1_SQRT_2;
     let rest = json!({
-        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular"],
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular", "KHR_materials_diffuse_transmission"],
         "extensions": {"KHR_lights_punctual": {"lights": [light]}},
         "scene": 0,
         "scenes": [{"nodes": [0, 1, 2]}],
@@ -53,7 +65,7 @@ fn floor_with_light(
         ],
         "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
         "meshes": [{"primitives": [{"attributes": {"POSITION": positions}, "indices": indices, "material": 0}]}],
-        "materials": [common::lambertian_json([ALBEDO as f32; 3])]
+        "materials": [material]
     });
     let path = write_value(&dir, "floor", &doc, &rest, Container::ExternalBin);
     PreparedScene::load(&path).unwrap()
@@ -145,6 +157,50 @@ fn a_directional_light_gives_rho_e_cos_over_pi_everywhere() {
     );
     let image = render_direct(&prepared);
     check_against(&image, |_, _| ALBEDO / PI * irradiance * cos);
+}
+
+#[test]
+fn a_diffusely_transmitting_floor_passes_its_share_of_light_from_below() {
+    // KHR_materials_diffuse_transmission without a specular layer: reflected light of colour
+    // (1 - share) base, transmitted light of colour share x transmission colour (not tinted by
+    // the base), each Lambertian. A directional light 30 degrees off the normal from below,
+    // then from above; the camera is above.
+    let (irradiance, share, base, tint) = (2.0, 0.3, 0.5, 0.9);
+    let mut material = common::lambertian_json([base as f32, 0.4, 0.3]);
+    material["extensions"]["KHR_materials_diffuse_transmission"] = json!({
+        "diffuseTransmissionFactor": share,
+        "diffuseTransmissionColorFactor": [tint, 0.6, 0.2]
+    });
+    let angle: f64 = 30f64.to_radians();
+    for (from_below, expected) in [
+        (true, share * tint / PI * irradiance * angle.cos()),
+        (false, (1.0 - share) * base / PI * irradiance * angle.cos()),
+    ] {
+        // -Z turned onto (0, +-cos 30, -sin 30) about X.
+        let turn = if from_below {
+            (90f64.to_radians() + angle) / 2.0
+        } else {
+            -(90f64.to_radians() - angle) / 2.0
+        };
+        let prepared = floor_of(
+            if from_below {
+                "diffuse-transmission-below"
+            } else {
+                "diffuse-transmission-above"
+            },
+            material.clone(),
+            json!({"type": "directional", "intensity": irradiance}),
+            json!({"rotation": [turn.sin(), 0.0, 0.0, turn.cos()]}),
+        );
+        let direction = prepared.scene.lights[0].direction;
+        assert!(
+            (f64::from(direction.y.abs()) - angle.cos()).abs() < 1e-5
+                && (direction.y > 0.0) == from_below,
+            "light direction {direction}"
+        );
+        let image = render_direct(&prepared);
+        check_against(&image, |_, _| expected);
+    }
 }
 
 #[test]

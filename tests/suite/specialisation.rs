@@ -209,3 +209,57 @@ fn textured_layered_and_alpha_tested_assets_match_the_full_kernel() {
         });
     }
 }
+
+/// A diffusely transmitting sheet (KHR_materials_diffuse_transmission, thin-walled) over a
+/// Lambertian floor, seen from above under a white background: light reaches the floor only
+/// through the sheet.
+fn sheet_over_floor(dir: &std::path::Path) -> PathBuf {
+    use bounce::harness::gltf_doc::{write_value, Container, Doc, UNSIGNED_SHORT};
+    use serde_json::json;
+    let mut doc = Doc::default();
+    let sheet = common::z_square(&mut doc, 0.6, 0.5, true);
+    let floor = common::z_square(&mut doc, 2.0, 0.0, true);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let mut paper = common::lambertian_json([0.8, 0.7, 0.5]);
+    paper["pbrMetallicRoughness"]["roughnessFactor"] = json!(0.4);
+    paper["extensions"]["KHR_materials_specular"] = json!({"specularFactor": 1.0});
+    paper["extensions"]["KHR_materials_diffuse_transmission"] = json!({
+        "diffuseTransmissionFactor": 0.7, "diffuseTransmissionColorFactor": [1.0, 0.6, 0.3]});
+    let rest = json!({
+        "extensionsUsed": ["KHR_materials_specular", "KHR_materials_diffuse_transmission"],
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0}, {"mesh": 1},
+            {"camera": 0, "translation": [0.3, -0.2, 2.0]}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.9, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [
+            {"primitives": [{"attributes": {"POSITION": sheet}, "indices": indices, "material": 0}]},
+            {"primitives": [{"attributes": {"POSITION": floor}, "indices": indices, "material": 1}]}
+        ],
+        "materials": [paper, common::lambertian_json([0.6, 0.6, 0.6])]
+    });
+    write_value(dir, "sheet", &doc, &rest, Container::ExternalBin)
+}
+
+#[test]
+fn a_diffusely_transmitting_sheet_matches_the_full_kernel() {
+    let dir = common::temp_dir("specialised-sheet");
+    check(&Case {
+        scene: sheet_over_floor(&dir),
+        settings: RenderSettings {
+            background: [1.0; 3],
+            ..base(8)
+        },
+        without: &[
+            f::TEXTURES,
+            f::TRANSMISSION,
+            f::CLEARCOAT,
+            f::SHEEN,
+            f::ANISOTROPY,
+            f::AREA_LIGHTS,
+        ],
+        with: &[f::GLOSSY, f::DIFFUSE_TRANSMISSION],
+    });
+}

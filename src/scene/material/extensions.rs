@@ -18,6 +18,7 @@ pub(crate) const MATERIAL_EXTENSIONS: &[&str] = &[
     "KHR_materials_clearcoat",
     "KHR_materials_sheen",
     "KHR_materials_anisotropy",
+    "KHR_materials_diffuse_transmission",
     "KHR_materials_unlit",
 ];
 
@@ -58,6 +59,7 @@ impl Reader<'_> {
                 "KHR_materials_clearcoat" => self.clearcoat(&fields)?,
                 "KHR_materials_sheen" => self.sheen(&fields)?,
                 "KHR_materials_anisotropy" => self.anisotropy(&fields)?,
+                "KHR_materials_diffuse_transmission" => self.diffuse_transmission(&fields)?,
                 "KHR_materials_unlit" => self.material.unlit = true,
                 _ => {}
             }
@@ -128,6 +130,24 @@ impl Reader<'_> {
         self.material.anisotropy_strength = unit(f.number("anisotropyStrength", 0.0)?);
         self.material.anisotropy_rotation = f.number("anisotropyRotation", 0.0)?;
         self.texture(f, "anisotropyTexture", TextureSlot::Anisotropy)?;
+        Ok(())
+    }
+
+    fn diffuse_transmission(&mut self, f: &Fields) -> Result<(), String> {
+        self.material.diffuse_transmission = unit(f.number("diffuseTransmissionFactor", 0.0)?);
+        self.material.diffuse_transmission_color = f
+            .vec3("diffuseTransmissionColorFactor", Vec3::ONE)?
+            .clamp(Vec3::ZERO, Vec3::ONE);
+        self.texture(
+            f,
+            "diffuseTransmissionTexture",
+            TextureSlot::DiffuseTransmission,
+        )?;
+        self.texture(
+            f,
+            "diffuseTransmissionColorTexture",
+            TextureSlot::DiffuseTransmissionColor,
+        )?;
         Ok(())
     }
 }

@@ -1,6 +1,7 @@
 //! glTF materials to bounce materials: the metallic-roughness model of glTF 2.0 §3.9 with its
 //! factors and texture references, and the KHR_materials_* extensions bounce reads (ior,
-//! specular, transmission, volume, clearcoat, sheen, anisotropy, unlit, emissive_strength).
+//! specular, transmission, volume, clearcoat, sheen, anisotropy, diffuse_transmission, unlit,
+//! emissive_strength).
 //!
 //! The occlusion texture is not read: it approximates the shadowing of ambient light for
 //! rasterisers, which a path tracer computes.
@@ -98,6 +99,11 @@ pub struct Material {
     /// KHR_materials_anisotropy anisotropyRotation: radians, counter-clockwise from the
     /// tangent towards the bitangent.
     pub anisotropy_rotation: f32,
+    /// KHR_materials_diffuse_transmission diffuseTransmissionFactor, in [0, 1]: the share of
+    /// the light entering the diffuse base that leaves on the other side.
+    pub diffuse_transmission: f32,
+    /// KHR_materials_diffuse_transmission diffuseTransmissionColorFactor, in [0, 1].
+    pub diffuse_transmission_color: Vec3,
     /// The texture of each slot (indexed by `TextureSlot as usize`), where there is one.
     pub textures: [Option<TextureRef>; TEXTURE_SLOTS],
 }
@@ -146,6 +152,8 @@ impl Default for Material {
             sheen_roughness: 0.0,
             anisotropy_strength: 0.0,
             anisotropy_rotation: 0.0,
+            diffuse_transmission: 0.0,
+            diffuse_transmission_color: Vec3::ONE,
             textures: [None; TEXTURE_SLOTS],
         }
     }

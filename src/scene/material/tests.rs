@@ -116,6 +116,10 @@ fn every_extension_is_read_with_its_textures() {
                   "sheenColorTexture":{"index":0,"texCoord":1},"sheenRoughnessTexture":{"index":1}},
                "KHR_materials_anisotropy":{"anisotropyStrength":0.6,"anisotropyRotation":1.25,
                   "anisotropyTexture":{"index":4,"texCoord":1}},
+               "KHR_materials_diffuse_transmission":{"diffuseTransmissionFactor":0.4,
+                  "diffuseTransmissionColorFactor":[0.9,0.5,0.1],
+                  "diffuseTransmissionTexture":{"index":3,"texCoord":1},
+                  "diffuseTransmissionColorTexture":{"index":10}},
                "KHR_materials_unlit":{}}}]"#,
         12,
     )
@@ -137,6 +141,10 @@ fn every_extension_is_read_with_its_textures() {
     assert_eq!(m.sheen_roughness, 0.7);
     assert_eq!((m.anisotropy_strength, m.anisotropy_rotation), (0.6, 1.25));
     assert!(m.is_anisotropic());
+    assert_eq!(
+        (m.diffuse_transmission, m.diffuse_transmission_color),
+        (0.4, Vec3::new(0.9, 0.5, 0.1))
+    );
     assert!(m.unlit);
     assert_eq!(m.normal_scale, 0.5);
     // Every slot got its texture (the occlusion texture is not read); colour slots decode sRGB.
@@ -155,6 +163,8 @@ fn every_extension_is_read_with_its_textures() {
         (TextureSlot::SheenColor, 0, 1),
         (TextureSlot::SheenRoughness, 1, 0),
         (TextureSlot::Anisotropy, 4, 1),
+        (TextureSlot::DiffuseTransmission, 3, 1),
+        (TextureSlot::DiffuseTransmissionColor, 10, 0),
     ];
     for (slot, texture, texcoord) in expected {
         let r = m.texture(slot).unwrap_or_else(|| panic!("{slot:?}"));
@@ -169,7 +179,8 @@ fn every_extension_is_read_with_its_textures() {
             &TextureSlot::BaseColor,
             &TextureSlot::Emissive,
             &TextureSlot::SpecularColor,
-            &TextureSlot::SheenColor
+            &TextureSlot::SheenColor,
+            &TextureSlot::DiffuseTransmissionColor
         ]
     );
 }
@@ -240,6 +251,33 @@ fn bad_extension_data_is_an_error_naming_the_property() {
     assert_eq!(
         m[0].anisotropy_strength, 1.0,
         "clamped to the schema's range"
+    );
+    let m = materials(
+        r#"[{"extensions":{"KHR_materials_diffuse_transmission":{"diffuseTransmissionFactor":-1,
+             "diffuseTransmissionColorFactor":[2,0.5,-1]}}}]"#,
+    )
+    .unwrap();
+    assert_eq!(
+        (m[0].diffuse_transmission, m[0].diffuse_transmission_color),
+        (0.0, Vec3::new(1.0, 0.5, 0.0)),
+        "clamped to the schema's ranges"
+    );
+    let m = materials(r#"[{"extensions":{"KHR_materials_diffuse_transmission":{}}}]"#).unwrap();
+    assert_eq!(
+        (m[0].diffuse_transmission, m[0].diffuse_transmission_color),
+        (0.0, Vec3::ONE),
+        "the schema's defaults"
+    );
+    let err = materials(
+        r#"[{"extensions":{"KHR_materials_diffuse_transmission":{"diffuseTransmissionColorFactor":[1]}}}]"#,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains(
+            "KHR_materials_diffuse_transmission.diffuseTransmissionColorFactor is not an array of 3 numbers"
+        ),
+        "{err}"
     );
     let err = materials(r#"[{"extensions":{"KHR_materials_specular":{"specularFactor":"x"}}}]"#)
         .unwrap_err()

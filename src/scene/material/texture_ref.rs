@@ -38,6 +38,10 @@ pub enum TextureSlot {
     SheenRoughness = slot::SLOT_SHEEN_ROUGHNESS as isize,
     /// KHR_materials_anisotropy anisotropyTexture: direction in RG, strength in B.
     Anisotropy = slot::SLOT_ANISOTROPY as isize,
+    /// KHR_materials_diffuse_transmission diffuseTransmissionTexture: A.
+    DiffuseTransmission = slot::SLOT_DIFFUSE_TRANSMISSION as isize,
+    /// KHR_materials_diffuse_transmission diffuseTransmissionColorTexture: sRGB rgb.
+    DiffuseTransmissionColor = slot::SLOT_DIFFUSE_TRANSMISSION_COLOR as isize,
 }
 
 /// How many texture slots a material has: the kernels number them from 0 and put the
@@ -70,6 +74,8 @@ impl TextureSlot {
         TextureSlot::SheenColor,
         TextureSlot::SheenRoughness,
         TextureSlot::Anisotropy,
+        TextureSlot::DiffuseTransmission,
+        TextureSlot::DiffuseTransmissionColor,
     ];
 
     /// The property name in glTF JSON.
@@ -89,6 +95,8 @@ impl TextureSlot {
             TextureSlot::SheenColor => "sheenColorTexture",
             TextureSlot::SheenRoughness => "sheenRoughnessTexture",
             TextureSlot::Anisotropy => "anisotropyTexture",
+            TextureSlot::DiffuseTransmission => "diffuseTransmissionTexture",
+            TextureSlot::DiffuseTransmissionColor => "diffuseTransmissionColorTexture",
         }
     }
 
@@ -101,6 +109,7 @@ impl TextureSlot {
                 | TextureSlot::Emissive
                 | TextureSlot::SpecularColor
                 | TextureSlot::SheenColor
+                | TextureSlot::DiffuseTransmissionColor
         )
     }
 }

@@ -1,8 +1,8 @@
 //! `surface_at` on the device returns every material parameter glTF defines at a hit point:
 //! each factor times the right channel of its texture (sRGB-decoded for colour), COLOR_0, the
 //! normal map in the tangent frame (TANGENT, or MikkTSpace when absent, also under a mirroring
-//! node), KHR_materials_anisotropy's direction in that frame, and the flags; `emission_at`
-//! agrees with it.
+//! node), KHR_materials_anisotropy's direction in that frame, KHR_materials_diffuse_transmission's
+//! factor (alpha) and colour (sRGB), and the flags; `emission_at` agrees with it.
 
 use bounce::gpu_types::{
     Surface, ALPHA_MASK, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED, MATERIAL_UNLIT,
@@ -58,6 +58,10 @@ fn full_material() -> Plane {
                 "sheenColorTexture": t(json!({})), "sheenRoughnessTexture": t(json!({}))},
             "KHR_materials_anisotropy": {"anisotropyStrength": 0.8,
                 "anisotropyRotation": ANISOTROPY_ROTATION, "anisotropyTexture": t(json!({}))},
+            "KHR_materials_diffuse_transmission": {"diffuseTransmissionFactor": 0.65,
+                "diffuseTransmissionColorFactor": [0.3, 0.8, 0.6],
+                "diffuseTransmissionTexture": t(json!({})),
+                "diffuseTransmissionColorTexture": t(json!({}))},
             "KHR_materials_unlit": {}
         }
     });
@@ -70,6 +74,7 @@ fn full_material() -> Plane {
         "KHR_materials_clearcoat",
         "KHR_materials_sheen",
         "KHR_materials_anisotropy",
+        "KHR_materials_diffuse_transmission",
         "KHR_materials_unlit",
     ];
     plane
@@ -197,6 +202,16 @@ fn check_all(plane: &Plane, results: &[(f64, f64, Surface, [f32; 3])], t: [f64; 
             close("anisotropy direction", &s.anisotropy_direction, &direction);
             close("anisotropy strength", &[s.anisotropy], &[strength]);
         }
+        close(
+            "diffuse transmission",
+            &[s.diffuse_transmission],
+            &[0.65 * lin[3]],
+        );
+        close(
+            "diffuse transmission colour",
+            &s.diffuse_transmission_color,
+            &std::array::from_fn::<f64, 3, _>(|c| [0.3, 0.8, 0.6][c] * srgb[c]),
+        );
         close("ior", &[s.ior], &[1.4]);
         close("attenuation colour", &s.attenuation_color, &[0.9, 0.5, 0.1]);
         close("attenuation distance", &[s.attenuation_distance], &[3.0]);
@@ -265,5 +280,11 @@ fn factors_alone_without_textures_or_attributes() {
     assert_eq!(s.attenuation_distance, f32::MAX);
     assert_eq!((s.alpha, s.transmission, s.clearcoat), (1.0, 0.0, 0.0));
     assert_eq!(s.anisotropy, 0.0);
+    assert_eq!(s.diffuse_transmission, 0.0);
+    close(
+        "diffuse transmission colour",
+        &s.diffuse_transmission_color,
+        &[1.0, 1.0, 1.0],
+    );
     assert_eq!(s.flags, 0);
 }
