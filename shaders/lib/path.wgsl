@@ -382,8 +382,15 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
                 if !ls.is_delta && frame.sampling == SAMPLING_MIS {
                     weight = power_heuristic(ls.pdf, material_pdf(material, wo, wi_local));
                 }
-                // Beer-Lambert along the shadow ray when it stays inside a volume.
-                let transmittance = exp(-absorption * ls.distance);
+                // Beer-Lambert along the shadow ray through the volume it travels in: the
+                // path's own where it stays on wo's side or crosses a thin wall, else the one
+                // across this surface's boundary (entered through its front, left through
+                // its back).
+                var shadow_absorption = absorption;
+                if FEATURE_TRANSMISSION && wi_local.z < 0.0 && material.thin_walled == 0u {
+                    shadow_absorption = select(vec3f(0.0), volume_absorption(surface), front);
+                }
+                let transmittance = exp(-shadow_absorption * ls.distance);
                 shadow.ray = shadow_ray;
                 shadow.contribution = throughput * transmittance * f * abs(wi_local.z) * ls.value * (weight / ls.pdf);
                 shadow.pending = true;

@@ -1,4 +1,5 @@
-//! Light transport with next-event estimation: punctual lights against their closed forms,
+//! Light transport with next-event estimation: punctual lights against their closed forms
+//! (also through a diffusely transmitting floor, and out of an absorbing volume),
 //! NEE+MIS, BSDF-only and light-only estimators agreeing, and NEE+MIS converging faster than
 //! BSDF sampling alone (and at least as fast as Mitsuba 3) against the Cornell box reference,
 //! and a million emissive triangles lighting a floor as the view-factor closed form says.
@@ -201,6 +202,107 @@ fn a_diffusely_transmitting_floor_passes_its_share_of_light_from_below() {
         let image = render_direct(&prepared);
         check_against(&image, |_, _| expected);
     }
+}
+
+#[test]
+fn light_leaving_a_volume_is_absorbed_only_inside_it() {
+    // A slab 1 m thick between two 20x20 m faces (y = 0 facing up, y = -1 facing down) of a
+    // white diffusely transmitting material (share 1, no specular layer) bounding an
+    // absorbing volume (sigma = -ln(colour) / distance), lit from below by a directional
+    // light, seen from above with two bounces: light reaches the camera only by entering the
+    // top face (cosine-distributed), crossing the slab (e^(-sigma / mu)) and meeting the
+    // light's next-event estimate at the bottom face, whose shadow ray leaves the volume.
+    //   L = E / pi^2 * 2 pi * int_0^1 mu e^(-sigma / mu) dmu
+    let (irradiance, color, distance) = (2.0f64, 0.5f64, 1.4f64);
+    let sigma = -color.ln() / distance;
+    let dir = common::temp_dir("volume-shadow-ray");
+    let mut doc = Doc::default();
+    let face = |doc: &mut Doc, y: f32, up: bool| {
+        let mut corners = [
+            [-10.0, y, 10.0],
+            [10.0, y, 10.0],
+            [10.0, y, -10.0],
+            [-10.0, y, -10.0],
+        ];
+        if !up {
+            corners.reverse();
+        }
+        doc.floats(&corners, true)
+    };
+    let top = face(&mut doc, 0.0, true);
+    let bottom = face(&mut doc, -1.0, false);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let mut wax = common::lambertian_json([0.3, 0.3, 0.3]);
+    wax["extensions"]["KHR_materials_diffuse_transmission"] =
+        json!({"diffuseTransmissionFactor": 1.0});
+    wax["extensions"]["KHR_materials_volume"] = json!({
+        "thicknessFactor": 1.0, "attenuationDistance": distance, "attenuationColor": [color, color, color]});
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let rest = json!({
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular",
+                           "KHR_materials_diffuse_transmission", "KHR_materials_volume"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "directional", "intensity": irradiance}]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, CAMERA_HEIGHT, 0.0], "rotation": [-half, 0.0, 0.0, half]},
+            // -Z turned onto +Y: the light travels up.
+            {"rotation": [half, 0.0, 0.0, half], "extensions": {"KHR_lights_punctual": {"light": 0}}}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": top}, "indices": indices, "material": 0},
+            {"attributes": {"POSITION": bottom}, "indices": indices, "material": 0}
+        ]}],
+        "materials": [wax]
+    });
+    let prepared = PreparedScene::load(&write_value(
+        &dir,
+        "slab",
+        &doc,
+        &rest,
+        Container::ExternalBin,
+    ))
+    .unwrap();
+    assert!(prepared.scene.lights[0].direction.y > 0.999);
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp: 64,
+        max_bounces: 2,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let image = render::render_prepared(&context, &prepared, &settings, &mut render::Quiet)
+        .unwrap()
+        .0;
+    // Composite Simpson; the integrand vanishes with all its derivatives at mu = 0.
+    let n = 4096;
+    let g = |mu: f64| {
+        if mu > 0.0 {
+            mu * (-sigma / mu).exp()
+        } else {
+            0.0
+        }
+    };
+    let inner: f64 = (1..n)
+        .map(|k| g(f64::from(k) / f64::from(n)) * if k % 2 == 1 { 4.0 } else { 2.0 })
+        .sum();
+    let integral = (inner + g(1.0)) / (3.0 * f64::from(n));
+    let expected = irradiance / (PI * PI) * 2.0 * PI * integral;
+    let values: Vec<f64> = (0..SIZE * SIZE)
+        .map(|i| f64::from(image.get(i % SIZE, i / SIZE)[0]))
+        .collect();
+    let count = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / count;
+    let spread = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (count - 1.0)).sqrt();
+    let error = spread / count.sqrt();
+    println!("slab: {mean:.5} +- {error:.5}, closed form {expected:.5}");
+    assert!(
+        (mean - expected).abs() <= 5.0 * error + 1e-3 * expected,
+        "slab radiance {mean} +- {error}, closed form {expected}"
+    );
 }
 
 #[test]
