@@ -44,6 +44,9 @@ const MODE_FRESNEL: u32 = 4u;
 // Per item, at the case's alpha: writes (Lambda(wo), G1(wo), G2(wo, wi), G2 / G1),
 // (V(wo, wi), D V, D_wo(h) / (4 wo.h), ggx_pdf_reflection) with h = normalize(wo + wi).
 const MODE_MICROFACET: u32 = 5u;
+// Per item, the case's material seen from the case's wo: writes (material_pass_through,
+// material_pass_probability), (0).
+const MODE_PASS_THROUGH: u32 = 6u;
 
 struct BsdfTestCase {
     material: PbrParams,
@@ -315,6 +318,12 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
                 ggx_pdf_visible_normal(alpha, wo, h) / (4.0 * dot(wo, h)),
                 ggx_pdf_reflection(alpha, wo, wi),
             );
+        }
+        case MODE_PASS_THROUGH: {
+            let c = cases[item.case_index];
+            let through = material_pass_through(c.material, c.wo);
+            results[2u * id.x] = vec4f(through, material_pass_probability(c.material, c.wo, through));
+            results[2u * id.x + 1u] = vec4f(0.0);
         }
         default: {
             let c = item.arg.x;

@@ -36,8 +36,10 @@ var<immediate> dispatch: Dispatch;
 // sample there and then.
 fn path_bounce(state: PathState) -> PathState {
     var next = path_scatter(state, trace_closest(state.ray));
-    if next.shadow.pending && !trace_any(next.shadow.ray) {
-        next.state.sum += next.shadow.contribution;
+    if next.shadow.pending {
+        let arrives = trace_shadow(next.shadow.ray);
+        next.state.sum += next.shadow.contribution * arrives.xyz;
+        next.state.rays += u32(arrives.w);
     }
     return next.state;
 }

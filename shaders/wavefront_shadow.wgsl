@@ -1,5 +1,6 @@
-//! Wavefront stage 4 (see lib/wavefront.wgsl): the shadow rays of this round. An unblocked
-//! one adds its contribution to its path's sum, and a path that ended at this round's vertex
+//! Wavefront stage 4 (see lib/wavefront.wgsl): the shadow rays of this round. One that
+//! arrives adds its contribution (times what thin walls on the way let through) to its path's
+//! sum, and a path that ended at this round's vertex
 //! adds its sample to the film.
 #include "lib/wavefront.wgsl"
 
@@ -20,9 +21,14 @@ fn main(@builtin(global_invocation_id) id: vec3u, @builtin(num_workgroups) group
         let path = queued_path(SHADOW_QUEUE, slot);
         let shadow = shadows[path];
         var st = load_path(paths[path]);
-        if !trace_any(shadow.ray) {
-            st.sum += shadow.contribution;
+        let arrives = trace_shadow(shadow.ray);
+        if any(arrives.xyz > vec3f(0.0)) {
+            st.sum += shadow.contribution * arrives.xyz;
             paths[path].sum = st.sum;
+        }
+        if arrives.w > 0.0 {
+            st.rays += u32(arrives.w);
+            paths[path].rays = st.rays;
         }
         if st.done {
             add_sample(st);

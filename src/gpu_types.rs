@@ -362,7 +362,9 @@ pub struct PbrParams {
     pub eta: f32,
     /// Nonzero: thin-walled transmission (no volume, no bending).
     pub thin_walled: u32,
-    pub _pad: u32,
+    /// Nonzero: a smooth thin wall whose straight-through transmission the path tracer takes
+    /// as a pass through the surface; the BSDF leaves it out.
+    pub pass_through: u32,
     /// KHR_materials_anisotropy: unit direction in the local frame (z = 0) and strength
     /// (0: isotropic).
     pub anisotropy_direction: [f32; 3],
@@ -394,7 +396,7 @@ impl Default for PbrParams {
             clearcoat_roughness: 0.0,
             eta: 1.5,
             thin_walled: 1,
-            _pad: 0,
+            pass_through: 0,
             anisotropy_direction: [1.0, 0.0, 0.0],
             anisotropy: 0.0,
             diffuse_transmission_color: [1.0; 3],

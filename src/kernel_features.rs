@@ -67,6 +67,8 @@ features! {
     INSTANCES = 15, "FEATURE_INSTANCES", "instances";
     // KHR_materials_diffuse_transmission: the diffuse base's transmitted lobe.
     DIFFUSE_TRANSMISSION = 16, "FEATURE_DIFFUSE_TRANSMISSION", "diffuse-transmission";
+    // Smooth thin-walled transmission: passes through the surface, for shadow rays too.
+    PASS_THROUGH = 17, "FEATURE_PASS_THROUGH", "pass-through";
 }
 
 /// A set of features, as bits.

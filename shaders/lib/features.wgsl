@@ -39,3 +39,5 @@ override FEATURE_INDEPENDENT: bool = true;
 override FEATURE_INSTANCES: bool = true;
 // KHR_materials_diffuse_transmission.
 override FEATURE_DIFFUSE_TRANSMISSION: bool = true;
+// Smooth thin walls that light passes straight through, shadow rays included.
+override FEATURE_PASS_THROUGH: bool = true;

@@ -57,6 +57,15 @@
 //! the same material. KHR_materials_transmission takes the share transmission of the base
 //! before the diffuse base is split, as the extension says.
 //!
+//! A smooth thin wall (pass_through: thin-walled glass whose GGX lobe is the narrowest one,
+//! alpha = GGX_ALPHA_MIN, and isotropic) transmits light straight through: the transmitted
+//! part of its glass lobe is a delta in all but name. The path tracer takes that part out of
+//! the BSDF and makes it an event of its own, a pass through the surface that shadow rays can
+//! make too (lib/path.wgsl), so next-event estimation finds lights behind windows. The BSDF
+//! then keeps the glass lobe's reflection only, sampled with all of the lobe's probability,
+//! and pbr_pass_through gives the weight of the pass: glass_share (1 - F(wo.z)) base, what
+//! the transmitted lobe carries in the smooth limit.
+//!
 //! KHR_materials_anisotropy (strength > 0) makes the GGX lobe shared by the metal, the
 //! dielectric layer and the glass the extension's anisotropic GGX (anisotropic_ggx.wgsl:
 //! alpha_t = mix(alpha, 1, strength^2) along `anisotropy_direction`, alpha_b = alpha). Its
@@ -107,7 +116,10 @@ struct PbrParams {
     eta: f32,
     // Nonzero: the surface bounds no volume (thickness 0), so transmission does not bend rays.
     thin_walled: u32,
-    _pad: u32,
+    // Nonzero: a smooth thin wall, whose transmission is light passing straight through. The
+    // path tracer handles that part as a pass through the surface (and shadow rays pass it),
+    // so the BSDF leaves it out: see pbr_pass_through.
+    pass_through: u32,
     // KHR_materials_anisotropy: the unit anisotropy direction in the local shading frame
     // (z = 0) and the strength in [0, 1] (0: isotropic GGX, exactly).
     anisotropy_direction: vec3f,
@@ -169,8 +181,11 @@ fn pbr_glass_reflection_tint(m: PbrParams) -> vec3f {
 }
 
 // The glass lobe with its tints: reflection by pbr_glass_reflection_tint, transmission by the
-// base colour. f without the cosine.
+// base colour (none where the light passes instead). f without the cosine.
 fn pbr_glass_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
+    if wi.z < 0.0 && m.pass_through != 0u {
+        return vec3f(0.0);
+    }
     let f = dielectric_eval(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
     return f * select(pbr_glass_reflection_tint(m), base, wi.z < 0.0);
@@ -182,6 +197,29 @@ fn pbr_glass_share(m: PbrParams) -> f32 {
         return 0.0;
     }
     return (1.0 - clamp(m.metallic, 0.0, 1.0)) * clamp(m.transmission, 0.0, 1.0);
+}
+
+// The Fresnel reflectance of a smooth glass lobe seen from wo.
+fn pbr_glass_fresnel(m: PbrParams, wo: vec3f) -> f32 {
+    return fresnel_dielectric(wo.z, dielectric_safe_eta(pbr_glass_eta(m)));
+}
+
+// What a smooth thin wall passes straight through from the side of wo (0 elsewhere): the
+// light its glass lobe would transmit.
+fn pbr_pass_through(m: PbrParams, wo: vec3f) -> vec3f {
+    if !FEATURE_TRANSMISSION || m.pass_through == 0u || wo.z <= 0.0 {
+        return vec3f(0.0);
+    }
+    let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
+    return pbr_glass_share(m) * (1.0 - pbr_glass_fresnel(m, wo)) * base;
+}
+
+// An estimate of what the BSDF reflects or transmits besides the pass, for choosing between
+// them: all of the material that is not glass, and the glass lobe's tinted reflection.
+fn pbr_scatter_estimate(m: PbrParams, wo: vec3f) -> f32 {
+    let glass_share = pbr_glass_share(m);
+    let reflected = pbr_glass_fresnel(m, wo) * pbr_mean_component(pbr_glass_reflection_tint(m));
+    return (1.0 - glass_share) + glass_share * reflected;
 }
 
 // The share of the diffuse base that is transmitted (KHR_materials_diffuse_transmission).
@@ -326,9 +364,11 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> PbrLobeProbabilities {
     var glass = 0.0;
     let glass_share = pbr_glass_share(m);
     if glass_share > 0.0 {
-        let fresnel = fresnel_dielectric(wo.z, dielectric_safe_eta(pbr_glass_eta(m)));
+        let fresnel = pbr_glass_fresnel(m, wo);
         let reflected = fresnel * pbr_mean_component(pbr_glass_reflection_tint(m));
-        glass = glass_share * (reflected + (1.0 - fresnel) * pbr_mean_component(base));
+        // A pass-through wall's lobe only reflects.
+        let transmitted = select((1.0 - fresnel) * pbr_mean_component(base), 0.0, m.pass_through != 0u);
+        glass = glass_share * (reflected + transmitted);
     }
     let total = specular + diffuse + glass + transmitted;
     // All zero only for a black material: the GGX lobe then covers the hemisphere.
@@ -356,7 +396,14 @@ fn pbr_mixture_pdf(m: PbrParams, p: PbrLobeProbabilities, wo: vec3f, wi: vec3f) 
         pdf = p.transmitted * pdf_cosine_hemisphere(-wi.z);
     }
     if p.glass > 0.0 {
-        pdf += p.glass * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+        if m.pass_through != 0u {
+            // All of the lobe's probability on its reflection.
+            if wi.z > 0.0 {
+                pdf += p.glass * ggx_schlick_pdf(pbr_ggx_lobe(m), wo, wi);
+            }
+        } else {
+            pdf += p.glass * dielectric_pdf(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+        }
     }
     return pdf;
 }
@@ -396,6 +443,8 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
     } else if !from_glass {
         // Also where rounding leaves u_lobe above the lower lobes' share without them.
         wi = sample_cosine_hemisphere(u);
+    } else if m.pass_through != 0u {
+        wi = ggx_lobe_sample_reflection(ggx, wo, u);
     } else {
         // The rest of u_lobe's range, rescaled, picks the glass lobe's branch.
         let u_branch = min((u_lobe - p.specular - p.diffuse - p.transmitted) / p.glass, 0.99999994);
@@ -405,9 +454,11 @@ fn pbr_sample(m: PbrParams, wo: vec3f, u_lobe: f32, u: vec2f) -> BsdfSample {
         }
         wi = s.wi;
     }
-    // The reflection lobes lose what they send below the surface (their densities in
-    // pbr_mixture_pdf cover the upper hemisphere only); the glass sampler checked its own.
-    if wi.z == 0.0 || (!from_glass && !from_transmitted && wi.z < 0.0) {
+    // The reflection lobes (a pass-through wall's glass lobe among them) lose what they send
+    // below the surface (their densities in pbr_mixture_pdf cover the upper hemisphere only);
+    // the glass sampler checked its own.
+    let reflects_only = !from_transmitted && (!from_glass || m.pass_through != 0u);
+    if wi.z == 0.0 || (reflects_only && wi.z < 0.0) {
         return bsdf_sample_lost();
     }
     let pdf = pbr_mixture_pdf(m, p, wo, wi);

@@ -94,6 +94,42 @@ fn material_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     return f;
 }
 
+// What the layers leave of light that crosses them on the side of wo (the base's transmitted
+// directions): (1 - blend) (1 - max(sheen) E(wo)), as material_eval applies.
+fn material_transmitted_scale(m: PbrParams, wo: vec3f) -> f32 {
+    var scale = 1.0;
+    if material_has_sheen(m) {
+        let strength = pbr_max_component(material_sheen_color(m));
+        scale = max(1.0 - strength * sheen_albedo(wo.z, m.sheen_roughness), 0.0);
+    }
+    if material_has_clearcoat(m) {
+        scale *= 1.0 - clearcoat_blend(m.clearcoat, m.clearcoat_normal, wo);
+    }
+    return scale;
+}
+
+// The weight of a pass straight through a smooth thin wall from the side of wo
+// (gltf_bsdf.wgsl's pbr_pass_through under the layers); 0 where the material has none.
+fn material_pass_through(m: PbrParams, wo: vec3f) -> vec3f {
+    let through = pbr_pass_through(m, wo);
+    if !any(through > vec3f(0.0)) || !material_has_layers(m) {
+        return through;
+    }
+    return material_transmitted_scale(m, wo) * through;
+}
+
+// The probability of passing through rather than scattering, given the pass's weight: the
+// pass's share of an estimate of the whole (the layers' reflection, the base's scattering).
+fn material_pass_probability(m: PbrParams, wo: vec3f, through: vec3f) -> f32 {
+    let passed = pbr_mean_component(through);
+    if passed <= 0.0 {
+        return 0.0;
+    }
+    let scale = material_transmitted_scale(m, wo);
+    let scattered = (1.0 - scale) + scale * pbr_scatter_estimate(m, wo);
+    return passed / (passed + max(scattered, 0.0));
+}
+
 // The probabilities with which material_sample picks each of its lobes; they sum to 1.
 struct MaterialLobeProbabilities {
     // The clearcoat lobe (clearcoat.wgsl).

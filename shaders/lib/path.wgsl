@@ -12,10 +12,18 @@
 //! second moment (for noise estimates and adaptive sampling) and, when asked, to first-hit
 //! AOVs (albedo, normal, depth).
 //!
+//! Smooth thin walls (window panes; gltf_bsdf.wgsl's pass_through) pass light straight
+//! through: at such a hit the path either passes (a vertex that samples no light and keeps its
+//! ray's direction and bsdf_pdf, counted as a bounce as the glass vertex it replaces was) or
+//! scatters by the BSDF without the pass, chosen by the pass's share of the weight; shadow
+//! rays pass such walls with the same weight (`trace_shadow`), so next-event estimation and
+//! the paths that find a light behind a window estimate the same thing, and MIS weighs them
+//! with the light's pdf from the vertex that sampled the direction (`pass_distance`).
+//!
 //! Here: the frame parameters and the film, the path's state and sampler, `path_start` (the
-//! camera ray), `path_scatter` (one vertex) and `add_sample`. Tracing is the caller's:
-//! `path_scatter` takes the closest hit of the path's ray and hands back the shadow ray it
-//! wants traced. A kernel that includes this file declares `dispatch`, with the band's first
+//! camera ray), `path_scatter` (one vertex), `trace_shadow` and `add_sample`. Tracing is the
+//! caller's: `path_scatter` takes the closest hit of the path's ray and hands back the shadow
+//! ray it wants traced. A kernel that includes this file declares `dispatch`, with the band's first
 //! row in `dispatch.row_start` (the film bindings start there).
 #include "scene.wgsl"
 #include "surface.wgsl"
@@ -161,15 +169,18 @@ fn next_2d(s: ptr<function, PathSampler>) -> vec2f {
 
 // What a ray leaving the scene in direction `dir` brings back, weighted against next-event
 // estimation having sampled the environment map when a BSDF sample (pdf bsdf_pdf) found it.
-fn escaped_radiance(dir: vec3f, bounce: u32, bsdf_pdf: f32, use_lights: bool) -> vec3f {
-    if bounce == 0u && (frame.flags & FLAG_ENV_HIDDEN) != 0u {
+// bsdf_pdf 0 marks the camera's ray (also after passes through thin walls): no light was
+// sampled before it.
+fn escaped_radiance(dir: vec3f, bsdf_pdf: f32, use_lights: bool) -> vec3f {
+    let from_camera = bsdf_pdf <= 0.0;
+    if from_camera && (frame.flags & FLAG_ENV_HIDDEN) != 0u {
         return vec3f(0.0);
     }
     if !FEATURE_ENVIRONMENT_MAP || frame.env.width == 0u {
         return frame.background.xyz;
     }
     var weight = 1.0;
-    if bounce > 0u && use_lights && frame.env.pmf > 0.0 {
+    if !from_camera && use_lights && frame.env.pmf > 0.0 {
         if frame.sampling == SAMPLING_LIGHT {
             weight = 0.0;
         } else {
@@ -188,8 +199,12 @@ struct PathState {
     throughput: vec3f,
     // Radiance gathered so far.
     sum: vec3f,
-    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS).
+    // Solid-angle pdf of the BSDF sample that produced `ray` (0: camera ray, no MIS), kept
+    // through passes: a pass goes on along the sampled direction.
     bsdf_pdf: f32,
+    // How far the sampled direction has gone through thin walls (passes) before `ray` starts:
+    // what a light found at the end is away from the vertex that sampled it.
+    pass_distance: f32,
     // Absorption coefficient of the volume the ray travels through (KHR_materials_volume;
     // zero outside every volume). Volumes do not nest: leaving one returns to the outside.
     absorption: vec3f,
@@ -233,6 +248,7 @@ fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
     st.throughput = vec3f(1.0);
     st.sum = vec3f(0.0);
     st.bsdf_pdf = 0.0;
+    st.pass_distance = 0.0;
     st.absorption = vec3f(0.0);
     st.eta_scale = 1.0;
     st.albedo = vec3f(0.0);
@@ -272,6 +288,123 @@ fn scattered(st: PathState, shadow: ShadowTest) -> Scattered {
     return Scattered(st, shadow);
 }
 
+// The geometric normal of the triangle hit, in world space, counter-clockwise as wound (a
+// mirroring instance reverses the winding its mesh was written with).
+fn hit_geometric_normal(hit: Hit, verts: TriangleVerts) -> vec3f {
+    var ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
+    if FEATURE_INSTANCES && hit.inst != NO_INSTANCE {
+        ng *= instance_handedness(instance_record(hit.inst));
+    }
+    return ng;
+}
+
+fn hit_point(hit: Hit, verts: TriangleVerts) -> vec3f {
+    let w = 1.0 - hit.u - hit.v;
+    return w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+}
+
+// The shading normal at a hit on the side n_geo (the geometric normal on the side the ray
+// arrived from, `side` +1 for the front face): the surface's normal on that side, the
+// geometric one where it is not finite, tilted to face -dir.
+fn hit_shading_normal(surface_normal: vec3f, n_geo: vec3f, side: f32, dir: vec3f) -> vec3f {
+    var n_shade = surface_normal * side;
+    if !is_finite3(n_shade) {
+        n_shade = n_geo;
+    }
+    if dot(n_shade, n_geo) < 0.0 {
+        n_shade = -n_shade;
+    }
+    return facing_shading_normal(n_shade, -dir);
+}
+
+// Whether a hit on triangle prim may pass light straight through (a thin transmissive
+// wall): such a hit reads its textures' base level, the level shadow rays read, so that the
+// path and the shadow rays agree on the pass (pass_through_weight).
+fn hit_may_pass(prim: u32) -> bool {
+    if !FEATURE_PASS_THROUGH {
+        return false;
+    }
+    let m = materials[triangle_material(prim)];
+    let thin = m.thickness <= 0.0 || ((m.texture_mask >> SLOT_THICKNESS) & 1u) != 0u;
+    return m.transmission > 0.0 && thin;
+}
+
+// The weight of a pass of `ray` through what it hit: material_pass_through (gltf_layers.wgsl)
+// in the shading frame path_scatter sets up there, at the textures' base level; 0 where the
+// surface is not a smooth thin wall.
+fn pass_through_weight(hit: Hit, ray: Ray) -> vec3f {
+    let verts = hit_verts(hit);
+    let ng = hit_geometric_normal(hit, verts);
+    let surface = surface_at(hit.prim, hit.inst, hit.u, hit.v, ng, NO_FOOTPRINT);
+    if FEATURE_UNLIT && (surface.flags & MATERIAL_UNLIT) != 0u {
+        return vec3f(0.0);
+    }
+    let front = dot(ray.dir, ng) < 0.0;
+    let side = select(-1.0, 1.0, front);
+    let n_shade = hit_shading_normal(surface.normal, ng * side, side, ray.dir);
+    let to_world = frame_from_normal(n_shade);
+    let material = pbr_params(surface, to_world, side, front, true);
+    return material_pass_through(material, -ray.dir * to_world);
+}
+
+// The most thin walls a shadow ray passes through; behind more it counts as blocked.
+const SHADOW_PASS_LIMIT: u32 = 8u;
+
+// The fraction of light that arrives along shadow ray `ray`: 0 where something blocks it,
+// else the product of the weights of the passes through the smooth thin walls it crosses
+// (the same weights a path that crosses them takes). w: the rays traced beyond the first.
+fn trace_shadow(ray: Ray) -> vec4f {
+    if !trace_any(ray) {
+        return vec4f(1.0, 1.0, 1.0, 0.0);
+    }
+    if !FEATURE_PASS_THROUGH {
+        return vec4f(0.0);
+    }
+    // Something is in the way: walk the walls in order, with closest hits.
+    var segment = ray;
+    var transmittance = vec3f(1.0);
+    for (var i = 0u; i <= SHADOW_PASS_LIMIT; i++) {
+        let hit = trace_closest(segment);
+        if hit.prim == BVH_MISS {
+            return vec4f(transmittance, f32(i + 1u));
+        }
+        var through = vec3f(0.0);
+        if i < SHADOW_PASS_LIMIT && hit_may_pass(hit.prim) {
+            through = pass_through_weight(hit, segment);
+        }
+        if !any(through > vec3f(0.0)) {
+            return vec4f(0.0, 0.0, 0.0, f32(i + 1u));
+        }
+        transmittance *= through;
+        // On from the far side, as a path that passes the wall goes on.
+        let verts = hit_verts(hit);
+        let ng = hit_geometric_normal(hit, verts);
+        let far_side = select(ng, -ng, dot(segment.dir, ng) < 0.0);
+        segment = Ray(offset_ray_origin(hit_point(hit, verts), far_side), segment.dir, segment.tmax - hit.t);
+    }
+    return vec4f(0.0);
+}
+
+// The path after a vertex at `bounce`: Russian roulette from RR_START_BOUNCE on, then `ray`
+// next, or the end.
+fn path_continued(state: PathState, throughput: vec3f, ray: Ray, bounce: u32, sampler: PathSampler) -> PathState {
+    var st = state;
+    var rng = sampler;
+    var weight = throughput;
+    if bounce >= RR_START_BOUNCE {
+        let survive = min(max3(weight) * st.eta_scale, 1.0);
+        if next_1d(&rng) >= survive {
+            return path_ended(st, rng);
+        }
+        weight /= survive;
+    }
+    st.throughput = weight;
+    st.ray = ray;
+    st.bounce = bounce + 1u;
+    st.rng = rng;
+    return st;
+}
+
 // Scatters the path at `hit`, what its ray found: light found there is added to the sum, a
 // light is sampled (the shadow test is handed back), and the next ray is set up, or the path
 // ends (`done`). (By value, with the sampler in a local variable: naga 31's SPIR-V writer
@@ -291,24 +424,22 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     if hit.prim == BVH_MISS {
         // A ray that escapes from inside a volume left a mesh that was not closed: it is
         // not attenuated (its length is unbounded).
-        st.sum += throughput * escaped_radiance(ray.dir, bounce, bsdf_pdf, use_lights);
+        st.sum += throughput * escaped_radiance(ray.dir, bsdf_pdf, use_lights);
         return scattered(path_ended(st, rng), shadow);
     }
     if FEATURE_TRANSMISSION && any(absorption > vec3f(0.0)) {
         throughput *= exp(-absorption * (hit.t * length(ray.dir)));
     }
     let verts = hit_verts(hit);
-    var ng = normalize(cross(verts.p1.xyz - verts.p0.xyz, verts.p2.xyz - verts.p0.xyz));
-    if FEATURE_INSTANCES && hit.inst != NO_INSTANCE {
-        // A mirroring instance reverses the winding its mesh was written with.
-        ng *= instance_handedness(instance_record(hit.inst));
-    }
+    let ng = hit_geometric_normal(hit, verts);
     // The ray cone's width at the hit, and the footprint it makes on the triangle.
     var cone_width = 0.0;
     var log2_footprint = NO_FOOTPRINT;
     if FEATURE_TEXTURES && (frame.flags & FLAG_NO_TEXTURE_LOD) == 0u {
         cone_width = st.cone_width + st.cone_spread * (hit.t * length(ray.dir));
-        log2_footprint = cone_log2_footprint(cone_width, ray.dir, ng, verts);
+        if !hit_may_pass(hit.prim) {
+            log2_footprint = cone_log2_footprint(cone_width, ray.dir, ng, verts);
+        }
     }
     let surface = surface_at(hit.prim, hit.inst, hit.u, hit.v, ng, log2_footprint);
     let front = dot(ray.dir, ng) < 0.0;
@@ -316,11 +447,13 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     // sample, it is weighted against next-event estimation having found it.
     if FEATURE_AREA_LIGHTS && front && any(surface.emission > vec3f(0.0)) {
         var weight = 1.0;
-        if bounce > 0u && use_lights {
+        if bsdf_pdf > 0.0 && use_lights {
             if frame.sampling == SAMPLING_LIGHT {
                 weight = 0.0;
             } else {
-                let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, hit.t);
+                // From the vertex that sampled the direction: sampled directions are unit
+                // vectors, so t is a distance.
+                let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, st.pass_distance + hit.t);
                 weight = power_heuristic(bsdf_pdf, light_pdf);
             }
         }
@@ -339,16 +472,8 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     // Every surface scatters on both sides: work on the side the ray came from.
     let side = select(-1.0, 1.0, front);
     let n_geo = ng * side;
-    let w = 1.0 - hit.u - hit.v;
-    var n_shade = surface.normal * side;
-    if !is_finite3(n_shade) {
-        n_shade = n_geo;
-    }
-    if dot(n_shade, n_geo) < 0.0 {
-        n_shade = -n_shade;
-    }
-    n_shade = facing_shading_normal(n_shade, -ray.dir);
-    let p = w * verts.p0.xyz + hit.u * verts.p1.xyz + hit.v * verts.p2.xyz;
+    let n_shade = hit_shading_normal(surface.normal, n_geo, side, ray.dir);
+    let p = hit_point(hit, verts);
     if FEATURE_AOVS && bounce == 0u {
         st.albedo = surface.base_color;
         st.normal = n_shade;
@@ -364,6 +489,25 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     let wo = -ray.dir * to_world;
     let energy_compensation = (frame.flags & FLAG_NO_ENERGY_COMPENSATION) == 0u;
     let material = pbr_params(surface, to_world, side, front, energy_compensation);
+    // A smooth thin wall: the light it transmits passes straight through, a vertex that
+    // neither samples a light nor a direction (the path goes on along its ray, its bsdf_pdf
+    // kept for the MIS weight of what it finds). It is chosen by a share of its weight; the
+    // rest of the time the wall scatters by the BSDF, which leaves the pass out.
+    if FEATURE_PASS_THROUGH && material.pass_through != 0u {
+        let through = material_pass_through(material, wo);
+        let chance = material_pass_probability(material, wo, through);
+        if chance > 0.0 {
+            if next_1d(&rng) < chance {
+                if FEATURE_TEXTURES {
+                    st.cone_width = cone_width;
+                }
+                st.pass_distance += hit.t * length(ray.dir);
+                let beyond = Ray(offset_ray_origin(p, -n_geo), ray.dir, 3.0e38);
+                return scattered(path_continued(st, throughput * (through / chance), beyond, bounce, rng), shadow);
+            }
+            throughput /= 1.0 - chance;
+        }
+    }
     if use_lights {
         // Next-event estimation: one light, chosen by power, tested with a shadow ray.
         let choice = next_1d(&rng);
@@ -415,22 +559,12 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
         st.eta_scale *= material.eta * material.eta;
     }
     st.bsdf_pdf = s.pdf;
+    st.pass_distance = 0.0;
     if FEATURE_TEXTURES {
         st.cone_width = cone_width;
         st.cone_spread = cone_spread_after(st.cone_spread, s.pdf);
     }
-    if bounce >= RR_START_BOUNCE {
-        let survive = min(max3(throughput) * st.eta_scale, 1.0);
-        if next_1d(&rng) >= survive {
-            return scattered(path_ended(st, rng), shadow);
-        }
-        throughput /= survive;
-    }
-    st.throughput = throughput;
-    st.ray = Ray(origin, wi, 3.0e38);
-    st.bounce = bounce + 1u;
-    st.rng = rng;
-    return scattered(st, shadow);
+    return scattered(path_continued(st, throughput, Ray(origin, wi, 3.0e38), bounce, rng), shadow);
 }
 
 // The path's sample radiance: a NaN or infinite sample would poison the pixel for good, so it

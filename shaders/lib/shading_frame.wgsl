@@ -50,6 +50,13 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool, energ
             anisotropy_direction = vec3f(local.xy / length_xy, 0.0);
         }
     }
+    // A smooth, isotropic, thin transmissive wall passes light straight through (see
+    // gltf_bsdf.wgsl): the lobe is the narrowest GGX lobe exactly where roughness^2 is at most
+    // GGX_ALPHA_MIN.
+    let thin_walled = surface.thickness <= 0.0;
+    let is_smooth = surface.roughness * surface.roughness <= GGX_ALPHA_MIN && anisotropy <= 0.0;
+    let pass_through = FEATURE_PASS_THROUGH && thin_walled && is_smooth && surface.transmission > 0.0
+        && surface.metallic < 1.0;
     return PbrParams(
         surface.base_color,
         surface.metallic,
@@ -65,8 +72,8 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool, energ
         surface.clearcoat,
         surface.clearcoat_roughness,
         eta,
-        select(0u, 1u, surface.thickness <= 0.0),
-        0u,
+        select(0u, 1u, thin_walled),
+        select(0u, 1u, pass_through),
         anisotropy_direction,
         anisotropy,
         surface.diffuse_transmission_color,

@@ -52,6 +52,7 @@ struct StoredPath {
     normal: vec3f,
     cone_width: f32,
     cone_spread: f32,
+    pass_distance: f32,
 }
 
 const PATH_USES_SOBOL: u32 = 1u;
@@ -112,7 +113,7 @@ fn store_path(st: PathState) -> StoredPath {
     }
     return StoredPath(st.pixel, st.rng.sobol, st.rng.rng, flags, st.ray, st.bounce, st.throughput,
         st.bsdf_pdf, st.sum, st.eta_scale, st.absorption, st.depth, st.albedo, st.rays, st.normal,
-        st.cone_width, st.cone_spread);
+        st.cone_width, st.cone_spread, st.pass_distance);
 }
 
 fn load_path(s: StoredPath) -> PathState {
@@ -132,6 +133,7 @@ fn load_path(s: StoredPath) -> PathState {
     st.rays = s.rays;
     st.cone_width = s.cone_width;
     st.cone_spread = s.cone_spread;
+    st.pass_distance = s.pass_distance;
     st.done = (s.flags & PATH_DONE) != 0u;
     return st;
 }

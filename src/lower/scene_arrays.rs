@@ -385,6 +385,22 @@ pub fn used_materials(arrays: &SceneArrays) -> Vec<bool> {
     used
 }
 
+/// Whether a point of material `m` may be a smooth thin transmissive wall, which light and
+/// shadow rays pass straight through (shaders/lib/shading_frame.wgsl `pbr_params`): its
+/// transmission, and where its factors alone rule out thinness, smoothness or a dielectric
+/// part, a texture that may bring them back (the factor multiplies the texture).
+fn may_pass_through(m: &g::Material) -> bool {
+    use crate::shader_constants::{GGX_ALPHA_MIN, SLOT_METALLIC_ROUGHNESS, SLOT_THICKNESS};
+    let textured = |slot: u32| m.texture_mask >> slot & 1 != 0;
+    let metallic_roughness = textured(SLOT_METALLIC_ROUGHNESS);
+    // The kernel's tests, factor by factor (a texture only lowers a factor).
+    let transmits = m.transmission > 0.0;
+    let thin = m.thickness <= 0.0 || textured(SLOT_THICKNESS);
+    let smooth = m.roughness * m.roughness <= GGX_ALPHA_MIN || metallic_roughness;
+    let dielectric = m.metallic < 1.0 || metallic_roughness;
+    transmits && thin && smooth && dielectric
+}
+
 /// The kernel features shading a surface of material `m` can reach (an emissive material
 /// needs the area-light code, which finds and weighs the emission).
 pub fn material_features(m: &g::Material) -> FeatureSet {
@@ -410,6 +426,7 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
             positive(m.transmission) || diffuse_transmission && positive(m.thickness),
         )
         .with(f::DIFFUSE_TRANSMISSION, diffuse_transmission)
+        .with(f::PASS_THROUGH, may_pass_through(m))
         .with(f::CLEARCOAT, positive(m.clearcoat))
         .with(f::SHEEN, m.sheen[..3].iter().any(|c| positive(*c)))
         .with(f::ANISOTROPY, positive(m.anisotropy[0]))

@@ -8,6 +8,7 @@ mod consistency;
 mod diffuse_transmission;
 mod furnace;
 mod layers;
+mod pass_through;
 mod quadrature;
 mod sheen_table;
 mod transmission;
@@ -168,7 +169,8 @@ struct Params {
 
 // `BsdfTestCase::mode` values, from the kernel.
 use bounce::shader_constants::{
-    MODE_EVAL, MODE_FRESNEL, MODE_INTEGRATE, MODE_MICROFACET, MODE_SAMPLE, MODE_SAMPLE_STATS,
+    MODE_EVAL, MODE_FRESNEL, MODE_INTEGRATE, MODE_MICROFACET, MODE_PASS_THROUGH, MODE_SAMPLE,
+    MODE_SAMPLE_STATS,
 };
 
 /// Items per dispatch: within the device's workgroup count limit at 64 per group.
@@ -499,6 +501,26 @@ impl Kernel {
                     r[0][0], r[0][1], r[0][2], r[0][3], r[1][0], r[1][1], r[1][2], r[1][3],
                 ]
             })
+            .collect()
+    }
+
+    /// The weight of a pass through each case's material from its wo, and the probability
+    /// with which a path takes it.
+    pub fn pass_through(&self, cases: &[Case]) -> Vec<([f32; 3], f32)> {
+        let items: Vec<Item> = (0..cases.len() as u32)
+            .map(|c| Item {
+                case_index: c,
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_PASS_THROUGH,
+            ..Params::default()
+        };
+        let (results, _) = self.run(cases, &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| ([r[0][0], r[0][1], r[0][2]], r[0][3]))
             .collect()
     }
 

@@ -331,7 +331,7 @@ fn material_structs_match_wgsl() {
             clearcoat_roughness,
             eta,
             thin_walled,
-            _pad,
+            pass_through,
             anisotropy_direction,
             anisotropy,
             diffuse_transmission_color,

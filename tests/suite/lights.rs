@@ -72,6 +72,30 @@ fn floor_of(
     PreparedScene::load(&path).unwrap()
 }
 
+/// A square of half width `half` in the plane y, counter-clockwise seen from +y when `up`
+/// (its front face up), else from -y.
+fn y_square(doc: &mut Doc, half: f32, y: f32, up: bool) -> usize {
+    let mut corners = [
+        [-half, y, half],
+        [half, y, half],
+        [half, y, -half],
+        [-half, y, -half],
+    ];
+    if !up {
+        corners.reverse();
+    }
+    doc.floats(&corners, true)
+}
+
+/// Smooth thin clear glass of colour `tint` (KHR_materials_transmission without a volume).
+fn window_glass(tint: [f32; 3]) -> serde_json::Value {
+    json!({
+        "pbrMetallicRoughness": {"baseColorFactor": [tint[0], tint[1], tint[2], 1.0],
+                                 "metallicFactor": 0.0, "roughnessFactor": 0.0},
+        "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0}}
+    })
+}
+
 /// One bounce only: what the floor reflects of the light directly.
 fn render_direct(prepared: &PreparedScene) -> Image {
     let settings = RenderSettings {
@@ -217,20 +241,8 @@ fn light_leaving_a_volume_is_absorbed_only_inside_it() {
     let sigma = -color.ln() / distance;
     let dir = common::temp_dir("volume-shadow-ray");
     let mut doc = Doc::default();
-    let face = |doc: &mut Doc, y: f32, up: bool| {
-        let mut corners = [
-            [-10.0, y, 10.0],
-            [10.0, y, 10.0],
-            [10.0, y, -10.0],
-            [-10.0, y, -10.0],
-        ];
-        if !up {
-            corners.reverse();
-        }
-        doc.floats(&corners, true)
-    };
-    let top = face(&mut doc, 0.0, true);
-    let bottom = face(&mut doc, -1.0, false);
+    let top = y_square(&mut doc, 10.0, 0.0, true);
+    let bottom = y_square(&mut doc, 10.0, -1.0, false);
     let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
     let mut wax = common::lambertian_json([0.3, 0.3, 0.3]);
     wax["extensions"]["KHR_materials_diffuse_transmission"] =
@@ -302,6 +314,162 @@ fn light_leaving_a_volume_is_absorbed_only_inside_it() {
     assert!(
         (mean - expected).abs() <= 5.0 * error + 1e-3 * expected,
         "slab radiance {mean} +- {error}, closed form {expected}"
+    );
+}
+
+/// Unpolarised Fresnel reflectance of a smooth interface of relative index eta at cos theta.
+fn fresnel(cos_i: f64, eta: f64) -> f64 {
+    let sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
+    let cos_t = (1.0 - sin_t2).sqrt();
+    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+#[test]
+fn a_point_light_shines_through_a_thin_window() {
+    // The floor of floor_with_light under a smooth thin glass pane at y = 4 (the camera at
+    // y = 3 is below it), lit by a point light at y = 5 above it. Next-event estimation
+    // passes the pane: rho / pi I cos / r^2 (1 - F(cos)), F the pane's Fresnel reflectance
+    // (one interface, as the thin-walled model has it), exactly.
+    let (intensity, light_y, ior) = (30.0, 5.0, 1.5);
+    let dir = common::temp_dir("point-light-window");
+    let mut doc = Doc::default();
+    let floor = y_square(&mut doc, 10.0, 0.0, true);
+    let pane = y_square(&mut doc, 40.0, 4.0, true);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let rest = json!({
+        "extensionsUsed": ["KHR_lights_punctual", "KHR_materials_specular", "KHR_materials_transmission"],
+        "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": intensity}]}},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.0, CAMERA_HEIGHT, 0.0], "rotation": [-half, 0.0, 0.0, half]},
+            {"translation": [0.4, light_y, -0.3], "extensions": {"KHR_lights_punctual": {"light": 0}}}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": YFOV, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": floor}, "indices": indices, "material": 0},
+            {"attributes": {"POSITION": pane}, "indices": indices, "material": 1}
+        ]}],
+        "materials": [common::lambertian_json([ALBEDO as f32; 3]), window_glass([1.0; 3])]
+    });
+    let path = write_value(&dir, "window", &doc, &rest, Container::ExternalBin);
+    let prepared = PreparedScene::load(&path).unwrap();
+    let image = render_direct(&prepared);
+    check_against(&image, |x, z| {
+        let r2 = (x - 0.4).powi(2) + light_y * light_y + (z + 0.3).powi(2);
+        let cos = light_y / r2.sqrt();
+        ALBEDO / PI * intensity * cos / r2 * (1.0 - fresnel(cos, ior))
+    });
+}
+
+/// A room lit through a window: a 2x2 m lamp (emitting down) at y = 3.5 above a smooth thin
+/// glass pane at y = 2.5 over a diffuse floor, seen from y = 1.2 under the pane; the film sums
+/// of `sampling` with 4 bounces.
+fn window_room(sampling: Sampling, spp: u32) -> bounce::film::FilmState {
+    let dir = common::temp_dir(&format!("window-room-{sampling:?}"));
+    let mut doc = Doc::default();
+    let floor = y_square(&mut doc, 6.0, 0.0, true);
+    let pane = y_square(&mut doc, 6.0, 2.5, true);
+    let lamp = y_square(&mut doc, 1.0, 3.5, false);
+    let indices = doc.indices(&[0, 1, 2, 0, 2, 3], UNSIGNED_SHORT);
+    let half = std::f64::consts::FRAC_1_SQRT_2;
+    let rest = json!({
+        "extensionsUsed": ["KHR_materials_specular", "KHR_materials_transmission", "KHR_materials_emissive_strength"],
+        "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [
+            {"mesh": 0},
+            {"camera": 0, "translation": [0.3, 1.2, 0.2], "rotation": [-half, 0.0, 0.0, half]}
+        ],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 1.2, "aspectRatio": 1.0, "znear": 0.01}}],
+        "meshes": [{"primitives": [
+            {"attributes": {"POSITION": floor}, "indices": indices, "material": 0},
+            {"attributes": {"POSITION": pane}, "indices": indices, "material": 1},
+            {"attributes": {"POSITION": lamp}, "indices": indices, "material": 2}
+        ]}],
+        "materials": [
+            common::lambertian_json([0.6, 0.5, 0.4]),
+            window_glass([0.9, 0.95, 1.0]),
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0]},
+             "emissiveFactor": [1.0, 0.9, 0.8],
+             "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 8.0}}}
+        ]
+    });
+    let path = write_value(&dir, "room", &doc, &rest, Container::ExternalBin);
+    let prepared = PreparedScene::load(&path).unwrap();
+    let settings = RenderSettings {
+        width: Some(SIZE),
+        height: Some(SIZE),
+        spp,
+        max_bounces: 4,
+        sampling,
+        ..RenderSettings::default()
+    };
+    let context = common::gpu();
+    let (camera, (width, height)) = prepared.camera(&settings).unwrap();
+    let scene = prepared.upload(&context).unwrap();
+    let state = bounce::film::FilmState::new(width, height, false, false);
+    render::render_state(
+        &context,
+        &scene,
+        &camera,
+        &settings,
+        state,
+        &mut render::Quiet,
+    )
+    .unwrap()
+    .0
+}
+
+/// The image's mean radiance (red) and its standard error from the film's second moments,
+/// and the mean per-sample variance.
+fn mean_and_error(state: &bounce::film::FilmState) -> (f64, f64, f64) {
+    let pixels = state.film.len() as f64;
+    let (mut mean, mut variance_of_mean, mut sample_variance) = (0.0, 0.0, 0.0);
+    for (sum, square) in state.film.iter().zip(&state.moments) {
+        let n = f64::from(sum[3]);
+        let m = f64::from(sum[0]) / n;
+        let v = (f64::from(square[0]) / n - m * m).max(0.0) * n / (n - 1.0);
+        mean += m / pixels;
+        variance_of_mean += v / n / (pixels * pixels);
+        sample_variance += v / pixels;
+    }
+    (mean, variance_of_mean.sqrt(), sample_variance)
+}
+
+#[test]
+fn light_through_a_window_is_found_by_every_estimator_alike() {
+    // BSDF sampling alone (paths pass the pane and find the lamp), light sampling alone
+    // (shadow rays pass the pane) and their MIS combination estimate the same image; light
+    // sampling and MIS with much less noise than BSDF sampling.
+    let bsdf = mean_and_error(&window_room(Sampling::Bsdf, 256));
+    let light = mean_and_error(&window_room(Sampling::Light, 64));
+    let mis = mean_and_error(&window_room(Sampling::Mis, 64));
+    for (name, r) in [("BSDF", bsdf), ("light", light), ("MIS", mis)] {
+        println!(
+            "{name:>5} sampling: mean {:.5} +- {:.5}, per-sample variance {:.4}",
+            r.0, r.1, r.2
+        );
+    }
+    assert!(mis.0 > 0.01, "the room is dark: {mis:?}");
+    for (name, r) in [("BSDF", bsdf), ("light", light)] {
+        let error = (r.1 * r.1 + mis.1 * mis.1).sqrt();
+        assert!(
+            (r.0 - mis.0).abs() <= 5.0 * error,
+            "{name} sampling {} +- {}, MIS {} +- {}",
+            r.0,
+            r.1,
+            mis.0,
+            mis.1
+        );
+    }
+    println!(
+        "per-sample variance of MIS relative to BSDF sampling: {:.3}",
+        mis.2 / bsdf.2
     );
 }
 

@@ -299,6 +299,8 @@ fn surface() -> Surface {
         clearcoat_roughness: 0.15,
         anisotropy_direction: [1.0, 0.0, 0.0],
         anisotropy: 0.6,
+        diffuse_transmission_color: [0.3, 0.5, 0.7],
+        diffuse_transmission: 0.4,
         ..Surface::default()
     }
 }
@@ -391,6 +393,13 @@ fn pbr_params_maps_a_surface_into_the_shading_frame() {
             u32::from(s.thickness <= 0.0),
             "{what}: thin_walled"
         );
+        assert_eq!(
+            (m.diffuse_transmission, m.diffuse_transmission_color),
+            (s.diffuse_transmission, s.diffuse_transmission_color),
+            "{what}: diffuse transmission"
+        );
+        // Rough, anisotropic or thick: none passes light straight through.
+        assert_eq!(m.pass_through, 0, "{what}: pass_through");
     }
     // Front face: the coat normal in local coordinates, eta = ior entering the volume, the
     // anisotropy direction projected into the surface.
@@ -428,6 +437,43 @@ fn pbr_params_maps_a_surface_into_the_shading_frame() {
     );
     assert_eq!(out[3].params.anisotropy, 0.0);
     assert_eq!(out[3].params.anisotropy_direction, [1.0, 0.0, 0.0]);
+}
+
+#[test]
+fn only_smooth_isotropic_thin_transmissive_dielectric_walls_pass_light_through() {
+    let f = frame();
+    let mut wall = surface();
+    wall.roughness = 0.0;
+    wall.thickness = 0.0;
+    wall.anisotropy = 0.0;
+    let variant = |change: &dyn Fn(&mut Surface)| {
+        let mut s = wall;
+        change(&mut s);
+        s
+    };
+    // roughness^2 at GGX_ALPHA_MIN still gives the narrowest lobe; just above it does not.
+    let at_limit = (bounce::shader_constants::GGX_ALPHA_MIN).sqrt();
+    let cases: [(Surface, u32, &str); 8] = [
+        (wall, 1, "smooth thin glass"),
+        (
+            variant(&|s| s.roughness = at_limit * 0.999),
+            1,
+            "at the narrowest lobe",
+        ),
+        (variant(&|s| s.roughness = at_limit * 1.01), 0, "rough"),
+        (variant(&|s| s.thickness = 0.5), 0, "a volume's boundary"),
+        (variant(&|s| s.transmission = 0.0), 0, "not transmissive"),
+        (variant(&|s| s.metallic = 1.0), 0, "metal"),
+        (variant(&|s| s.anisotropy = 0.5), 0, "anisotropic"),
+        (variant(&|s| s.sheen_color = [0.9; 3]), 1, "under a sheen"),
+    ];
+    let queries: Vec<Query> = cases
+        .iter()
+        .map(|(s, _, _)| query(*s, &f, -1.0, false, true))
+        .collect();
+    for ((_, expected, what), out) in cases.iter().zip(run(&queries)) {
+        assert_eq!(out.params.pass_through, *expected, "{what}");
+    }
 }
 
 #[test]

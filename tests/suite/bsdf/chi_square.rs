@@ -3,10 +3,13 @@
 //! own; the expected counts integrate the kernel's pdf over each cell (quadrature.rs), the lost
 //! cell gets the rest. Rejection at alpha = 0.01 with a Sidak correction over all cases.
 //! Reflection-only cases are histogrammed over the upper hemisphere, transmissive ones
-//! (transmission.rs, diffuse_transmission.rs) over the whole sphere.
+//! (transmission.rs, diffuse_transmission.rs, pass_through.rs) over the whole sphere.
 
 use super::quadrature::{integrate_cells, Converge};
-use super::{anisotropy, diffuse_transmission, material, transmission, Case, Grid, Kernel, Lobe};
+use super::{
+    anisotropy, diffuse_transmission, material, pass_through, transmission, Case, Grid, Kernel,
+    Lobe,
+};
 use crate::common::stats::{chi_square, sidak};
 
 const SAMPLES: u32 = 1 << 20;
@@ -106,6 +109,7 @@ fn samples_follow_the_pdf() {
     let mut sphere = transmission::cases();
     sphere.extend(anisotropy::sphere_cases());
     sphere.extend(diffuse_transmission::cases());
+    sphere.extend(pass_through::cases());
     let kernel = Kernel::new();
     let level = sidak(ALPHA, hemisphere.len() + sphere.len());
     let mut failures = check(&kernel, &hemisphere, false, level);
