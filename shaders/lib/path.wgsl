@@ -353,27 +353,33 @@ const SHADOW_PASS_LIMIT: u32 = 8u;
 // The fraction of light that arrives along shadow ray `ray`: 0 where something blocks it,
 // else the product of the weights of the passes through the smooth thin walls it crosses
 // (the same weights a path that crosses them takes). w: the rays traced beyond the first.
+// The first traversal takes any hit: most shadow rays meet nothing, or something opaque
+// that blocks them wherever it is. Only one that met a thin wall walks the walls from the
+// origin, nearest first. Both kinds of traversal go through one call, so the kernel carries
+// one copy of it: the driver inlines every call site.
 fn trace_shadow(ray: Ray) -> vec4f {
-    if !trace_any(ray) {
-        return vec4f(1.0, 1.0, 1.0, 0.0);
-    }
     if !FEATURE_PASS_THROUGH {
-        return vec4f(0.0);
+        return select(vec4f(1.0, 1.0, 1.0, 0.0), vec4f(0.0), trace_any(ray));
     }
-    // Something is in the way: walk the walls in order, with closest hits.
     var segment = ray;
     var transmittance = vec3f(1.0);
-    for (var i = 0u; i <= SHADOW_PASS_LIMIT; i++) {
-        let hit = trace_closest(segment);
+    for (var i = 0u; i <= SHADOW_PASS_LIMIT + 1u; i++) {
+        let hit = bvh_traverse(segment, i == 0u);
         if hit.prim == BVH_MISS {
-            return vec4f(transmittance, f32(i + 1u));
+            return vec4f(transmittance, f32(i));
+        }
+        if i == 0u {
+            if !hit_may_pass(hit.prim) {
+                return vec4f(0.0);
+            }
+            continue;
         }
         var through = vec3f(0.0);
-        if i < SHADOW_PASS_LIMIT && hit_may_pass(hit.prim) {
+        if i <= SHADOW_PASS_LIMIT && hit_may_pass(hit.prim) {
             through = pass_through_weight(hit, segment);
         }
         if !any(through > vec3f(0.0)) {
-            return vec4f(0.0, 0.0, 0.0, f32(i + 1u));
+            return vec4f(0.0, 0.0, 0.0, f32(i));
         }
         transmittance *= through;
         // On from the far side, as a path that passes the wall goes on.
@@ -382,7 +388,7 @@ fn trace_shadow(ray: Ray) -> vec4f {
         let far_side = select(ng, -ng, dot(segment.dir, ng) < 0.0);
         segment = Ray(offset_ray_origin(hit_point(hit, verts), far_side), segment.dir, segment.tmax - hit.t);
     }
-    return vec4f(0.0);
+    return vec4f(0.0, 0.0, 0.0, f32(SHADOW_PASS_LIMIT + 1u));
 }
 
 // The path after a vertex at `bounce`: Russian roulette from RR_START_BOUNCE on, then `ray`
