@@ -47,6 +47,9 @@ const MODE_MICROFACET: u32 = 5u;
 // Per item, the case's material seen from the case's wo: writes (material_pass_through,
 // material_pass_probability), (0).
 const MODE_PASS_THROUGH: u32 = 6u;
+// Per item: writes (iridescent_fresnel(1, film ior, base f0, thickness, cos), 0), (0) with
+// wo.xyz = base f0 and arg = (cos theta, film ior, thickness in nanometres, 0).
+const MODE_IRIDESCENCE: u32 = 7u;
 
 struct BsdfTestCase {
     material: PbrParams,
@@ -318,6 +321,11 @@ fn main(@builtin(global_invocation_id) id: vec3u) {
                 ggx_pdf_visible_normal(alpha, wo, h) / (4.0 * dot(wo, h)),
                 ggx_pdf_reflection(alpha, wo, wi),
             );
+        }
+        case MODE_IRIDESCENCE: {
+            let a = item.arg;
+            results[2u * id.x] = vec4f(iridescent_fresnel(1.0, a.y, item.wo.xyz, a.z, a.x), 0.0);
+            results[2u * id.x + 1u] = vec4f(0.0);
         }
         case MODE_PASS_THROUGH: {
             let c = cases[item.case_index];

@@ -67,6 +67,9 @@ pub struct Material {
     /// KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
     /// diffuseTransmissionFactor.
     pub diffuse_transmission: [f32; 4],
+    /// KHR_materials_iridescence: iridescenceFactor, iridescenceIor,
+    /// iridescenceThicknessMinimum, iridescenceThicknessMaximum (nanometres).
+    pub iridescence: [f32; 4],
 }
 
 // `Material::texture_mask` bits (SLOT_* of each texture slot, and SLOT_VERTEX_COLOR above
@@ -168,6 +171,12 @@ pub struct Surface {
     /// KHR_materials_diffuse_transmission: colour and factor, textures applied.
     pub diffuse_transmission_color: [f32; 3],
     pub diffuse_transmission: f32,
+    /// KHR_materials_iridescence: strength, the film's index and thickness (nanometres),
+    /// textures applied.
+    pub iridescence: f32,
+    pub iridescence_ior: f32,
+    pub iridescence_thickness: f32,
+    pub _pad2: u32,
 }
 
 /// shaders/surface_test.wgsl `SurfaceQuery`: a hit point to evaluate.
@@ -332,7 +341,7 @@ pub use crate::shader_constants::{
 
 /// shaders/lib/gltf_bsdf.wgsl `PbrParams`: the glTF metallic-roughness material at a shading
 /// point (with KHR_materials_ior, _specular, _transmission, _volume, _sheen, _clearcoat,
-/// _anisotropy and _diffuse_transmission).
+/// _anisotropy, _diffuse_transmission and _iridescence).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct PbrParams {
@@ -373,6 +382,12 @@ pub struct PbrParams {
     /// transmitted (0: none).
     pub diffuse_transmission_color: [f32; 3],
     pub diffuse_transmission: f32,
+    /// KHR_materials_iridescence strength (0: no film), the film's index and its thickness in
+    /// nanometres.
+    pub iridescence: f32,
+    pub iridescence_ior: f32,
+    pub iridescence_thickness: f32,
+    pub _pad: u32,
 }
 
 impl Default for PbrParams {
@@ -401,6 +416,10 @@ impl Default for PbrParams {
             anisotropy: 0.0,
             diffuse_transmission_color: [1.0; 3],
             diffuse_transmission: 0.0,
+            iridescence: 0.0,
+            iridescence_ior: 1.3,
+            iridescence_thickness: 400.0,
+            _pad: 0,
         }
     }
 }

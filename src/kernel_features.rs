@@ -69,6 +69,8 @@ features! {
     DIFFUSE_TRANSMISSION = 16, "FEATURE_DIFFUSE_TRANSMISSION", "diffuse-transmission";
     // Smooth thin-walled transmission: passes through the surface, for shadow rays too.
     PASS_THROUGH = 17, "FEATURE_PASS_THROUGH", "pass-through";
+    // KHR_materials_iridescence: the thin-film Fresnel.
+    IRIDESCENCE = 18, "FEATURE_IRIDESCENCE", "iridescence";
 }
 
 /// A set of features, as bits.

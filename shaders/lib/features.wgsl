@@ -41,3 +41,5 @@ override FEATURE_INSTANCES: bool = true;
 override FEATURE_DIFFUSE_TRANSMISSION: bool = true;
 // Smooth thin walls that light passes straight through, shadow rays included.
 override FEATURE_PASS_THROUGH: bool = true;
+// KHR_materials_iridescence.
+override FEATURE_IRIDESCENCE: bool = true;

@@ -66,6 +66,22 @@
 //! and pbr_pass_through gives the weight of the pass: glass_share (1 - F(wo.z)) base, what
 //! the transmitted lobe carries in the smooth limit.
 //!
+//! KHR_materials_iridescence (strength s > 0) puts a thin film on the metal and on the
+//! dielectric layer: their Fresnel terms become mix(F, F_film, s) with F_film the
+//! filmed base's reflectance of iridescence.wgsl at wo.h (the metal's base f0 is its colour,
+//! the layer's its f0 with KHR_materials_specular applied), as the extension specifies. The
+//! diffuse base is coupled to the filmed layer: the specification's 1 - max(F) takes the
+//! mixed F as it is; with energy compensation the albedo-scaled coupling, computed for the
+//! bare layer, is scaled by (1 - max(mix(F, F_film, s))) / (1 - max(F)) at the microfacet, so
+//! light the film reflects more is taken from the base. That is the largest channel's
+//! share per microfacet, an approximation: a white dielectric under a film of index 1.3
+//! keeps 89-102% of its energy per channel, under a dense film (2.4) 64-105%, the extremes
+//! on smooth films (tests/suite/bsdf/iridescence.rs); a white filmed metal keeps all of it.
+//! The glass lobe takes the film where light arrives from outside (a thin wall, or entering a
+//! volume): a facet reflects the mix F' of its exact F and the film's reflectance, and
+//! transmits 1 - max(F') instead of 1 - F (seen from inside a volume the bare interface
+//! stays). Lobe probabilities use the bare Fresnel terms, an estimate as before.
+//!
 //! KHR_materials_anisotropy (strength > 0) makes the GGX lobe shared by the metal, the
 //! dielectric layer and the glass the extension's anisotropic GGX (anisotropic_ggx.wgsl:
 //! alpha_t = mix(alpha, 1, strength^2) along `anisotropy_direction`, alpha_b = alpha). Its
@@ -81,6 +97,7 @@
 #include "anisotropic_ggx.wgsl"
 #include "ggx_albedo.wgsl"
 #include "dielectric_bsdf.wgsl"
+#include "iridescence.wgsl"
 #include "features.wgsl"
 
 // The material at a shading point; the host mirror is gpu_types::PbrParams. Values are
@@ -128,6 +145,12 @@ struct PbrParams {
     // share of the diffuse base that is transmitted (0: none).
     diffuse_transmission_color: vec3f,
     diffuse_transmission: f32,
+    // KHR_materials_iridescence: the strength of the thin film (0: none), its index and its
+    // thickness in nanometres.
+    iridescence: f32,
+    iridescence_ior: f32,
+    iridescence_thickness: f32,
+    _pad: u32,
 }
 
 fn pbr_max_component(v: vec3f) -> f32 {
@@ -180,15 +203,44 @@ fn pbr_glass_reflection_tint(m: PbrParams) -> vec3f {
     return clamp(m.specular, 0.0, 1.0) * clamp(m.specular_color, vec3f(0.0), vec3f(1.0));
 }
 
+// The thin film on the glass lobe (KHR_materials_iridescence) at a facet seen from wo at
+// cos c, where `bare` is the facet's own Fresnel reflectance: the reflectance with the film
+// mixed in. Only seen from outside (entering a volume, or a thin wall): the film lies on the
+// surface's outside.
+fn pbr_glass_filmed_fresnel(m: PbrParams, c: f32, bare: f32) -> vec3f {
+    let film = iridescent_fresnel(1.0, max(m.iridescence_ior, 1.0), pbr_dielectric_f0(m),
+        max(m.iridescence_thickness, 0.0), c);
+    return mix(vec3f(bare), film, pbr_iridescence(m));
+}
+
+fn pbr_glass_has_film(m: PbrParams) -> bool {
+    return pbr_iridescence(m) > 0.0 && pbr_glass_eta(m) >= 1.0;
+}
+
 // The glass lobe with its tints: reflection by pbr_glass_reflection_tint, transmission by the
-// base colour (none where the light passes instead). f without the cosine.
+// base colour (none where the light passes instead). f without the cosine. Under a thin film
+// the facet's reflection takes the film's reflectance F' instead of F, and its transmission
+// what the largest channel of F' leaves, 1 - max(F') instead of 1 - F.
 fn pbr_glass_eval(m: PbrParams, wo: vec3f, wi: vec3f) -> vec3f {
     if wi.z < 0.0 && m.pass_through != 0u {
         return vec3f(0.0);
     }
-    let f = dielectric_eval(pbr_ggx_lobe(m), pbr_glass_eta(m), m.thin_walled != 0u, wo, wi);
+    let thin_walled = m.thin_walled != 0u;
+    let f = dielectric_eval(pbr_ggx_lobe(m), pbr_glass_eta(m), thin_walled, wo, wi);
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
-    return f * select(pbr_glass_reflection_tint(m), base, wi.z < 0.0);
+    var tint = select(pbr_glass_reflection_tint(m), base, wi.z < 0.0);
+    if pbr_glass_has_film(m) && f > 0.0 {
+        let eta = dielectric_safe_eta(pbr_glass_eta(m));
+        let c = dot(wo, dielectric_half_vector(eta, thin_walled, wo, wi));
+        let bare = fresnel_dielectric(c, eta);
+        let filmed = pbr_glass_filmed_fresnel(m, c, bare);
+        if wi.z > 0.0 {
+            tint *= filmed / bare;
+        } else {
+            tint *= max(1.0 - pbr_max_component(filmed), 0.0) / (1.0 - bare);
+        }
+    }
+    return f * tint;
 }
 
 // The share of the material that is glass: the transmitted share of its dielectric part.
@@ -211,7 +263,12 @@ fn pbr_pass_through(m: PbrParams, wo: vec3f) -> vec3f {
         return vec3f(0.0);
     }
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
-    return pbr_glass_share(m) * (1.0 - pbr_glass_fresnel(m, wo)) * base;
+    var transmitted = 1.0 - pbr_glass_fresnel(m, wo);
+    if pbr_glass_has_film(m) {
+        let filmed = pbr_glass_filmed_fresnel(m, wo.z, pbr_glass_fresnel(m, wo));
+        transmitted = max(1.0 - pbr_max_component(filmed), 0.0);
+    }
+    return pbr_glass_share(m) * transmitted * base;
 }
 
 // An estimate of what the BSDF reflects or transmits besides the pass, for choosing between
@@ -220,6 +277,14 @@ fn pbr_scatter_estimate(m: PbrParams, wo: vec3f) -> f32 {
     let glass_share = pbr_glass_share(m);
     let reflected = pbr_glass_fresnel(m, wo) * pbr_mean_component(pbr_glass_reflection_tint(m));
     return (1.0 - glass_share) + glass_share * reflected;
+}
+
+// The strength of the thin film (KHR_materials_iridescence).
+fn pbr_iridescence(m: PbrParams) -> f32 {
+    if !FEATURE_IRIDESCENCE {
+        return 0.0;
+    }
+    return clamp(m.iridescence, 0.0, 1.0);
 }
 
 // The share of the diffuse base that is transmitted (KHR_materials_diffuse_transmission).
@@ -306,6 +371,19 @@ fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f, diffuse_color: vec3f)
     let lobe = ggx_lobe_d(ggx, h) * ggx_lobe_visibility(ggx, wo, wi);
     var dielectric_fresnel = f0 + (f90 - f0) * w;
     var metal_fresnel = base + (1.0 - base) * w;
+    // The thin film, and how much less it leaves the diffuse base than the bare layer would.
+    var film_coupling = 1.0;
+    let iridescence = pbr_iridescence(m);
+    if iridescence > 0.0 {
+        let c = dot(wo, h);
+        let bare = pbr_max_component(dielectric_fresnel);
+        let film_ior = max(m.iridescence_ior, 1.0);
+        let thickness = max(m.iridescence_thickness, 0.0);
+        dielectric_fresnel = mix(dielectric_fresnel, iridescent_fresnel(1.0, film_ior, f0, thickness, c), iridescence);
+        metal_fresnel = mix(metal_fresnel, iridescent_fresnel(1.0, film_ior, base, thickness, c), iridescence);
+        let filmed = pbr_max_component(dielectric_fresnel);
+        film_coupling = select(0.0, max(1.0 - filmed, 0.0) / (1.0 - bare), bare < 1.0);
+    }
     var diffuse = diffuse_color * INV_PI;
     if m.energy_compensation == 0u {
         diffuse *= 1.0 - pbr_max_component(dielectric_fresnel);
@@ -323,6 +401,9 @@ fn pbr_eval_reflection(m: PbrParams, wo: vec3f, wi: vec3f, diffuse_color: vec3f)
         // A layer that reflects everything (f0 = 1) leaves the base no light: 0 / 0 -> 0.
         let transmitted = max(1.0 - layer_o, 0.0) * max(1.0 - layer_i, 0.0);
         diffuse *= transmitted / max(1.0 - layer_average, 1e-6);
+        if iridescence > 0.0 {
+            diffuse *= film_coupling;
+        }
     }
     return PbrReflection(dielectric_fresnel * lobe, diffuse, metal_fresnel * lobe);
 }
@@ -379,12 +460,12 @@ fn pbr_lobe_probabilities(m: PbrParams, wo: vec3f) -> PbrLobeProbabilities {
 }
 
 // True when only the diffuse base is left (metallic 0, specular 0, no transmission of either
-// kind): the material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
+// kind, no thin film): the material is exactly Lambertian. pbr_* then skip the microfacet work, and pbr_sample gives
 // the base colour as the weight without the rounding of pi / pi (so a white furnace stays
 // exactly 1). Kernels for scenes whose every material is Lambertian compile the rest out.
 fn pbr_is_lambertian(m: PbrParams) -> bool {
     return !FEATURE_GLOSSY || m.metallic <= 0.0 && m.specular <= 0.0 && m.transmission <= 0.0
-        && pbr_diffuse_transmission(m) <= 0.0;
+        && pbr_diffuse_transmission(m) <= 0.0 && pbr_iridescence(m) <= 0.0;
 }
 
 // The mixture density of pbr_sample at wi given the lobe probabilities p.

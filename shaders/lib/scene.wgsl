@@ -85,6 +85,9 @@ struct Material {
     anisotropy: vec4f,    // KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
     // diffuseTransmissionFactor.
     diffuse_transmission: vec4f,
+    // KHR_materials_iridescence: iridescenceFactor, iridescenceIor, iridescenceThicknessMinimum,
+    // iridescenceThicknessMaximum (nanometres).
+    iridescence: vec4f,
 }
 
 const BVH_EMPTY: u32 = 0xffffffffu;

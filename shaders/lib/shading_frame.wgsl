@@ -78,6 +78,10 @@ fn pbr_params(surface: Surface, to_world: mat3x3f, side: f32, front: bool, energ
         anisotropy,
         surface.diffuse_transmission_color,
         surface.diffuse_transmission,
+        surface.iridescence,
+        surface.iridescence_ior,
+        surface.iridescence_thickness,
+        0u,
     );
 }
 

@@ -35,9 +35,11 @@ const SLOT_SHEEN_ROUGHNESS: u32 = 12u;
 const SLOT_ANISOTROPY: u32 = 13u;
 const SLOT_DIFFUSE_TRANSMISSION: u32 = 14u;
 const SLOT_DIFFUSE_TRANSMISSION_COLOR: u32 = 15u;
+const SLOT_IRIDESCENCE: u32 = 16u;
+const SLOT_IRIDESCENCE_THICKNESS: u32 = 17u;
 // Not a texture: set in every mask when the scene has COLOR_0, which multiplies the base
 // colour and alpha. Above the texture slots, so it never shifts a reference's position.
-const SLOT_VERTEX_COLOR: u32 = 16u;
+const SLOT_VERTEX_COLOR: u32 = 18u;
 
 // The UVs of one triangle's corners in one set.
 struct TriangleTexcoords {
@@ -112,6 +114,11 @@ struct Surface {
     // diffuse base that is transmitted.
     diffuse_transmission_color: vec3f,
     diffuse_transmission: f32,
+    // KHR_materials_iridescence: the film's strength, index and thickness in nanometres.
+    iridescence: f32,
+    iridescence_ior: f32,
+    iridescence_thickness: f32,
+    _pad2: u32,
 }
 
 // The reference of `slot` (which must be set in `mask`): references are stored per material
@@ -330,6 +337,9 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
     var anisotropy_tangent = vec2f(1.0, 0.0);
     var diffuse_transmission = material.diffuse_transmission.w;
     var diffuse_transmission_color = material.diffuse_transmission.xyz;
+    var iridescence = material.iridescence.x;
+    // Without a thickness texture the film is as thick as the maximum.
+    var iridescence_thickness = material.iridescence.w;
 
     // One pass per texture (and one for COLOR_0), so that the work grows with the textures a
     // material has. Inside a constant `if` (not only a zero count) so that the build without
@@ -401,6 +411,12 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
                 case SLOT_DIFFUSE_TRANSMISSION_COLOR: {
                     diffuse_transmission_color *= texel.rgb;
                 }
+                case SLOT_IRIDESCENCE: {
+                    iridescence *= texel.r;
+                }
+                case SLOT_IRIDESCENCE_THICKNESS: {
+                    iridescence_thickness = mix(material.iridescence.z, material.iridescence.w, texel.g);
+                }
                 default: {
                     // SLOT_SHEEN_ROUGHNESS.
                     sheen_roughness *= texel.a;
@@ -441,5 +457,9 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
         anisotropy,
         diffuse_transmission_color,
         diffuse_transmission,
+        iridescence,
+        material.iridescence.y,
+        iridescence_thickness,
+        0u,
     );
 }

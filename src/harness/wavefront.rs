@@ -301,12 +301,13 @@ impl<'a> Wavefront<'a> {
 /// The features a material class decides: the lobes and the unlit path. Every other feature
 /// is the scene's in every shade kernel: textures and area lights are read by light sampling
 /// at every vertex, and the volume a path is inside outlasts the material that let it in.
-const CLASS_FEATURES: [Feature; 6] = [
+const CLASS_FEATURES: [Feature; 7] = [
     f::GLOSSY,
     f::CLEARCOAT,
     f::SHEEN,
     f::ANISOTROPY,
     f::DIFFUSE_TRANSMISSION,
+    f::IRIDESCENCE,
     f::UNLIT,
 ];
 

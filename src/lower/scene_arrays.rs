@@ -201,6 +201,12 @@ fn gpu_material(
             [m.anisotropy_strength, cos, sin, 0.0]
         },
         diffuse_transmission: vec4(m.diffuse_transmission_color, m.diffuse_transmission),
+        iridescence: [
+            m.iridescence,
+            m.iridescence_ior,
+            m.iridescence_thickness[0],
+            m.iridescence_thickness[1],
+        ],
     }
 }
 
@@ -408,6 +414,7 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
     // Above zero, or NaN: what the kernel's `x <= 0.0` tests do not rule out.
     let positive = |x: f32| x > 0.0 || x.is_nan();
     let diffuse_transmission = positive(m.diffuse_transmission[3]);
+    let iridescence = positive(m.iridescence[0]);
     FeatureSet::EMPTY
         // Texture slots, and SLOT_VERTEX_COLOR where the scene has COLOR_0.
         .with(f::TEXTURES, m.texture_mask != 0)
@@ -417,7 +424,8 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
             positive(m.metallic)
                 || positive(m.specular[3])
                 || positive(m.transmission)
-                || diffuse_transmission,
+                || diffuse_transmission
+                || iridescence,
         )
         // Diffuse transmission through the boundary of a volume (thickness > 0) enters it,
         // so the path needs the volume's absorption.
@@ -427,6 +435,7 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
         )
         .with(f::DIFFUSE_TRANSMISSION, diffuse_transmission)
         .with(f::PASS_THROUGH, may_pass_through(m))
+        .with(f::IRIDESCENCE, iridescence)
         .with(f::CLEARCOAT, positive(m.clearcoat))
         .with(f::SHEEN, m.sheen[..3].iter().any(|c| positive(*c)))
         .with(f::ANISOTROPY, positive(m.anisotropy[0]))

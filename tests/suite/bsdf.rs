@@ -7,6 +7,7 @@ mod chi_square;
 mod consistency;
 mod diffuse_transmission;
 mod furnace;
+mod iridescence;
 mod layers;
 mod pass_through;
 mod quadrature;
@@ -107,6 +108,14 @@ impl Case {
         } else {
             String::new()
         };
+        let iridescence = if m.iridescence > 0.0 {
+            format!(
+                " film {} ior {} thickness {}",
+                m.iridescence, m.iridescence_ior, m.iridescence_thickness
+            )
+        } else {
+            String::new()
+        };
         let anisotropy = if m.anisotropy > 0.0 {
             format!(
                 " anisotropy {} along {:?}",
@@ -117,7 +126,7 @@ impl Case {
             String::new()
         };
         format!(
-            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{diffuse_transmission}{layers}{anisotropy} cos_o {}",
+            "{lobe} base {:?} metallic {} roughness {} ior {} specular {} {:?} comp {}{transmission}{diffuse_transmission}{iridescence}{layers}{anisotropy} cos_o {}",
             m.base_color,
             m.metallic,
             m.roughness,
@@ -169,8 +178,8 @@ struct Params {
 
 // `BsdfTestCase::mode` values, from the kernel.
 use bounce::shader_constants::{
-    MODE_EVAL, MODE_FRESNEL, MODE_INTEGRATE, MODE_MICROFACET, MODE_PASS_THROUGH, MODE_SAMPLE,
-    MODE_SAMPLE_STATS,
+    MODE_EVAL, MODE_FRESNEL, MODE_INTEGRATE, MODE_IRIDESCENCE, MODE_MICROFACET, MODE_PASS_THROUGH,
+    MODE_SAMPLE, MODE_SAMPLE_STATS,
 };
 
 /// Items per dispatch: within the device's workgroup count limit at 64 per group.
@@ -521,6 +530,29 @@ impl Kernel {
         results
             .chunks_exact(2)
             .map(|r| ([r[0][0], r[0][1], r[0][2]], r[0][3]))
+            .collect()
+    }
+
+    /// iridescent_fresnel (outside index 1) at each (cos theta, film index, thickness in
+    /// nanometres, base f0).
+    pub fn iridescence(&self, queries: &[(f32, f32, f32, [f32; 3])]) -> Vec<[f32; 3]> {
+        let items: Vec<Item> = queries
+            .iter()
+            .map(|(c, ior, thickness, f0)| Item {
+                wo: [f0[0], f0[1], f0[2], 0.0],
+                arg: [*c, *ior, *thickness, 0.0],
+                ..Item::default()
+            })
+            .collect();
+        let params = Params {
+            mode: MODE_IRIDESCENCE,
+            ..Params::default()
+        };
+        let case = Case::new(Lobe::Pbr, PbrParams::default(), 1.0);
+        let (results, _) = self.run(&[case], &items, params, 2, 1);
+        results
+            .chunks_exact(2)
+            .map(|r| [r[0][0], r[0][1], r[0][2]])
             .collect()
     }
 

@@ -93,7 +93,8 @@ fn scene_structs_match_wgsl() {
                 texture_mask,
                 first_texture,
                 anisotropy,
-                diffuse_transmission
+                diffuse_transmission,
+                iridescence
             ]
         );
     }
@@ -164,7 +165,11 @@ fn surface_structs_match_wgsl() {
                 anisotropy_direction,
                 anisotropy,
                 diffuse_transmission_color,
-                diffuse_transmission
+                diffuse_transmission,
+                iridescence,
+                iridescence_ior,
+                iridescence_thickness,
+                _pad2
             ]
         );
     }
@@ -335,7 +340,11 @@ fn material_structs_match_wgsl() {
             anisotropy_direction,
             anisotropy,
             diffuse_transmission_color,
-            diffuse_transmission
+            diffuse_transmission,
+            iridescence,
+            iridescence_ior,
+            iridescence_thickness,
+            _pad
         ]
     );
 }

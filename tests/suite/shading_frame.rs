@@ -301,6 +301,9 @@ fn surface() -> Surface {
         anisotropy: 0.6,
         diffuse_transmission_color: [0.3, 0.5, 0.7],
         diffuse_transmission: 0.4,
+        iridescence: 0.7,
+        iridescence_ior: 1.35,
+        iridescence_thickness: 420.0,
         ..Surface::default()
     }
 }
@@ -397,6 +400,11 @@ fn pbr_params_maps_a_surface_into_the_shading_frame() {
             (m.diffuse_transmission, m.diffuse_transmission_color),
             (s.diffuse_transmission, s.diffuse_transmission_color),
             "{what}: diffuse transmission"
+        );
+        assert_eq!(
+            (m.iridescence, m.iridescence_ior, m.iridescence_thickness),
+            (s.iridescence, s.iridescence_ior, s.iridescence_thickness),
+            "{what}: iridescence"
         );
         // Rough, anisotropic or thick: none passes light straight through.
         assert_eq!(m.pass_through, 0, "{what}: pass_through");

@@ -19,6 +19,7 @@ pub(crate) const MATERIAL_EXTENSIONS: &[&str] = &[
     "KHR_materials_sheen",
     "KHR_materials_anisotropy",
     "KHR_materials_diffuse_transmission",
+    "KHR_materials_iridescence",
     "KHR_materials_unlit",
 ];
 
@@ -60,6 +61,7 @@ impl Reader<'_> {
                 "KHR_materials_sheen" => self.sheen(&fields)?,
                 "KHR_materials_anisotropy" => self.anisotropy(&fields)?,
                 "KHR_materials_diffuse_transmission" => self.diffuse_transmission(&fields)?,
+                "KHR_materials_iridescence" => self.iridescence(&fields)?,
                 "KHR_materials_unlit" => self.material.unlit = true,
                 _ => {}
             }
@@ -147,6 +149,24 @@ impl Reader<'_> {
             f,
             "diffuseTransmissionColorTexture",
             TextureSlot::DiffuseTransmissionColor,
+        )?;
+        Ok(())
+    }
+
+    fn iridescence(&mut self, f: &Fields) -> Result<(), String> {
+        self.material.iridescence = unit(f.number("iridescenceFactor", 0.0)?);
+        // The schema's minimum for the film's index is 1; thicknesses are not negative.
+        self.material.iridescence_ior = f.number("iridescenceIor", 1.3)?.max(1.0);
+        let thickness = [
+            f.number("iridescenceThicknessMinimum", 100.0)?.max(0.0),
+            f.number("iridescenceThicknessMaximum", 400.0)?.max(0.0),
+        ];
+        self.material.iridescence_thickness = thickness;
+        self.texture(f, "iridescenceTexture", TextureSlot::Iridescence)?;
+        self.texture(
+            f,
+            "iridescenceThicknessTexture",
+            TextureSlot::IridescenceThickness,
         )?;
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! glTF materials to bounce materials: the metallic-roughness model of glTF 2.0 §3.9 with its
 //! factors and texture references, and the KHR_materials_* extensions bounce reads (ior,
-//! specular, transmission, volume, clearcoat, sheen, anisotropy, diffuse_transmission, unlit,
-//! emissive_strength).
+//! specular, transmission, volume, clearcoat, sheen, anisotropy, diffuse_transmission, iridescence,
+//! unlit, emissive_strength).
 //!
 //! The occlusion texture is not read: it approximates the shadowing of ambient light for
 //! rasterisers, which a path tracer computes.
@@ -104,6 +104,14 @@ pub struct Material {
     pub diffuse_transmission: f32,
     /// KHR_materials_diffuse_transmission diffuseTransmissionColorFactor, in [0, 1].
     pub diffuse_transmission_color: Vec3,
+    /// KHR_materials_iridescence iridescenceFactor, in [0, 1] (0: no thin film).
+    pub iridescence: f32,
+    /// KHR_materials_iridescence iridescenceIor: the film's index, >= 1.
+    pub iridescence_ior: f32,
+    /// KHR_materials_iridescence iridescenceThicknessMinimum and _Maximum, nanometres, >= 0:
+    /// the film's thickness where the thickness texture reads 0 and 1 (the maximum without
+    /// the texture).
+    pub iridescence_thickness: [f32; 2],
     /// The texture of each slot (indexed by `TextureSlot as usize`), where there is one.
     pub textures: [Option<TextureRef>; TEXTURE_SLOTS],
 }
@@ -154,6 +162,9 @@ impl Default for Material {
             anisotropy_rotation: 0.0,
             diffuse_transmission: 0.0,
             diffuse_transmission_color: Vec3::ONE,
+            iridescence: 0.0,
+            iridescence_ior: 1.3,
+            iridescence_thickness: [100.0, 400.0],
             textures: [None; TEXTURE_SLOTS],
         }
     }

@@ -120,6 +120,9 @@ fn every_extension_is_read_with_its_textures() {
                   "diffuseTransmissionColorFactor":[0.9,0.5,0.1],
                   "diffuseTransmissionTexture":{"index":3,"texCoord":1},
                   "diffuseTransmissionColorTexture":{"index":10}},
+               "KHR_materials_iridescence":{"iridescenceFactor":0.8,"iridescenceIor":1.45,
+                  "iridescenceThicknessMinimum":150,"iridescenceThicknessMaximum":600,
+                  "iridescenceTexture":{"index":2},"iridescenceThicknessTexture":{"index":5,"texCoord":1}},
                "KHR_materials_unlit":{}}}]"#,
         12,
     )
@@ -145,6 +148,10 @@ fn every_extension_is_read_with_its_textures() {
         (m.diffuse_transmission, m.diffuse_transmission_color),
         (0.4, Vec3::new(0.9, 0.5, 0.1))
     );
+    assert_eq!(
+        (m.iridescence, m.iridescence_ior, m.iridescence_thickness),
+        (0.8, 1.45, [150.0, 600.0])
+    );
     assert!(m.unlit);
     assert_eq!(m.normal_scale, 0.5);
     // Every slot got its texture (the occlusion texture is not read); colour slots decode sRGB.
@@ -165,6 +172,8 @@ fn every_extension_is_read_with_its_textures() {
         (TextureSlot::Anisotropy, 4, 1),
         (TextureSlot::DiffuseTransmission, 3, 1),
         (TextureSlot::DiffuseTransmissionColor, 10, 0),
+        (TextureSlot::Iridescence, 2, 0),
+        (TextureSlot::IridescenceThickness, 5, 1),
     ];
     for (slot, texture, texcoord) in expected {
         let r = m.texture(slot).unwrap_or_else(|| panic!("{slot:?}"));
@@ -261,6 +270,30 @@ fn bad_extension_data_is_an_error_naming_the_property() {
         (m[0].diffuse_transmission, m[0].diffuse_transmission_color),
         (0.0, Vec3::new(1.0, 0.5, 0.0)),
         "clamped to the schema's ranges"
+    );
+    let m = materials(
+        r#"[{"extensions":{"KHR_materials_iridescence":{"iridescenceFactor":2,"iridescenceIor":0.5,
+             "iridescenceThicknessMinimum":-5}}}]"#,
+    )
+    .unwrap();
+    assert_eq!(
+        (
+            m[0].iridescence,
+            m[0].iridescence_ior,
+            m[0].iridescence_thickness
+        ),
+        (1.0, 1.0, [0.0, 400.0]),
+        "clamped to the schema's ranges, the maximum's default"
+    );
+    let m = materials(r#"[{"extensions":{"KHR_materials_iridescence":{}}}]"#).unwrap();
+    assert_eq!(
+        (
+            m[0].iridescence,
+            m[0].iridescence_ior,
+            m[0].iridescence_thickness
+        ),
+        (0.0, 1.3, [100.0, 400.0]),
+        "the schema's defaults"
     );
     let m = materials(r#"[{"extensions":{"KHR_materials_diffuse_transmission":{}}}]"#).unwrap();
     assert_eq!(

@@ -42,6 +42,10 @@ pub enum TextureSlot {
     DiffuseTransmission = slot::SLOT_DIFFUSE_TRANSMISSION as isize,
     /// KHR_materials_diffuse_transmission diffuseTransmissionColorTexture: sRGB rgb.
     DiffuseTransmissionColor = slot::SLOT_DIFFUSE_TRANSMISSION_COLOR as isize,
+    /// KHR_materials_iridescence iridescenceTexture: R.
+    Iridescence = slot::SLOT_IRIDESCENCE as isize,
+    /// KHR_materials_iridescence iridescenceThicknessTexture: G.
+    IridescenceThickness = slot::SLOT_IRIDESCENCE_THICKNESS as isize,
 }
 
 /// How many texture slots a material has: the kernels number them from 0 and put the
@@ -76,6 +80,8 @@ impl TextureSlot {
         TextureSlot::Anisotropy,
         TextureSlot::DiffuseTransmission,
         TextureSlot::DiffuseTransmissionColor,
+        TextureSlot::Iridescence,
+        TextureSlot::IridescenceThickness,
     ];
 
     /// The property name in glTF JSON.
@@ -97,6 +103,8 @@ impl TextureSlot {
             TextureSlot::Anisotropy => "anisotropyTexture",
             TextureSlot::DiffuseTransmission => "diffuseTransmissionTexture",
             TextureSlot::DiffuseTransmissionColor => "diffuseTransmissionColorTexture",
+            TextureSlot::Iridescence => "iridescenceTexture",
+            TextureSlot::IridescenceThickness => "iridescenceThicknessTexture",
         }
     }
 

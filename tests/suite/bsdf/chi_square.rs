@@ -7,8 +7,8 @@
 
 use super::quadrature::{integrate_cells, Converge};
 use super::{
-    anisotropy, diffuse_transmission, material, pass_through, transmission, Case, Grid, Kernel,
-    Lobe,
+    anisotropy, diffuse_transmission, iridescence, material, pass_through, transmission, Case,
+    Grid, Kernel, Lobe,
 };
 use crate::common::stats::{chi_square, sidak};
 
@@ -66,6 +66,7 @@ pub fn cases() -> Vec<Case> {
     cases.push(Case::new(Lobe::Pbr, tinted, 0.4));
     cases.extend(layer_cases());
     cases.extend(anisotropy::cases());
+    cases.extend(iridescence::cases());
     cases
 }
 
@@ -110,6 +111,7 @@ fn samples_follow_the_pdf() {
     sphere.extend(anisotropy::sphere_cases());
     sphere.extend(diffuse_transmission::cases());
     sphere.extend(pass_through::cases());
+    sphere.extend(iridescence::sphere_cases());
     let kernel = Kernel::new();
     let level = sidak(ALPHA, hemisphere.len() + sphere.len());
     let mut failures = check(&kernel, &hemisphere, false, level);

@@ -95,7 +95,7 @@ fn direction(z: f64, phi: f64) -> [f32; 3] {
 /// otherwise, wi mirrored on a thin wall), whose components carry errors of a few 2^-24 (1 +
 /// k), relative to its length; and the Fresnel and Jacobian factors, proportional to wo.h and
 /// wi.h near a facet seen edge-on, carry the same absolute error relative to those cosines.
-fn refraction_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
+pub(super) fn refraction_conditioning(case: &Case, wi: [f32; 3]) -> f64 {
     let m = &case.material;
     let r = f64::from(m.roughness).clamp(0.0, 1.0);
     let alpha = (r * r).max(1e-3);

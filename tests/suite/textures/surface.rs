@@ -2,7 +2,8 @@
 //! each factor times the right channel of its texture (sRGB-decoded for colour), COLOR_0, the
 //! normal map in the tangent frame (TANGENT, or MikkTSpace when absent, also under a mirroring
 //! node), KHR_materials_anisotropy's direction in that frame, KHR_materials_diffuse_transmission's
-//! factor (alpha) and colour (sRGB), and the flags; `emission_at` agrees with it.
+//! factor (alpha) and colour (sRGB), KHR_materials_iridescence's strength (R) and thickness (G
+//! between the minimum and maximum), and the flags; `emission_at` agrees with it.
 
 use bounce::gpu_types::{
     Surface, ALPHA_MASK, MATERIAL_ALPHA_SHIFT, MATERIAL_DOUBLE_SIDED, MATERIAL_UNLIT,
@@ -62,6 +63,9 @@ fn full_material() -> Plane {
                 "diffuseTransmissionColorFactor": [0.3, 0.8, 0.6],
                 "diffuseTransmissionTexture": t(json!({})),
                 "diffuseTransmissionColorTexture": t(json!({}))},
+            "KHR_materials_iridescence": {"iridescenceFactor": 0.9, "iridescenceIor": 1.4,
+                "iridescenceThicknessMinimum": 120.0, "iridescenceThicknessMaximum": 520.0,
+                "iridescenceTexture": t(json!({})), "iridescenceThicknessTexture": t(json!({}))},
             "KHR_materials_unlit": {}
         }
     });
@@ -75,6 +79,7 @@ fn full_material() -> Plane {
         "KHR_materials_sheen",
         "KHR_materials_anisotropy",
         "KHR_materials_diffuse_transmission",
+        "KHR_materials_iridescence",
         "KHR_materials_unlit",
     ];
     plane
@@ -212,6 +217,15 @@ fn check_all(plane: &Plane, results: &[(f64, f64, Surface, [f32; 3])], t: [f64; 
             &s.diffuse_transmission_color,
             &std::array::from_fn::<f64, 3, _>(|c| [0.3, 0.8, 0.6][c] * srgb[c]),
         );
+        close("iridescence", &[s.iridescence], &[0.9 * lin[0]]);
+        close("iridescence ior", &[s.iridescence_ior], &[1.4]);
+        // Thickness in nanometres: the tolerance is relative.
+        let thickness = 120.0 + (520.0 - 120.0) * lin[1];
+        assert!(
+            (f64::from(s.iridescence_thickness) - thickness).abs() < 1e-5 * thickness,
+            "iridescence thickness {}, expected {thickness}",
+            s.iridescence_thickness
+        );
         close("ior", &[s.ior], &[1.4]);
         close("attenuation colour", &s.attenuation_color, &[0.9, 0.5, 0.1]);
         close("attenuation distance", &[s.attenuation_distance], &[3.0]);
@@ -281,6 +295,11 @@ fn factors_alone_without_textures_or_attributes() {
     assert_eq!((s.alpha, s.transmission, s.clearcoat), (1.0, 0.0, 0.0));
     assert_eq!(s.anisotropy, 0.0);
     assert_eq!(s.diffuse_transmission, 0.0);
+    // No film, and without a thickness texture the maximum's default.
+    assert_eq!(
+        (s.iridescence, s.iridescence_ior, s.iridescence_thickness),
+        (0.0, 1.3, 400.0)
+    );
     close(
         "diffuse transmission colour",
         &s.diffuse_transmission_color,
