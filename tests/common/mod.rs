@@ -149,6 +149,29 @@ pub fn mean_and_sigma(a: &Image, b: &Image) -> (f64, f64) {
     (mean, (var_sum / (n * n) / 2.0).sqrt())
 }
 
+/// The film sums (radiance, second moments, the AOVs `settings` asks for) of a render of
+/// `prepared`, with no adaptive sampling.
+pub fn render_film(
+    prepared: &bounce::render::PreparedScene,
+    settings: &bounce::render::RenderSettings,
+) -> bounce::film::FilmState {
+    use bounce::render;
+    let context = gpu();
+    let (camera, (width, height)) = prepared.camera(settings).unwrap();
+    let scene = prepared.upload(&context).unwrap();
+    let state = bounce::film::FilmState::new(width, height, !settings.aovs.is_empty(), false);
+    render::render_state(
+        &context,
+        &scene,
+        &camera,
+        settings,
+        state,
+        &mut render::Quiet,
+    )
+    .unwrap()
+    .0
+}
+
 /// A `size`² render of `prepared` with one bounce (direct light only), by `sampling`.
 pub fn render_direct(
     prepared: &bounce::render::PreparedScene,

@@ -193,6 +193,25 @@ pub struct Sample {
     pub weight: [f32; 3],
 }
 
+/// Mean and standard error of channel `c` of the sample weights, the samples `keep` rejects
+/// (and lost ones) counting as 0: an estimate of the albedo into the directions kept.
+pub fn mean_weight(samples: &[Sample], c: usize, keep: impl Fn(&Sample) -> bool) -> (f64, f64) {
+    let values: Vec<f64> = samples
+        .iter()
+        .map(|s| {
+            if s.pdf > 0.0 && keep(s) {
+                f64::from(s.weight[c])
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (variance / n).sqrt())
+}
+
 /// f, pdf and f cos / pdf at one (wo, wi).
 #[derive(Clone, Copy, Debug)]
 pub struct Eval {

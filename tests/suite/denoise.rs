@@ -10,7 +10,7 @@ use std::path::Path;
 use bounce::denoise::{self, DenoiseError, DenoiseQuality, Denoiser, DENOISED_LAYER, LIBRARY_ENV};
 use bounce::film::{Aov, FilmState};
 use bounce::output::{read_exr, read_film_exr, Image, Layer};
-use bounce::render::{self, PreparedScene, RenderSettings};
+use bounce::render::{PreparedScene, RenderSettings};
 
 use crate::common;
 
@@ -40,20 +40,7 @@ fn cornell_film(spp: u32, seed: u32) -> FilmState {
         aovs: vec![Aov::Albedo, Aov::Normal],
         ..RenderSettings::default()
     };
-    let context = common::gpu();
-    let (camera, (width, height)) = prepared.camera(&settings).unwrap();
-    let scene = prepared.upload(&context).unwrap();
-    let state = FilmState::new(width, height, true, false);
-    render::render_state(
-        &context,
-        &scene,
-        &camera,
-        &settings,
-        state,
-        &mut render::Quiet,
-    )
-    .unwrap()
-    .0
+    common::render_film(&prepared, &settings)
 }
 
 fn denoised_image(denoiser: &Denoiser, state: &FilmState) -> Image {

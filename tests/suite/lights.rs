@@ -409,20 +409,7 @@ fn window_room(sampling: Sampling, spp: u32) -> bounce::film::FilmState {
         sampling,
         ..RenderSettings::default()
     };
-    let context = common::gpu();
-    let (camera, (width, height)) = prepared.camera(&settings).unwrap();
-    let scene = prepared.upload(&context).unwrap();
-    let state = bounce::film::FilmState::new(width, height, false, false);
-    render::render_state(
-        &context,
-        &scene,
-        &camera,
-        &settings,
-        state,
-        &mut render::Quiet,
-    )
-    .unwrap()
-    .0
+    common::render_film(&prepared, &settings)
 }
 
 /// The image's mean radiance (red) and its standard error from the film's second moments,

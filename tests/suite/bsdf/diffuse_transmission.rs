@@ -7,7 +7,7 @@
 
 use super::consistency::{check_samples_against_eval, half_vector_conditioning};
 use super::quadrature::{integrate_cells, Converge};
-use super::{material, Case, Grid, Kernel, Lobe};
+use super::{material, mean_weight, Case, Grid, Kernel, Lobe};
 use bounce::gpu_types::PbrParams;
 
 /// An orange dielectric of `roughness` transmitting the share `share` of its diffuse base in
@@ -212,11 +212,7 @@ fn white_sheets_keep_their_energy_and_split_it_by_the_factor() {
                 up += v[0];
             }
         }
-        let weights: Vec<f64> = samples.iter().map(|s| f64::from(s.weight[0])).collect();
-        let n = weights.len() as f64;
-        let mean = weights.iter().sum::<f64>() / n;
-        let variance = weights.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / (n - 1.0);
-        let error = (variance / n).sqrt();
+        let (mean, error) = mean_weight(samples, 0, |_| true);
         println!(
             "{}: reflected {up:.5}, transmitted {down:.5}, Monte Carlo {mean:.5} +- {error:.5}",
             case.describe()

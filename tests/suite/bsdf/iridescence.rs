@@ -7,7 +7,7 @@
 
 use super::consistency::{check_samples_against_eval, half_vector_conditioning};
 use super::quadrature::integrate_hemisphere;
-use super::{material, Case, Kernel, Lobe};
+use super::{material, mean_weight, Case, Kernel, Lobe};
 use bounce::gpu_types::PbrParams;
 use std::f64::consts::PI;
 
@@ -343,25 +343,8 @@ fn smooth_filmed_glass_reflects_the_films_colours_and_transmits_what_they_leave(
         .zip(kernel.sample(&cases, 1 << 15, 83))
         .zip(&film)
     {
-        let n = samples.len() as f64;
         let largest = f64::from(film[0].max(film[1]).max(film[2]));
-        // Mean and standard error of the weights going to one side.
-        let side = |c: usize, below: bool| {
-            let values: Vec<f64> = samples
-                .iter()
-                .map(|s| {
-                    let kept = s.pdf > 0.0 && (s.wi[2] < 0.0) == below;
-                    if kept {
-                        f64::from(s.weight[c])
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let mean = values.iter().sum::<f64>() / n;
-            let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-            (mean, (variance / n).sqrt())
-        };
+        let side = |c: usize, below: bool| mean_weight(&samples, c, |s| (s.wi[2] < 0.0) == below);
         for (c, reflectance) in film.iter().enumerate() {
             let what = format!("{} channel {c}", case.describe());
             // 4 standard errors, and what the narrowest lobe's spread of facets moves F' by.

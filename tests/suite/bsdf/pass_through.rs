@@ -7,7 +7,7 @@
 //! energy.
 
 use super::consistency::{check_samples_against_eval, half_vector_conditioning};
-use super::{material, Case, Kernel, Lobe};
+use super::{material, mean_weight, Case, Kernel, Lobe};
 use bounce::gpu_types::PbrParams;
 
 /// Smooth thin glass tinted `base`, with the share `transmission` of its dielectric part
@@ -148,21 +148,8 @@ fn the_pass_carries_what_the_smooth_transmitted_lobe_carried() {
     let samples = kernel.sample(&full, 1 << 16, 71);
     let mut failures = Vec::new();
     for ((case, (weight, chance)), samples) in passing.iter().zip(&passes).zip(&samples) {
-        let n = samples.len() as f64;
         for (c, passed) in weight.iter().enumerate() {
-            let values: Vec<f64> = samples
-                .iter()
-                .map(|s| {
-                    if s.pdf > 0.0 && s.wi[2] < 0.0 {
-                        f64::from(s.weight[c])
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let mean = values.iter().sum::<f64>() / n;
-            let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-            let error = (variance / n).sqrt();
+            let (mean, error) = mean_weight(samples, c, |s| s.wi[2] < 0.0);
             // G2 / G1 of the narrowest lobe differs from 1 by below 1e-4.
             if (mean - f64::from(*passed)).abs() > 4.0 * error + 1e-4 {
                 failures.push(format!(
