@@ -70,6 +70,9 @@ pub struct Material {
     /// KHR_materials_iridescence: iridescenceFactor, iridescenceIor,
     /// iridescenceThicknessMinimum, iridescenceThicknessMaximum (nanometres).
     pub iridescence: [f32; 4],
+    /// KHR_materials_dispersion: xyz = the index of refraction of the red, green and blue
+    /// channels (scene::channel_iors), w = dispersion (0: the material does not disperse).
+    pub dispersion: [f32; 4],
 }
 
 // `Material::texture_mask` bits (SLOT_* of each texture slot, and SLOT_VERTEX_COLOR above

@@ -71,6 +71,8 @@ features! {
     PASS_THROUGH = 17, "FEATURE_PASS_THROUGH", "pass-through";
     // KHR_materials_iridescence: the thin-film Fresnel.
     IRIDESCENCE = 18, "FEATURE_IRIDESCENCE", "iridescence";
+    // KHR_materials_dispersion: a path through a dispersive volume follows one colour channel.
+    DISPERSION = 19, "FEATURE_DISPERSION", "dispersion";
 }
 
 /// A set of features, as bits.

@@ -1,7 +1,7 @@
 //! Trace kernels specialised to a [`FeatureSet`], compiled from the embedded WGSL at run time
 //! and kept for the life of the process.
 //!
-//! Why at run time: with 19 features there are 2^19 kernels, far too many to compile in the
+//! Why at run time: with 20 features there are 2^20 kernels, far too many to compile in the
 //! build; a scene needs one. naga parses and validates the assembled trace kernel once per
 //! process (tens of milliseconds in a release build), then sets the feature constants and
 //! writes SPIR-V for each key asked for (a few milliseconds). The driver's compile of that

@@ -43,3 +43,5 @@ override FEATURE_DIFFUSE_TRANSMISSION: bool = true;
 override FEATURE_PASS_THROUGH: bool = true;
 // KHR_materials_iridescence.
 override FEATURE_IRIDESCENCE: bool = true;
+// KHR_materials_dispersion.
+override FEATURE_DISPERSION: bool = true;

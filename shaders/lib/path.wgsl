@@ -20,6 +20,12 @@
 //! the paths that find a light behind a window estimate the same thing, and MIS weighs them
 //! with the light's pdf from the vertex that sampled the direction (`pass_distance`).
 //!
+//! A dispersive volume (KHR_materials_dispersion) bends each colour by its own index: at its
+//! boundary the path keeps one colour channel, picked by the channel's share of the
+//! throughput, which then carries the weight of all three (so each channel's estimate stays
+//! unbiased), and every dispersive boundary it meets from there on takes that channel's index
+//! (`dispersed_surface`). Materials without dispersion never pick, so they render as before.
+//!
 //! Here: the frame parameters and the film, the path's state and sampler, `path_start` (the
 //! camera ray), `path_scatter` (one vertex), `trace_shadow` and `add_sample`. Tracing is the
 //! caller's: `path_scatter` takes the closest hit of the path's ray and hands back the shadow
@@ -221,9 +227,14 @@ struct PathState {
     // widens by per unit of distance (lib/ray_cone.wgsl). Only kept in kernels with textures.
     cone_width: f32,
     cone_spread: f32,
+    // The colour channel the path follows since it met a dispersive volume (0 red, 1 green,
+    // 2 blue; its throughput is zero in the others), ALL_CHANNELS before.
+    channel: u32,
     // The path has ended; its sample is ready.
     done: bool,
 }
+
+const ALL_CHANNELS: u32 = 3u;
 
 // A path of sample `sample_index` through `pixel`, with its camera ray.
 fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
@@ -255,6 +266,7 @@ fn path_start(pixel: vec2u, sample_index: u32) -> PathState {
     st.normal = vec3f(0.0);
     st.depth = 0.0;
     st.rays = 0u;
+    st.channel = ALL_CHANNELS;
     st.done = false;
     return st;
 }
@@ -391,6 +403,66 @@ fn trace_shadow(ray: Ray) -> vec4f {
     return vec4f(0.0, 0.0, 0.0, f32(SHADOW_PASS_LIMIT + 1u));
 }
 
+// A path's throughput and channel after it meets a dispersive surface (`dispersed_surface`).
+struct ChannelChoice {
+    throughput: vec3f,
+    channel: u32,
+}
+
+// Channel c with probability throughput_c / total (u uniform in [0, 1)), carrying
+// throughput_c / that probability = total, so that each channel's expectation is unchanged.
+fn choose_channel(throughput: vec3f, u: f32) -> ChannelChoice {
+    let total = throughput.x + throughput.y + throughput.z;
+    let x = u * total;
+    var c = 0u;
+    if x >= throughput.x {
+        c = 1u;
+    }
+    if x >= throughput.x + throughput.y {
+        c = 2u;
+    }
+    // Rounding can put x at the end of the range, past the last channel with weight.
+    if c == 2u && throughput.z <= 0.0 {
+        c = 1u;
+    }
+    if c == 1u && throughput.y <= 0.0 {
+        c = 0u;
+    }
+    var one_channel = vec3f(0.0);
+    one_channel[c] = total;
+    return ChannelChoice(one_channel, c);
+}
+
+// A path at a surface and what it carries there, after dispersion (see the header).
+struct DispersedSurface {
+    surface: Surface,
+    throughput: vec3f,
+    channel: u32,
+    rng: PathSampler,
+}
+
+// The surface of triangle prim as the path sees it: a transmissive volume boundary with a
+// dispersion (KHR_materials_dispersion; thin walls do not bend light, so they do not disperse)
+// takes the index of the path's channel, which a path with all three picks here.
+fn dispersed_surface(surface: Surface, prim: u32, throughput: vec3f, channel: u32, sampler: PathSampler) -> DispersedSurface {
+    var out = DispersedSurface(surface, throughput, channel, sampler);
+    if !FEATURE_DISPERSION {
+        return out;
+    }
+    let iors = materials[triangle_material(prim)].dispersion;
+    if iors.w > 0.0 && surface.transmission > 0.0 && surface.thickness > 0.0 {
+        if channel == ALL_CHANNELS {
+            var rng = sampler;
+            let choice = choose_channel(throughput, next_1d(&rng));
+            out.throughput = choice.throughput;
+            out.channel = choice.channel;
+            out.rng = rng;
+        }
+        out.surface.ior = iors[out.channel];
+    }
+    return out;
+}
+
 // The path after a vertex at `bounce`: Russian roulette from RR_START_BOUNCE on, then `ray`
 // next, or the end.
 fn path_continued(state: PathState, throughput: vec3f, ray: Ray, bounce: u32, sampler: PathSampler) -> PathState {
@@ -491,10 +563,14 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     if bounce >= frame.max_bounces {
         return scattered(path_ended(st, rng), shadow);
     }
+    let dispersed = dispersed_surface(surface, hit.prim, throughput, st.channel, rng);
+    throughput = dispersed.throughput;
+    st.channel = dispersed.channel;
+    rng = dispersed.rng;
     let to_world = frame_from_normal(n_shade);
     let wo = -ray.dir * to_world;
     let energy_compensation = (frame.flags & FLAG_NO_ENERGY_COMPENSATION) == 0u;
-    let material = pbr_params(surface, to_world, side, front, energy_compensation);
+    let material = pbr_params(dispersed.surface, to_world, side, front, energy_compensation);
     // A smooth thin wall: the light it transmits passes straight through, a vertex that
     // neither samples a light nor a direction (the path goes on along its ray, its bsdf_pdf
     // kept for the MIS weight of what it finds). It is chosen by a share of its weight; the

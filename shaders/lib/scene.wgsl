@@ -82,12 +82,16 @@ struct Material {
     first_texture: u32,
     // KHR_materials_anisotropy: x = anisotropyStrength, (y, z) = (cos, sin) of
     // anisotropyRotation; w unused.
-    anisotropy: vec4f,    // KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
+    anisotropy: vec4f,
+    // KHR_materials_diffuse_transmission: rgb = diffuseTransmissionColorFactor, w =
     // diffuseTransmissionFactor.
     diffuse_transmission: vec4f,
     // KHR_materials_iridescence: iridescenceFactor, iridescenceIor, iridescenceThicknessMinimum,
     // iridescenceThicknessMaximum (nanometres).
     iridescence: vec4f,
+    // KHR_materials_dispersion: xyz = the index of refraction of the red, green and blue
+    // channels, w = dispersion (0: the material does not disperse).
+    dispersion: vec4f,
 }
 
 const BVH_EMPTY: u32 = 0xffffffffu;

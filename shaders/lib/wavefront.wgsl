@@ -37,7 +37,7 @@ struct StoredPath {
     pixel: vec2u,
     sobol: Sampler,
     rng: Rng,
-    // PATH_USES_SOBOL | PATH_DONE
+    // PATH_USES_SOBOL | PATH_DONE | the channel << PATH_CHANNEL_SHIFT
     flags: u32,
     ray: Ray,
     bounce: u32,
@@ -57,6 +57,8 @@ struct StoredPath {
 
 const PATH_USES_SOBOL: u32 = 1u;
 const PATH_DONE: u32 = 2u;
+// PathState.channel, two bits.
+const PATH_CHANNEL_SHIFT: u32 = 2u;
 
 // A shadow test waiting for the shadow stage.
 struct StoredShadow {
@@ -111,6 +113,7 @@ fn store_path(st: PathState) -> StoredPath {
     if st.done {
         flags |= PATH_DONE;
     }
+    flags |= st.channel << PATH_CHANNEL_SHIFT;
     return StoredPath(st.pixel, st.rng.sobol, st.rng.rng, flags, st.ray, st.bounce, st.throughput,
         st.bsdf_pdf, st.sum, st.eta_scale, st.absorption, st.depth, st.albedo, st.rays, st.normal,
         st.cone_width, st.cone_spread, st.pass_distance);
@@ -134,6 +137,7 @@ fn load_path(s: StoredPath) -> PathState {
     st.cone_width = s.cone_width;
     st.cone_spread = s.cone_spread;
     st.pass_distance = s.pass_distance;
+    st.channel = (s.flags >> PATH_CHANNEL_SHIFT) & 3u;
     st.done = (s.flags & PATH_DONE) != 0u;
     return st;
 }

@@ -214,13 +214,13 @@ mod tests {
     fn unsupported_extensions_are_marked() {
         let used = [
             "KHR_materials_sheen",
-            "KHR_materials_dispersion",
+            "KHR_draco_mesh_compression",
             "KHR_lights_punctual",
         ]
         .map(String::from);
         assert_eq!(
             describe_extensions(&used),
-            "KHR_materials_sheen, KHR_materials_dispersion (not supported: ignored), \
+            "KHR_materials_sheen, KHR_draco_mesh_compression (not supported: ignored), \
              KHR_lights_punctual"
         );
         assert_eq!(describe_extensions(&[]), "none");

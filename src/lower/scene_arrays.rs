@@ -207,6 +207,10 @@ fn gpu_material(
             m.iridescence_thickness[0],
             m.iridescence_thickness[1],
         ],
+        dispersion: match crate::scene::channel_iors(m.ior, m.dispersion) {
+            Some([r, g, b]) => [r, g, b, m.dispersion],
+            None => [m.ior, m.ior, m.ior, 0.0],
+        },
     }
 }
 
@@ -436,6 +440,11 @@ pub fn material_features(m: &g::Material) -> FeatureSet {
         .with(f::DIFFUSE_TRANSMISSION, diffuse_transmission)
         .with(f::PASS_THROUGH, may_pass_through(m))
         .with(f::IRIDESCENCE, iridescence)
+        // path.wgsl `dispersed_ior`: a transmissive volume boundary with a dispersion.
+        .with(
+            f::DISPERSION,
+            m.dispersion[3] > 0.0 && positive(m.transmission) && positive(m.thickness),
+        )
         .with(f::CLEARCOAT, positive(m.clearcoat))
         .with(f::SHEEN, m.sheen[..3].iter().any(|c| positive(*c)))
         .with(f::ANISOTROPY, positive(m.anisotropy[0]))

@@ -40,6 +40,7 @@ pub use environment_map::{EnvironmentError, EnvironmentMap, EnvironmentSettings,
 pub use error::SceneError;
 pub use instancing::{Instancing, AUTO_MIN_COPIED_TRIANGLES, GPU_INSTANCING};
 pub use load::{load, load_variant, load_with_options, LoadOptions};
+pub use material::dispersion::{channel_iors, CHANNEL_WAVELENGTHS};
 pub use material::{AlphaMode, Material, TextureRef, TextureSlot, TEXTURE_SLOTS};
 pub use texture::{Filter, MipMaps, Sampler, Texture, TextureImage, Wrap};
 

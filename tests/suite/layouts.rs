@@ -94,7 +94,8 @@ fn scene_structs_match_wgsl() {
                 first_texture,
                 anisotropy,
                 diffuse_transmission,
-                iridescence
+                iridescence,
+                dispersion
             ]
         );
     }

@@ -18,6 +18,7 @@ mod defaults;
 mod denoise;
 mod determinism;
 mod device_faults;
+mod dispersion;
 mod environment;
 mod furnace;
 mod fuzz;

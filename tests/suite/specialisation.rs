@@ -171,7 +171,13 @@ fn glass_under_an_environment_map_matches_the_full_kernel() {
             environment: Some(env),
             ..base(8)
         },
-        without: &[f::TEXTURES, f::CLEARCOAT, f::SHEEN, f::AREA_LIGHTS],
+        without: &[
+            f::TEXTURES,
+            f::CLEARCOAT,
+            f::SHEEN,
+            f::AREA_LIGHTS,
+            f::DISPERSION,
+        ],
         with: &[f::GLOSSY, f::TRANSMISSION, f::ENVIRONMENT_MAP],
     });
 }
@@ -261,5 +267,16 @@ fn a_diffusely_transmitting_sheet_matches_the_full_kernel() {
             f::AREA_LIGHTS,
         ],
         with: &[f::GLOSSY, f::DIFFUSE_TRANSMISSION],
+    });
+}
+
+#[test]
+fn a_dispersive_prism_matches_the_full_kernel() {
+    let dir = common::temp_dir("specialised-prism");
+    check(&Case {
+        scene: crate::dispersion::prism_scene(&dir, 1.5, 5.0, true),
+        settings: base(8),
+        without: &[f::TEXTURES, f::CLEARCOAT, f::SHEEN, f::PASS_THROUGH],
+        with: &[f::TRANSMISSION, f::DISPERSION, f::AREA_LIGHTS],
     });
 }

@@ -104,6 +104,14 @@ fn wavefront_renders_glass_under_the_sky_as_the_trace_kernel_does() {
     check(common::scene_path("outdoor-glass.gltf"), &settings, 2, 2);
 }
 
+/// A path keeps the colour channel it picked in a dispersive volume from stage to stage.
+#[test]
+fn wavefront_renders_a_dispersive_prism_as_the_trace_kernel_does() {
+    let dir = common::temp_dir("wavefront-prism");
+    let scene = crate::dispersion::prism_scene(&dir, 1.5, 5.0, true);
+    check(scene, &settings(4), 2, 2);
+}
+
 #[test]
 fn wavefront_renders_with_each_sampler_and_strategy_as_the_trace_kernel_does() {
     for (sampler, sampling) in [

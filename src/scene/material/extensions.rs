@@ -20,6 +20,7 @@ pub(crate) const MATERIAL_EXTENSIONS: &[&str] = &[
     "KHR_materials_anisotropy",
     "KHR_materials_diffuse_transmission",
     "KHR_materials_iridescence",
+    "KHR_materials_dispersion",
     "KHR_materials_unlit",
 ];
 
@@ -62,6 +63,7 @@ impl Reader<'_> {
                 "KHR_materials_anisotropy" => self.anisotropy(&fields)?,
                 "KHR_materials_diffuse_transmission" => self.diffuse_transmission(&fields)?,
                 "KHR_materials_iridescence" => self.iridescence(&fields)?,
+                "KHR_materials_dispersion" => self.dispersion(&fields)?,
                 "KHR_materials_unlit" => self.material.unlit = true,
                 _ => {}
             }
@@ -168,6 +170,12 @@ impl Reader<'_> {
             "iridescenceThicknessTexture",
             TextureSlot::IridescenceThickness,
         )?;
+        Ok(())
+    }
+
+    fn dispersion(&mut self, f: &Fields) -> Result<(), String> {
+        // 20 / Abbe number; the schema's minimum is 0 (no dispersion), with no maximum.
+        self.material.dispersion = f.number("dispersion", 0.0)?.max(0.0);
         Ok(())
     }
 }

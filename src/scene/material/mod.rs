@@ -1,7 +1,7 @@
 //! glTF materials to bounce materials: the metallic-roughness model of glTF 2.0 §3.9 with its
 //! factors and texture references, and the KHR_materials_* extensions bounce reads (ior,
 //! specular, transmission, volume, clearcoat, sheen, anisotropy, diffuse_transmission, iridescence,
-//! unlit, emissive_strength).
+//! dispersion, unlit, emissive_strength).
 //!
 //! The occlusion texture is not read: it approximates the shadowing of ambient light for
 //! rasterisers, which a path tracer computes.
@@ -22,6 +22,7 @@
 //!    and tests/suite/bsdf/ (through shaders/bsdf_test.wgsl); README.md's extension list.
 
 mod convert;
+pub mod dispersion;
 mod extensions;
 pub(crate) use extensions::MATERIAL_EXTENSIONS;
 mod fields;
@@ -112,6 +113,9 @@ pub struct Material {
     /// the film's thickness where the thickness texture reads 0 and 1 (the maximum without
     /// the texture).
     pub iridescence_thickness: [f32; 2],
+    /// KHR_materials_dispersion dispersion: 20 / the Abbe number, >= 0 (0: none). It bends
+    /// light of each colour by its own index inside a volume ([`dispersion::channel_iors`]).
+    pub dispersion: f32,
     /// The texture of each slot (indexed by `TextureSlot as usize`), where there is one.
     pub textures: [Option<TextureRef>; TEXTURE_SLOTS],
 }
@@ -165,6 +169,7 @@ impl Default for Material {
             iridescence: 0.0,
             iridescence_ior: 1.3,
             iridescence_thickness: [100.0, 400.0],
+            dispersion: 0.0,
             textures: [None; TEXTURE_SLOTS],
         }
     }

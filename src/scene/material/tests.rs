@@ -123,6 +123,7 @@ fn every_extension_is_read_with_its_textures() {
                "KHR_materials_iridescence":{"iridescenceFactor":0.8,"iridescenceIor":1.45,
                   "iridescenceThicknessMinimum":150,"iridescenceThicknessMaximum":600,
                   "iridescenceTexture":{"index":2},"iridescenceThicknessTexture":{"index":5,"texCoord":1}},
+               "KHR_materials_dispersion":{"dispersion":0.36},
                "KHR_materials_unlit":{}}}]"#,
         12,
     )
@@ -152,6 +153,7 @@ fn every_extension_is_read_with_its_textures() {
         (m.iridescence, m.iridescence_ior, m.iridescence_thickness),
         (0.8, 1.45, [150.0, 600.0])
     );
+    assert_eq!(m.dispersion, 0.36);
     assert!(m.unlit);
     assert_eq!(m.normal_scale, 0.5);
     // Every slot got its texture (the occlusion texture is not read); colour slots decode sRGB.
@@ -294,6 +296,18 @@ fn bad_extension_data_is_an_error_naming_the_property() {
         ),
         (0.0, 1.3, [100.0, 400.0]),
         "the schema's defaults"
+    );
+    let m =
+        materials(r#"[{"extensions":{"KHR_materials_dispersion":{"dispersion":-2}}}]"#).unwrap();
+    assert_eq!(m[0].dispersion, 0.0, "clamped to the schema's minimum");
+    let m = materials(r#"[{"extensions":{"KHR_materials_dispersion":{}}}]"#).unwrap();
+    assert_eq!(m[0].dispersion, 0.0, "the schema's default: none");
+    let err = materials(r#"[{"extensions":{"KHR_materials_dispersion":{"dispersion":"x"}}}]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("KHR_materials_dispersion.dispersion is not a number"),
+        "{err}"
     );
     let m = materials(r#"[{"extensions":{"KHR_materials_diffuse_transmission":{}}}]"#).unwrap();
     assert_eq!(

@@ -247,7 +247,7 @@ fn materials_and_emission_counts() {
     let mut doc = Doc::default();
     let prim = fixture::cube_doc(&mut doc, Some(UNSIGNED_BYTE));
     let rest = format!(
-        r#""extensionsUsed":["KHR_materials_emissive_strength","KHR_materials_dispersion"],
+        r#""extensionsUsed":["KHR_materials_emissive_strength","KHR_materials_pbrSpecularGlossiness"],
            "materials":[{{"name":"lamp","emissiveFactor":[1,1,0.5],
                           "extensions":{{"KHR_materials_emissive_strength":{{"emissiveStrength":8}}}}}}],
            "meshes":[{{"primitives":[{{{prim},"material":0}}]}},{{"primitives":[{{{prim}}}]}}],
@@ -262,7 +262,7 @@ fn materials_and_emission_counts() {
     assert_eq!(&scene.triangle_materials[12..], &[1; 12]);
     assert_eq!(scene.meshes[1].first_triangle, 12);
     assert_eq!(scene.warnings.len(), 1);
-    assert!(scene.warnings[0].contains("KHR_materials_dispersion"));
+    assert!(scene.warnings[0].contains("KHR_materials_pbrSpecularGlossiness"));
     assert!(!scene.warnings[0].contains("emissive_strength"));
 }
 

@@ -50,7 +50,7 @@ fn a_required_extension_bounce_lacks_is_an_error_naming_it() {
 fn an_optional_extension_bounce_lacks_is_a_warning_naming_it() {
     let dir = common::temp_dir("tex-optional");
     let mut plane = Plane::new(Texels::distinct(2, 2));
-    plane.extensions_used = vec!["KHR_materials_dispersion", "MSFT_texture_dds"];
+    plane.extensions_used = vec!["KHR_materials_pbrSpecularGlossiness", "MSFT_texture_dds"];
     let path = plane.write(&dir, "optional");
     let o = common::bounce(&["info", arg(&path)]);
     let err = common::stderr(&o);
@@ -58,7 +58,7 @@ fn an_optional_extension_bounce_lacks_is_a_warning_naming_it() {
     assert!(err.starts_with("warning: "), "{err}");
     assert!(
         err.contains(
-            "optional.gltf: ignoring unsupported optional extension(s): KHR_materials_dispersion, MSFT_texture_dds"
+            "optional.gltf: ignoring unsupported optional extension(s): KHR_materials_pbrSpecularGlossiness, MSFT_texture_dds"
         ),
         "{err}"
     );
