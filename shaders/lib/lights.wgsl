@@ -1,10 +1,17 @@
 //! Light sampling for next-event estimation: every emissive triangle and punctual light is
-//! one entry of `lights`, chosen in proportion to its power through an alias table (Walker
-//! 1977, Vose 1991); area lights are then sampled uniformly by area, the environment map by
-//! its own distribution. `tri_light_pmf` gives each triangle's selection probability (and
-//! `Environment.pmf` the environment's) so BSDF-sampled hits can be weighted by MIS. An area
+//! one light, chosen in proportion to its power through an alias table (Walker 1977, Vose
+//! 1991); area lights are then sampled uniformly by area, the environment map by its own
+//! distribution. Each triangle's selection probability (`triangle_light_pmf`, and
+//! `Environment.pmf` the environment's) weighs BSDF-sampled hits by MIS. An area
 //! light's power is estimated on the host (emissive textures averaged coarsely); its radiance
 //! at the sampled point is evaluated exactly, texture included.
+//!
+//! The three are rows of the light table after the environment map's texels
+//! (environment.wgsl `light_table`; src/lower/lights.rs `table_parts`), so a scene's lights
+//! are not bounded by one storage binding: the alias entries two to a row, then each light in
+//! four rows (Light's members in order), then the triangles' probabilities four to a row.
+//! Where each region starts follows from the map's size and the number of lights
+//! (`light_rows`).
 #include "scene.wgsl"
 #include "environment.wgsl"
 #include "surface.wgsl"
@@ -39,9 +46,51 @@ struct AliasEntry {
     other: u32,
 }
 
-@group(0) @binding(11) var<storage, read> lights: array<Light>;
-@group(0) @binding(12) var<storage, read> light_alias: array<AliasEntry>;
-@group(0) @binding(13) var<storage, read> tri_light_pmf: array<f32>;
+// Where the light table's regions start, and how many lights there are.
+struct LightRows {
+    alias_entries: u32,
+    lights: u32,
+    triangles: u32,
+    count: u32,
+}
+
+// The regions of a scene of `count` lights (frame.light_count) under `env`: the alias entries
+// after the map's texels, the lights after ceil(count / 2) rows of them.
+fn light_rows(count: u32, env: Environment) -> LightRows {
+    let alias_entries = env.width * env.height;
+    let lights = alias_entries + (count + 1u) / 2u;
+    return LightRows(alias_entries, lights, lights + 4u * count, count);
+}
+
+fn light_row(i: u32) -> vec4u {
+    return textureLoad(light_table, table_texel(i));
+}
+
+fn alias_entry(rows: LightRows, i: u32) -> AliasEntry {
+    let row = light_row(rows.alias_entries + i / 2u);
+    let entry = select(row.xy, row.zw, (i & 1u) != 0u);
+    return AliasEntry(bitcast<f32>(entry.x), entry.y);
+}
+
+fn light_at(rows: LightRows, index: u32) -> Light {
+    let first = rows.lights + 4u * index;
+    let r3 = light_row(first + 3u);
+    return Light(
+        bitcast<vec4f>(light_row(first)),
+        bitcast<vec4f>(light_row(first + 1u)),
+        bitcast<vec4f>(light_row(first + 2u)),
+        r3.x,
+        r3.y,
+        bitcast<f32>(r3.z),
+        bitcast<f32>(r3.w),
+    );
+}
+
+// The probability of choosing leaf-order triangle `prim` as a light.
+fn triangle_light_pmf(rows: LightRows, prim: u32) -> f32 {
+    let row = light_row(rows.triangles + prim / 4u);
+    return bitcast<f32>(row[prim & 3u]);
+}
 
 struct LightSample {
     // Unit direction from the shading point toward the light.
@@ -56,11 +105,11 @@ struct LightSample {
     is_delta: bool,
 }
 
-// u: a uniform number selecting the light; count > 0.
-fn choose_light(u: f32, count: u32) -> u32 {
-    let x = u * f32(count);
-    let i = min(u32(x), count - 1u);
-    let entry = light_alias[i];
+// u: a uniform number selecting the light; rows.count > 0.
+fn choose_light(rows: LightRows, u: f32) -> u32 {
+    let x = u * f32(rows.count);
+    let i = min(u32(x), rows.count - 1u);
+    let entry = alias_entry(rows, i);
     return select(entry.other, i, x - f32(i) < entry.threshold);
 }
 
@@ -85,8 +134,8 @@ fn spot_falloff(light: Light, wi: vec3f) -> f32 {
 // environment) sampling. value = 0 when the light cannot reach p (its back face, outside its
 // cone or range). Each kind of light is behind its feature: a kernel for a scene without
 // that kind compiles its code out (pdf 0 there, as no light of the scene is of that kind).
-fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample {
-    let light = lights[index];
+fn sample_light(rows: LightRows, index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample {
+    let light = light_at(rows, index);
     let pmf = light.emission.w;
     var s = LightSample(vec3f(0.0, 0.0, 1.0), 0.0, vec3f(0.0), 0.0, true);
     if FEATURE_ENVIRONMENT_MAP && light.kind == LIGHT_ENVIRONMENT {
@@ -155,11 +204,11 @@ fn sample_light(index: u32, p: vec3f, u: vec2f, env: Environment) -> LightSample
 
 // Solid-angle pdf of next-event estimation having chosen the point a ray from `origin` hit
 // on leaf-order triangle `prim` at distance t (unit direction dir), for MIS.
-fn light_pdf_of_hit(prim: u32, dir: vec3f, t: f32) -> f32 {
+fn light_pdf_of_hit(rows: LightRows, prim: u32, dir: vec3f, t: f32) -> f32 {
     if !FEATURE_AREA_LIGHTS {
         return 0.0;
     }
-    let pmf = tri_light_pmf[prim];
+    let pmf = triangle_light_pmf(rows, prim);
     if pmf <= 0.0 {
         return 0.0;
     }

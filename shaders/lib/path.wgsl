@@ -531,7 +531,8 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
             } else {
                 // From the vertex that sampled the direction: sampled directions are unit
                 // vectors, so t is a distance.
-                let light_pdf = light_pdf_of_hit(hit.prim, ray.dir, st.pass_distance + hit.t);
+                let rows = light_rows(frame.light_count, frame.env);
+                let light_pdf = light_pdf_of_hit(rows, hit.prim, ray.dir, st.pass_distance + hit.t);
                 weight = power_heuristic(bsdf_pdf, light_pdf);
             }
         }
@@ -593,7 +594,8 @@ fn path_scatter(state: PathState, hit: Hit) -> Scattered {
     if use_lights {
         // Next-event estimation: one light, chosen by power, tested with a shadow ray.
         let choice = next_1d(&rng);
-        let ls = sample_light(choose_light(choice, frame.light_count), p, next_2d(&rng), frame.env);
+        let rows = light_rows(frame.light_count, frame.env);
+        let ls = sample_light(rows, choose_light(rows, choice), p, next_2d(&rng), frame.env);
         let wi_local = ls.wi * to_world;
         let cos_geo = dot(ls.wi, n_geo);
         // The shading and the geometric normal must agree on the side wi is on.

@@ -137,6 +137,27 @@ impl LightArrays {
             env_pmf,
         }
     }
+
+    /// The light table (shaders/lib/environment.wgsl `light_table`) as parts of its rows, so
+    /// that no array of it is bounded by a storage binding: the environment map's texels
+    /// (`environment_texels`, one row each; none without a map), the alias entries two to a
+    /// row (the last row padded), then each light in four rows, then the triangles'
+    /// probabilities four to a row (shaders/lib/lights.wgsl `light_rows`).
+    pub fn table_parts<'a>(&'a self, environment_texels: &'a [u8]) -> [&'a [u8]; 5] {
+        const PADDING: [u8; 8] = [0; 8];
+        let padding: &[u8] = if self.alias.len() % 2 == 1 {
+            &PADDING
+        } else {
+            &[]
+        };
+        [
+            environment_texels,
+            bytemuck::cast_slice(&self.alias),
+            padding,
+            bytemuck::cast_slice(&self.lights),
+            bytemuck::cast_slice(&self.tri_light_pmf),
+        ]
+    }
 }
 
 /// Vose's alias method: entry i keeps i with probability `threshold`, else takes `other`.
@@ -212,5 +233,67 @@ mod tests {
             .map(|(w, p)| ((f64::from(*w) / total) - p).abs() / (f64::from(*w) / total))
             .fold(0.0, f64::max);
         assert!(worst < 1e-3, "worst relative error {worst}");
+    }
+
+    /// Where shaders/lib/lights.wgsl `light_rows` looks, after e texels of a map: alias entry
+    /// i in row e + i / 2, light i from row e + ceil(n / 2) + 4 i, triangle t's probability in
+    /// row e + ceil(n / 2) + 4 n + t / 4.
+    #[test]
+    fn the_table_rows_are_where_the_kernel_reads_them() {
+        for (n, e) in [(0usize, 0usize), (1, 0), (2, 3), (3, 2)] {
+            let lights: Vec<Light> = (0..n)
+                .map(|i| Light {
+                    position: [i as f32, 0.5, 0.25, 2.0],
+                    kind: g::LIGHT_POINT,
+                    triangle: 100 + i as u32,
+                    cos_outer: -(i as f32),
+                    ..Light::default()
+                })
+                .collect();
+            let arrays = LightArrays {
+                alias: alias_table(&vec![1.0; n]),
+                lights,
+                tri_light_pmf: vec![0.125, 0.25, 0.5, 0.75, 1.0],
+                env_pmf: 0.0,
+            };
+            let texels: Vec<[f32; 4]> = (0..e).map(|i| [i as f32; 4]).collect();
+            let mut bytes = arrays.table_parts(bytemuck::cast_slice(&texels)).concat();
+            let rows = bytes.len().div_ceil(16);
+            // The upload fills the last row with zeros.
+            bytes.resize(16 * rows, 0);
+            let row = |r: usize| -> [u32; 4] {
+                bytemuck::pod_read_unaligned(&bytes[16 * r..16 * r + 16])
+            };
+            for (i, texel) in texels.iter().enumerate() {
+                assert_eq!(row(i), texel.map(f32::to_bits), "texel {i}");
+            }
+            for (i, entry) in arrays.alias.iter().enumerate() {
+                let r = row(e + i / 2);
+                let pair = if i % 2 == 0 {
+                    [r[0], r[1]]
+                } else {
+                    [r[2], r[3]]
+                };
+                assert_eq!(
+                    pair,
+                    [entry.threshold.to_bits(), entry.other],
+                    "{n} lights: alias {i}"
+                );
+            }
+            let first = e + n.div_ceil(2);
+            for (i, light) in arrays.lights.iter().enumerate() {
+                let rows: Vec<u32> = (0..4).flat_map(|k| row(first + 4 * i + k)).collect();
+                assert_eq!(
+                    rows,
+                    bytemuck::cast_slice::<Light, u32>(&[*light]),
+                    "{n} lights: light {i}"
+                );
+            }
+            for (t, pmf) in arrays.tri_light_pmf.iter().enumerate() {
+                let r = row(first + 4 * n + t / 4);
+                assert_eq!(r[t % 4], pmf.to_bits(), "{n} lights: triangle {t}");
+            }
+            assert_eq!(rows, first + 4 * n + 2, "{n} lights: rows");
+        }
     }
 }

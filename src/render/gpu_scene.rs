@@ -1,6 +1,6 @@
 //! The scene on the device: the lowered arrays (`lower::SceneArrays`, their textures packed
 //! into pages for the device) uploaded once into tables (BVH nodes, triangle vertices, their
-//! shading data and vertex attributes: `lower::ShadingTable`) and storage buffers,
+//! shading data and vertex attributes: `lower::ShadingTable`, the lights) and storage buffers,
 //! and the bindings the kernels read them through.
 
 use crate::gpu::{Buffer, BufferBinding, Context, Table, TableBinding};
@@ -26,16 +26,14 @@ pub struct GpuScene {
     pub texel_pages: Vec<Buffer>,
     /// The BSDF's directional-albedo tables (crate::ggx_albedo), for energy compensation.
     pub ggx_albedo: Buffer,
-    pub lights: Buffer,
-    pub light_alias: Buffer,
-    pub tri_light_pmf: Buffer,
+    /// The environment map's texels, the lights, their alias table and each triangle's
+    /// selection probability (`LightArrays::table_parts`).
+    pub lights: Table,
     pub light_count: u32,
     /// What packing the textures changed (downscaled textures), for the user.
     pub warnings: Vec<String>,
     /// The kernel features the scene's data needs (`scene_features`).
     features: FeatureSet,
-    /// The environment map's texels, a table (one row of zeros without a map).
-    pub env_texels: Table,
     pub env_cdf: Buffer,
     /// Size, selection probability and settings of the environment map, if any.
     pub environment: Option<UploadedEnvironment>,
@@ -100,14 +98,15 @@ impl GpuScene {
             bytemuck::cast_slice(&crate::ggx_albedo::gpu_table()),
         )?;
         let l = &arrays.lights;
-        let lights = context.upload("lights", bytemuck::cast_slice(&l.lights))?;
-        let light_alias = context.upload("light alias table", bytemuck::cast_slice(&l.alias))?;
-        let tri_light_pmf =
-            context.upload("triangle light pmf", bytemuck::cast_slice(&l.tri_light_pmf))?;
-        // Without a map the kernel never reads these; they only have to be bindable.
-        let (env_texels, env_cdf, environment) = match &arrays.environment {
+        let texels = arrays
+            .environment
+            .as_ref()
+            .map_or(&[][..], |(_, env)| bytemuck::cast_slice(&env.texels));
+        let lights =
+            context.upload_table_parts("environment map and lights", &l.table_parts(texels))?;
+        // Without a map the kernel never reads this; it only has to be bindable.
+        let (env_cdf, environment) = match &arrays.environment {
             Some((settings, env)) => (
-                context.upload_table("environment map", bytemuck::cast_slice(&env.texels))?,
                 context.upload("environment tables", bytemuck::cast_slice(&env.cdf))?,
                 Some(UploadedEnvironment {
                     settings: settings.clone(),
@@ -116,11 +115,7 @@ impl GpuScene {
                     pmf: l.env_pmf,
                 }),
             ),
-            None => (
-                context.upload_table("no environment map", &[])?,
-                context.zeroed("no environment tables", 16)?,
-                None,
-            ),
+            None => (context.zeroed("no environment tables", 16)?, None),
         };
         Ok(GpuScene {
             nodes,
@@ -132,12 +127,9 @@ impl GpuScene {
             texel_pages,
             ggx_albedo,
             lights,
-            light_alias,
-            tri_light_pmf,
             light_count: l.lights.len() as u32,
             warnings: textures.warnings.clone(),
             features: scene_features(arrays),
-            env_texels,
             env_cdf,
             environment,
         })
@@ -149,18 +141,14 @@ impl GpuScene {
         self.features
     }
 
-    /// The buffers of shaders/lib/lights.wgsl and shaders/lib/environment.wgsl (the map's
-    /// texels are in `table_bindings`).
-    pub fn light_bindings(&self) -> [BufferBinding<'_>; 4] {
-        [
-            BufferBinding::whole("lights", &self.lights),
-            BufferBinding::whole("light_alias", &self.light_alias),
-            BufferBinding::whole("tri_light_pmf", &self.tri_light_pmf),
-            BufferBinding::whole("env_cdf", &self.env_cdf),
-        ]
+    /// The buffer of shaders/lib/environment.wgsl (the map's texels and the lights are a
+    /// table, in `table_bindings`).
+    pub fn light_bindings(&self) -> [BufferBinding<'_>; 1] {
+        [BufferBinding::whole("env_cdf", &self.env_cdf)]
     }
 
-    /// The tables of shaders/lib/scene.wgsl and shaders/lib/environment.wgsl.
+    /// The tables of shaders/lib/scene.wgsl and shaders/lib/environment.wgsl (whose light
+    /// table lib/lights.wgsl reads too).
     pub fn table_bindings(&self) -> [TableBinding<'_>; 4] {
         [
             TableBinding {
@@ -176,8 +164,8 @@ impl GpuScene {
                 table: &self.shading,
             },
             TableBinding {
-                name: "env_texels",
-                table: &self.env_texels,
+                name: "light_table",
+                table: &self.lights,
             },
         ]
     }

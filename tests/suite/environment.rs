@@ -89,7 +89,7 @@ impl DeviceMap {
                     BufferBinding::whole("env_cdf", &self.cdf),
                 ],
                 &[TableBinding {
-                    name: "env_texels",
+                    name: "light_table",
                     table: &self.texels,
                 }],
             )

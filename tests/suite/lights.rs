@@ -2,7 +2,8 @@
 //! (also through a diffusely transmitting floor, and out of an absorbing volume),
 //! NEE+MIS, BSDF-only and light-only estimators agreeing, and NEE+MIS converging faster than
 //! BSDF sampling alone (and at least as fast as Mitsuba 3) against the Cornell box reference,
-//! and a million emissive triangles lighting a floor as the view-factor closed form says.
+//! and two million emissive triangles (more lights than one storage binding holds) lighting a
+//! floor as the view-factor closed form says.
 
 use std::f64::consts::PI;
 
@@ -613,11 +614,13 @@ fn corner_view_factor(w: f64, l: f64, h: f64) -> f64 {
 }
 
 #[test]
-fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
-    // A 100 m x 100 m ceiling of 708 x 708 quads (1,002,528 emissive triangles, radiance 1,
+fn two_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
+    // A 100 m x 100 m ceiling of 1040 x 1040 quads (2,163,200 emissive triangles, radiance 1,
     // black, facing down) 1 m above a diffuse floor: the floor's radiance under its centre
-    // is albedo * L * F, with F the ceiling's view factor from there.
-    const QUADS: u32 = 708;
+    // is albedo * L * F, with F the ceiling's view factor from there. Their lights take
+    // 132 MiB, more than one storage binding holds on lavapipe
+    // (maxStorageBufferRange): the light table is not bounded by one.
+    const QUADS: u32 = 1040;
     const HALF: f32 = 50.0;
     let dir = common::temp_dir("million-lights");
     let floor: [[f32; 3]; 4] = [
@@ -674,6 +677,8 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
         2 * (QUADS * QUADS) as usize,
         "every ceiling triangle is a light"
     );
+    let light_bytes = std::mem::size_of_val(prepared.arrays.lights.lights.as_slice());
+    assert!(light_bytes > 1 << 27, "{light_bytes} bytes of lights");
 
     let render = |seed| {
         let settings = RenderSettings {
@@ -691,7 +696,7 @@ fn a_million_emissive_triangles_light_a_floor_as_the_closed_form_says() {
     let (mean, sigma) = common::mean_and_sigma(&render(1), &render(2));
     let h = 1.0;
     let expected = ALBEDO * 4.0 * corner_view_factor(f64::from(HALF), f64::from(HALF), h);
-    println!("1M emissive triangles: floor {mean} +- {sigma}, closed form {expected}");
+    println!("2M emissive triangles: floor {mean} +- {sigma}, closed form {expected}");
     assert!(
         (mean - expected).abs() <= 4.0 * sigma + 1e-4,
         "floor radiance {mean} +- {sigma} vs {expected}"
