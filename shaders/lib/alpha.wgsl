@@ -22,7 +22,7 @@ fn alpha_at(m: u32, prim: u32, bary_u: f32, bary_v: f32) -> f32 {
         if ((mask >> SLOT_BASE_COLOR) & 1u) != 0u {
             let first = materials[m].first_texture;
             // The base level: a filtered alpha would thin out or thicken cut-outs.
-            alpha *= sample_slot(mask, first, SLOT_BASE_COLOR, hit_uvs(prim, bary), no_footprint()).a;
+            alpha *= sample_slot(mask, first, SLOT_BASE_COLOR, hit_uvs(triangle_uv_sets(prim), bary), no_footprint()).a;
         }
         if ((mask >> SLOT_VERTEX_COLOR) & 1u) != 0u {
             alpha *= hit_color(prim, bary).a;

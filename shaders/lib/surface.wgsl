@@ -140,14 +140,35 @@ fn unpack_snorm4(p: vec2u) -> vec4f {
     return vec4f(unpack2x16snorm(p.x), unpack2x16snorm(p.y));
 }
 
-// The UVs of both sets at the hit, xy: set 0, zw: set 1 (zeros where the scene has none).
-fn hit_uvs(prim: u32, bary: vec3f) -> vec4f {
-    var out = vec4f(0.0);
+// Both UV sets of a triangle, read once for everything a hit needs of them: `has` is 1 per set
+// the scene has (x: set 0, y: set 1); a set it has not is zeros.
+struct TriangleUvSets {
+    set_0: TriangleTexcoords,
+    set_1: TriangleTexcoords,
+    has: vec2u,
+}
+
+fn triangle_uv_sets(prim: u32) -> TriangleUvSets {
+    var sets: TriangleUvSets;
     let bases = attribute_bases();
     if bases.x != 0u {
-        out = vec4f(interpolate_uv(triangle_texcoords(bases.x, prim), bary), 0.0, 0.0);
+        sets.has.x = 1u;
+        sets.set_0 = triangle_texcoords(bases.x, prim);
         if bases.y != 0u {
-            out = vec4f(out.xy, interpolate_uv(triangle_texcoords(bases.y, prim), bary));
+            sets.has.y = 1u;
+            sets.set_1 = triangle_texcoords(bases.y, prim);
+        }
+    }
+    return sets;
+}
+
+// The UVs of both sets at the hit, xy: set 0, zw: set 1 (zeros where the scene has none).
+fn hit_uvs(sets: TriangleUvSets, bary: vec3f) -> vec4f {
+    var out = vec4f(0.0);
+    if sets.has.x != 0u {
+        out = vec4f(interpolate_uv(sets.set_0, bary), 0.0, 0.0);
+        if sets.has.y != 0u {
+            out = vec4f(out.xy, interpolate_uv(sets.set_1, bary));
         }
     }
     return out;
@@ -171,19 +192,19 @@ fn uv_area(t: TriangleTexcoords) -> f32 {
     return 0.5 * abs(a.x * b.y - a.y * b.x);
 }
 
-// The footprint at barycentrics `bary` of leaf-order triangle prim (of instance inst) of a ray
+// The footprint at barycentrics `bary` of leaf-order triangle prim (of instance inst, with UV
+// sets `sets`) of a ray
 // whose footprint there is 2^log2_relative_width times the square root of the triangle's world
 // area: the triangle's UV area per world area is the scale (Akenine-Möller et al. 2019,
 // "Texture Level of Detail Strategies for Real-Time Ray Tracing", eq. 34). The random number is
 // a hash of the hit, so that it does not take a dimension of the path's sampler and samples
 // that hit different points decide independently.
-fn hit_footprint(prim: u32, inst: u32, bary: vec3f, log2_relative_width: f32) -> HitFootprint {
+fn hit_footprint(sets: TriangleUvSets, prim: u32, inst: u32, bary: vec3f, log2_relative_width: f32) -> HitFootprint {
     var out = no_footprint();
-    let bases = attribute_bases();
-    if bases.x != 0u {
-        out.log2_width.x = log2_relative_width + 0.5 * log2(uv_area(triangle_texcoords(bases.x, prim)));
-        if bases.y != 0u {
-            out.log2_width.y = log2_relative_width + 0.5 * log2(uv_area(triangle_texcoords(bases.y, prim)));
+    if sets.has.x != 0u {
+        out.log2_width.x = log2_relative_width + 0.5 * log2(uv_area(sets.set_0));
+        if sets.has.y != 0u {
+            out.log2_width.y = log2_relative_width + 0.5 * log2(uv_area(sets.set_1));
         }
     }
     let b = bitcast<vec2u>(bary.yz);
@@ -261,7 +282,7 @@ fn emission_at(prim: u32, bary_u: f32, bary_v: f32) -> vec3f {
     if FEATURE_TEXTURES {
         if ((material.texture_mask >> SLOT_EMISSIVE) & 1u) != 0u {
             let bary = vec3f(1.0 - bary_u - bary_v, bary_u, bary_v);
-            let uvs = hit_uvs(prim, bary);
+            let uvs = hit_uvs(triangle_uv_sets(prim), bary);
             emission *= sample_slot(material.texture_mask, material.first_texture, SLOT_EMISSIVE, uvs,
                 no_footprint()).rgb;
         }
@@ -347,8 +368,10 @@ fn surface_at(prim: u32, inst: u32, bary_u: f32, bary_v: f32, geometric_normal: 
     if FEATURE_TEXTURES {
         let mask = material.texture_mask;
         let first = material.first_texture;
-        let uvs = hit_uvs(prim, bary);
-        let footprint = hit_footprint(prim, inst, bary, log2_footprint);
+        // Read once for the UVs and the footprint.
+        let sets = triangle_uv_sets(prim);
+        let uvs = hit_uvs(sets, bary);
+        let footprint = hit_footprint(sets, prim, inst, bary, log2_footprint);
         var pending = mask;
         while pending != 0u {
             let slot = firstTrailingBit(pending);
