@@ -263,9 +263,10 @@ fn pbr_pass_through(m: PbrParams, wo: vec3f) -> vec3f {
         return vec3f(0.0);
     }
     let base = clamp(m.base_color, vec3f(0.0), vec3f(1.0));
-    var transmitted = 1.0 - pbr_glass_fresnel(m, wo);
+    let fresnel = pbr_glass_fresnel(m, wo);
+    var transmitted = 1.0 - fresnel;
     if pbr_glass_has_film(m) {
-        let filmed = pbr_glass_filmed_fresnel(m, wo.z, pbr_glass_fresnel(m, wo));
+        let filmed = pbr_glass_filmed_fresnel(m, wo.z, fresnel);
         transmitted = max(1.0 - pbr_max_component(filmed), 0.0);
     }
     return pbr_glass_share(m) * transmitted * base;
