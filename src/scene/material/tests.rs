@@ -29,6 +29,12 @@ fn materials(json_materials: &str) -> Result<Vec<Material>, SceneError> {
     convert_with(json_materials, 0).map(|(m, _)| m)
 }
 
+/// Panics unless `json_materials` is refused with an error containing `cause`.
+fn assert_refused(json_materials: &str, cause: &str) {
+    let err = materials(json_materials).unwrap_err().to_string();
+    assert!(err.contains(cause), "{err}");
+}
+
 #[test]
 fn factors_strength_clamping_and_default() {
     let m = materials(
@@ -242,20 +248,13 @@ fn bad_extension_data_is_an_error_naming_the_property() {
         ),
         "{err}"
     );
-    let err = materials(r#"[{"extensions":{"KHR_materials_volume":{"attenuationColor":[1,1]}}}]"#)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("KHR_materials_volume.attenuationColor is not an array of 3 numbers"),
-        "{err}"
+    assert_refused(
+        r#"[{"extensions":{"KHR_materials_volume":{"attenuationColor":[1,1]}}}]"#,
+        "KHR_materials_volume.attenuationColor is not an array of 3 numbers",
     );
-    let err =
-        materials(r#"[{"extensions":{"KHR_materials_anisotropy":{"anisotropyRotation":[]}}}]"#)
-            .unwrap_err()
-            .to_string();
-    assert!(
-        err.contains("KHR_materials_anisotropy.anisotropyRotation is not a number"),
-        "{err}"
+    assert_refused(
+        r#"[{"extensions":{"KHR_materials_anisotropy":{"anisotropyRotation":[]}}}]"#,
+        "KHR_materials_anisotropy.anisotropyRotation is not a number",
     );
     let m = materials(r#"[{"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":3}}}]"#)
         .unwrap();
@@ -302,12 +301,9 @@ fn bad_extension_data_is_an_error_naming_the_property() {
     assert_eq!(m[0].dispersion, 0.0, "clamped to the schema's minimum");
     let m = materials(r#"[{"extensions":{"KHR_materials_dispersion":{}}}]"#).unwrap();
     assert_eq!(m[0].dispersion, 0.0, "the schema's default: none");
-    let err = materials(r#"[{"extensions":{"KHR_materials_dispersion":{"dispersion":"x"}}}]"#)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("KHR_materials_dispersion.dispersion is not a number"),
-        "{err}"
+    assert_refused(
+        r#"[{"extensions":{"KHR_materials_dispersion":{"dispersion":"x"}}}]"#,
+        "KHR_materials_dispersion.dispersion is not a number",
     );
     let m = materials(r#"[{"extensions":{"KHR_materials_diffuse_transmission":{}}}]"#).unwrap();
     assert_eq!(
@@ -315,23 +311,10 @@ fn bad_extension_data_is_an_error_naming_the_property() {
         (0.0, Vec3::ONE),
         "the schema's defaults"
     );
-    let err = materials(
-        r#"[{"extensions":{"KHR_materials_diffuse_transmission":{"diffuseTransmissionColorFactor":[1]}}}]"#,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(
-        err.contains(
-            "KHR_materials_diffuse_transmission.diffuseTransmissionColorFactor is not an array of 3 numbers"
-        ),
-        "{err}"
-    );
-    let err = materials(r#"[{"extensions":{"KHR_materials_specular":{"specularFactor":"x"}}}]"#)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("KHR_materials_specular.specularFactor is not a number"),
-        "{err}"
+    assert_refused(r#"[{"extensions":{"KHR_materials_diffuse_transmission":{"diffuseTransmissionColorFactor":[1]}}}]"#, "KHR_materials_diffuse_transmission.diffuseTransmissionColorFactor is not an array of 3 numbers");
+    assert_refused(
+        r#"[{"extensions":{"KHR_materials_specular":{"specularFactor":"x"}}}]"#,
+        "KHR_materials_specular.specularFactor is not a number",
     );
 }
 
