@@ -8,7 +8,10 @@
 # - fox-walk.png: the Fox as gltfpack compresses it (EXT_meshopt_compression,
 #   KHR_mesh_quantization), skinned and posed mid-walk (--animation, --frame-time);
 # - milk-truck.png: CesiumMilkTruck's node animation (its wheels) half a second in;
-# - sheen-chair-peacock.png: SheenChair's "Peacock Velvet" (KHR_materials_variants).
+# - sheen-chair-peacock.png: SheenChair's "Peacock Velvet" (KHR_materials_variants);
+# - iridescence-lamp.png: IridescenceLamp's filmed glass (KHR_materials_iridescence);
+# - dispersion-test.png: DispersionTest's grid of glass cubes, dispersion 0 to 5 across,
+#   index 1 to 2.42 up (KHR_materials_dispersion).
 set -eu
 cd "$(dirname "$0")/.."
 out="${1:-target/samples}"
@@ -23,3 +26,6 @@ $bounce render "$assets/CesiumMilkTruck/CesiumMilkTruck.glb" -o "$out/milk-truck
   --frame-time 0.5
 $bounce render "$assets/SheenChair/SheenChair.gltf" -o "$out/sheen-chair-peacock.png" $common \
   --variant "Peacock Velvet"
+$bounce render "$assets/IridescenceLamp/IridescenceLamp.gltf" -o "$out/iridescence-lamp.png" $common
+$bounce render "$assets/DispersionTest/DispersionTest.glb" -o "$out/dispersion-test.png" $common \
+  --look-from 0,0.02,0.2 --look-at 0,0.02,0 --fov 30
