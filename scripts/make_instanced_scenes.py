@@ -16,7 +16,9 @@ It writes, deterministically, into DIR:
   still renders, for comparing the two;
 * ``one-rock-10m.glb``: a single such sphere of 10,008,338 unique triangles;
 * ``one-rock-10m-attributes.glb``: the same with TEXCOORD_0 and COLOR_0, whose per-triangle
-  arrays (240 MB each) exceed one storage binding on lavapipe (128 MiB).
+  arrays (240 MB each) exceed one storage binding on lavapipe (128 MiB);
+* ``one-rock-10m-all-attributes.glb``: the same with TEXCOORD_1 and TANGENT too, whose
+  shading table (90M rows of 16 bytes) exceeds one 2D image on lavapipe (64M rows).
 
 Each has a camera that sees the whole field, and a sun (KHR_lights_punctual).
 """
@@ -43,19 +45,28 @@ def rock(segments: int, rings: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def field(
-    name: str, out: Path, count: int, columns: int, gpu_instancing: bool, mesh, attributes: bool = False
+    name: str, out: Path, count: int, columns: int, gpu_instancing: bool, mesh, attributes: int = 0
 ) -> None:
+    """`attributes`: 0 none, 2 TEXCOORD_0 and COLOR_0, 4 TEXCOORD_1 and TANGENT as well."""
     b = GltfBuilder(f"bounce scripts/make_instanced_scenes.py ({name})")
     material = b.material("clay", (0.7, 0.4, 0.3))
     positions, normals, tris = mesh
     rock_mesh = b.mesh("rock", positions, normals, tris, material)
-    if attributes:
+    if attributes >= 2:
         # Spherical UVs and a colour from the normal: attributes to carry, not to look at.
         d = positions / np.linalg.norm(positions, axis=1, keepdims=True)
         uv = np.stack([np.arctan2(d[:, 2], d[:, 0]) / (2 * math.pi) + 0.5, np.arccos(np.clip(d[:, 1], -1, 1)) / math.pi], 1)
         primitive = b.doc["meshes"][rock_mesh]["primitives"][0]
         primitive["attributes"]["TEXCOORD_0"] = b.floats(uv, "VEC2")
         primitive["attributes"]["COLOR_0"] = b.floats(0.5 + 0.5 * normals, "VEC3")
+    if attributes >= 4:
+        primitive["attributes"]["TEXCOORD_1"] = b.floats(2.0 * uv, "VEC2")
+        # A unit tangent around the vertical axis (the poles get any perpendicular).
+        t = np.cross(np.array([0.0, 1.0, 0.0]), normals)
+        flat = np.linalg.norm(t, axis=1) < 1e-6
+        t[flat] = (1.0, 0.0, 0.0)
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        primitive["attributes"]["TANGENT"] = b.floats(np.concatenate([t, np.ones((len(t), 1))], 1), "VEC4")
     rows = math.ceil(count / columns)
     k = np.arange(count)
     row, col = np.divmod(k, columns)
@@ -109,7 +120,8 @@ def main() -> None:
     field("rocks-1000", args.out, 1000, 40, True, small)
     big = rock(2237, 2238)  # 10,008,338 triangles
     field("one-rock-10m", args.out, 1, 1, False, big)
-    field("one-rock-10m-attributes", args.out, 1, 1, False, big, attributes=True)
+    field("one-rock-10m-attributes", args.out, 1, 1, False, big, attributes=2)
+    field("one-rock-10m-all-attributes", args.out, 1, 1, False, big, attributes=4)
 
 
 if __name__ == "__main__":

@@ -387,7 +387,7 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                     module.types[var.ty].inner,
                     naga::TypeInner::Image {
                         dim: naga::ImageDimension::D2,
-                        arrayed: false,
+                        arrayed: true,
                         class: naga::ImageClass::Storage {
                             format: naga::StorageFormat::Rgba32Uint,
                             access: naga::StorageAccess::LOAD,
@@ -396,7 +396,7 @@ fn reflect(module: &naga::Module, path: &Path) -> Result<Reflection, String> {
                 );
                 let (Some(binding), true) = (&var.binding, is_table) else {
                     return Err(format!(
-                        "{}: `{name}`: the only handles supported are bound `texture_storage_2d<rgba32uint, read>`s",
+                        "{}: `{name}`: the only handles supported are bound `texture_storage_2d_array<rgba32uint, read>`s",
                         path.display()
                     ));
                 };

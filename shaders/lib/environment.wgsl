@@ -31,7 +31,7 @@ struct Environment {
 // offsets that vary across lanes): first the map's texels, texel (x, y) at row x + y * width
 // (linear radiance rgb, w unused; no rows without a map), then the lights of lib/lights.wgsl.
 // One table for both, as Vulkan promises a stage only four storage images.
-@group(0) @binding(14) var light_table: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(14) var light_table: texture_storage_2d_array<rgba32uint, read>;
 // The sampling tables: the marginal CDF over rows (height + 1 entries, 0 .. 1), then for
 // each row y its conditional CDF over columns (width + 1 entries) at height + 1 + y * (width + 1).
 @group(0) @binding(15) var<storage, read> env_cdf: array<f32>;
@@ -91,7 +91,7 @@ fn env_texel(env: Environment, x: i32, y: i32) -> vec3f {
     let xw = ((x % w) + w) % w;
     let yc = clamp(y, 0, i32(env.height) - 1);
     let row = u32(xw) + u32(yc) * env.width;
-    return bitcast<vec4f>(textureLoad(light_table, table_texel(row))).xyz;
+    return bitcast<vec4f>(textureLoad(light_table, table_texel(row), table_layer(row))).xyz;
 }
 
 // Bilinear radiance at lat-long coordinates uv.

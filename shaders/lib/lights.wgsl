@@ -63,7 +63,7 @@ fn light_rows(count: u32, env: Environment) -> LightRows {
 }
 
 fn light_row(i: u32) -> vec4u {
-    return textureLoad(light_table, table_texel(i));
+    return textureLoad(light_table, table_texel(i), table_layer(i));
 }
 
 fn alias_entry(rows: LightRows, i: u32) -> AliasEntry {

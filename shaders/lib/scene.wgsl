@@ -102,16 +102,16 @@ const BVH_EMPTY: u32 = 0xffffffffu;
 // the vertex attributes (src/lower/shading_table.rs): row 0 is a header with the first row
 // of each attribute's region (x: UV set 0, y: UV set 1, z: COLOR_0, w: tangents; 0: the
 // scene has none), the triangles' shading rows follow, then the regions.
-@group(0) @binding(0) var bvh_nodes: texture_storage_2d<rgba32uint, read>;
-@group(0) @binding(1) var tri_verts: texture_storage_2d<rgba32uint, read>;
-@group(0) @binding(2) var tri_shading: texture_storage_2d<rgba32uint, read>;
+@group(0) @binding(0) var bvh_nodes: texture_storage_2d_array<rgba32uint, read>;
+@group(0) @binding(1) var tri_verts: texture_storage_2d_array<rgba32uint, read>;
+@group(0) @binding(2) var tri_shading: texture_storage_2d_array<rgba32uint, read>;
 
 fn bvh_row(i: u32) -> vec4u {
-    return textureLoad(bvh_nodes, table_texel(i));
+    return textureLoad(bvh_nodes, table_texel(i), table_layer(i));
 }
 
 fn vert_row(i: u32) -> vec4f {
-    return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i)));
+    return bitcast<vec4f>(textureLoad(tri_verts, table_texel(i), table_layer(i)));
 }
 
 fn bvh_packed_node(i: u32) -> BvhPackedNode {
@@ -155,13 +155,13 @@ fn bvh_node(i: u32) -> BvhNode {
 
 // Shading row i (after the header row).
 fn shading_row(i: u32) -> vec4f {
-    return bitcast<vec4f>(textureLoad(tri_shading, table_texel(i + 1u)));
+    return bitcast<vec4f>(textureLoad(tri_shading, table_texel(i + 1u), table_layer(i + 1u)));
 }
 
 // The first rows of the attribute regions (the header; 0: absent). Every lane reads the
 // same row.
 fn attribute_bases() -> vec4u {
-    return textureLoad(tri_shading, table_texel(0u));
+    return textureLoad(tri_shading, table_texel(0u), table_layer(0u));
 }
 
 // One triangle's 24 bytes of a vertex attribute: two words per corner.
@@ -175,8 +175,8 @@ struct TriangleWords {
 // row 1.5t, so it spans that row and the next, from their first or last three pairs.
 fn triangle_attribute(base: u32, t: u32) -> TriangleWords {
     let row = base + ((3u * t) >> 1u);
-    let a = textureLoad(tri_shading, table_texel(row));
-    let b = textureLoad(tri_shading, table_texel(row + 1u));
+    let a = textureLoad(tri_shading, table_texel(row), table_layer(row));
+    let b = textureLoad(tri_shading, table_texel(row + 1u), table_layer(row + 1u));
     let odd = (t & 1u) != 0u;
     return TriangleWords(select(a.xy, a.zw, odd), select(a.zw, b.xy, odd), select(b.xy, b.zw, odd));
 }

@@ -172,6 +172,14 @@ pub fn devices() -> Result<()> {
             bytes::format_bytes(d.memory.bytes),
             d.memory.source
         );
+        // What bounds a scene's arrays: storage buffers (materials, texture pages) and tables
+        // (BVH, triangles, attributes, lights).
+        let table_rows = gpu::max_table_rows(d);
+        println!(
+            "   limits: {} per storage binding, {} per table ({table_rows} rows)",
+            bytes::format_bytes(d.max_storage_buffer_range),
+            bytes::format_bytes(table_rows * 16)
+        );
     }
     for d in &devices {
         if let Some(warning) = d.slow_driver_warning() {

@@ -67,6 +67,11 @@ pub struct DeviceInfo {
     pub max_bound_descriptor_sets: u32,
     /// Height (and width) limit of a 2D image (at least 4096 on every device).
     pub max_image_dimension_2d: u32,
+    /// Layers of a table's image array: the device's maxImageArrayLayers (at least 256), or
+    /// fewer where its storage images of the table format allow fewer.
+    pub max_table_layers: u32,
+    /// Bytes of a table's image: maxResourceSize of its format (at least 2^31).
+    pub max_table_bytes: u64,
     /// What a pipeline cache's data is only valid for (with the driver's own UUID).
     pub vendor_id: u32,
     pub device_id: u32,
@@ -278,6 +283,18 @@ impl Instance {
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|_| "(unnamed)".into());
             let memory = self.memory_budget(pd);
+            // SAFETY: plain query on a valid physical device.
+            let table_format = unsafe {
+                self.raw.get_physical_device_image_format_properties(
+                    pd,
+                    super::table::FORMAT,
+                    vk::ImageType::TYPE_2D,
+                    vk::ImageTiling::OPTIMAL,
+                    super::table::USAGE,
+                    vk::ImageCreateFlags::empty(),
+                )
+            }
+            .unwrap_or_default();
             let driver_name = driver
                 .driver_info_as_c_str()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -298,6 +315,11 @@ impl Instance {
                     max_push_constants_size: props.limits.max_push_constants_size,
                     max_bound_descriptor_sets: props.limits.max_bound_descriptor_sets,
                     max_image_dimension_2d: props.limits.max_image_dimension2_d,
+                    max_table_layers: props
+                        .limits
+                        .max_image_array_layers
+                        .min(table_format.max_array_layers),
+                    max_table_bytes: table_format.max_resource_size,
                     vendor_id: props.vendor_id,
                     device_id: props.device_id,
                     driver_version: props.driver_version,
@@ -427,6 +449,8 @@ impl DeviceInfo {
             max_push_constants_size: 0,
             max_bound_descriptor_sets: 4,
             max_image_dimension_2d: 4096,
+            max_table_layers: 256,
+            max_table_bytes: 1 << 31,
             vendor_id: 0,
             device_id: 0,
             driver_version: 0,

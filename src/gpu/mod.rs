@@ -17,7 +17,7 @@ pub use context::{list_devices, Context};
 pub use instance::{preferred, DeviceInfo, Validation};
 pub use memory::MEMORY_LIMIT_VAR;
 pub use pipeline::{BindGroup, BufferBinding, Pipeline, TableBinding};
-pub use table::{Table, TABLE_ROW_WIDTH};
+pub use table::{max_table_rows, Table, TABLE_LAYER_ROWS, TABLE_ROW_WIDTH};
 
 use ash::vk;
 
@@ -59,7 +59,7 @@ pub enum GpuError {
         limit: u64,
         device: String,
     },
-    #[error("{what} needs {rows} rows of 16 bytes in one texture, but {device} allows at most {limit} (4096 × maxImageDimension2D)")]
+    #[error("{what} needs {rows} rows of 16 bytes in one texture, but {device} allows at most {limit} (its image arrays' layers and size)")]
     TableTooLarge {
         what: String,
         rows: u64,

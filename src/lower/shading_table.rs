@@ -3,7 +3,7 @@
 //! (UV set 0, UV set 1, COLOR_0, tangents).
 //!
 //! The attributes live in the table, not in storage buffers of their own, because a table
-//! reaches 4096 × maxImageDimension2D rows (1 GiB on lavapipe) where one storage binding
+//! reaches the device's image limits (4 GiB on lavapipe) where one storage binding
 //! stops at maxStorageBufferRange (128 MiB there: the UVs of 5.6M triangles); and because a
 //! CPU device loads a table row with one vector load per lane (shaders/lib/table.wgsl).
 //! Vulkan promises only four storage images per stage, so they share the shading table

@@ -1,8 +1,8 @@
 //! Table textures (src/gpu/table.rs, shaders/lib/table.wgsl): every row comes back bit for
-//! bit, at the ends of image rows, in a last partial row and in a table of one row, NaN and
-//! denormal float patterns included (a float format could canonicalise them).
+//! bit, at the ends of image rows, in a last partial row, across layers and in a table of one
+//! row, NaN and denormal float patterns included (a float format could canonicalise them).
 
-use bounce::gpu::TABLE_ROW_WIDTH;
+use bounce::gpu::{TABLE_LAYER_ROWS, TABLE_ROW_WIDTH};
 use bounce::harness::{read_table_rows, Rng};
 
 use crate::common;
@@ -29,10 +29,20 @@ fn random_rows(count: usize, seed: u64) -> Vec<[u32; 4]> {
 fn every_row_reads_back_exactly() {
     let context = common::gpu();
     let width = TABLE_ROW_WIDTH as usize;
-    for (k, count) in [1, 3, width - 1, width, width + 1, 3 * width + 5]
-        .into_iter()
-        .enumerate()
-    {
+    let layer = TABLE_LAYER_ROWS as usize;
+    let counts = [
+        1,
+        3,
+        width - 1,
+        width,
+        width + 1,
+        3 * width + 5,
+        // A whole layer, one row into the next, and a third layer ending in a partial row.
+        layer,
+        layer + 1,
+        2 * layer + 3 * width + 7,
+    ];
+    for (k, count) in counts.into_iter().enumerate() {
         let rows = random_rows(count, 40 + k as u64);
         let indices: Vec<u32> = (0..count as u32).collect();
         let read = read_table_rows(&context, &rows, &indices).unwrap();
