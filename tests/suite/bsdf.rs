@@ -563,15 +563,9 @@ impl Kernel {
                 ..Item::default()
             })
             .collect();
-        let params = Params {
-            mode: MODE_IRIDESCENCE,
-            ..Params::default()
-        };
-        let case = Case::new(Lobe::Pbr, PbrParams::default(), 1.0);
-        let (results, _) = self.run(&[case], &items, params, 2, 1);
-        results
-            .chunks_exact(2)
-            .map(|r| [r[0][0], r[0][1], r[0][2]])
+        self.query(MODE_IRIDESCENCE, &items)
+            .iter()
+            .map(|r| [r[0], r[1], r[2]])
             .collect()
     }
 
@@ -584,16 +578,22 @@ impl Kernel {
                 ..Item::default()
             })
             .collect();
+        self.query(MODE_FRESNEL, &items)
+            .iter()
+            .map(|r| [r[0], r[1]])
+            .collect()
+    }
+
+    /// The first result of each of `items` run in `mode`, a mode of formulas that read no
+    /// material (the default one stands in).
+    fn query(&self, mode: u32, items: &[Item]) -> Vec<[f32; 4]> {
         let params = Params {
-            mode: MODE_FRESNEL,
+            mode,
             ..Params::default()
         };
         let case = Case::new(Lobe::Pbr, PbrParams::default(), 1.0);
-        let (results, _) = self.run(&[case], &items, params, 2, 1);
-        results
-            .chunks_exact(2)
-            .map(|r| [r[0][0], r[0][1]])
-            .collect()
+        let (results, _) = self.run(&[case], items, params, 2, 1);
+        results.chunks_exact(2).map(|r| r[0]).collect()
     }
 }
 
