@@ -47,6 +47,11 @@ impl HostBudget {
         self.used.set(total);
         Ok(())
     }
+
+    /// Bytes still allowed (a ceiling for decoders that allocate before they can be charged).
+    pub fn remaining(&self) -> u64 {
+        self.limit.saturating_sub(self.used.get())
+    }
 }
 
 #[cfg(test)]

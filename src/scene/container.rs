@@ -144,6 +144,37 @@ fn split_glb(bytes: &[u8]) -> Result<Container<'_>, String> {
 /// The directory of `file` resolves relative URIs; `bin` is the GLB binary chunk.
 /// A buffer that cannot be loaded is kept as its error: it only matters if data is read
 /// from it (placeholder buffers without a source are legal for some extensions).
+/// The bytes buffer view `view_index` covers in `buffers` (as `load_buffers` returned them):
+/// an error names the view or buffer that is missing, unloadable or too short.
+pub(crate) fn view_bytes<'a>(
+    root: &json::Root,
+    buffers: &'a [Result<Vec<u8>, String>],
+    view_index: usize,
+) -> Result<&'a [u8], String> {
+    let view = root
+        .buffer_views
+        .get(view_index)
+        .ok_or_else(|| format!("buffer view {view_index} does not exist"))?;
+    let buffer_index = view.buffer.value();
+    let buffer = buffers
+        .get(buffer_index)
+        .ok_or_else(|| format!("buffer {buffer_index} does not exist"))?
+        .as_ref()
+        .map_err(|cause| format!("buffer {buffer_index} could not be loaded: {cause}"))?;
+    let start = view.byte_offset.map_or(0, |o| o.0);
+    let end = start.saturating_add(view.byte_length.0);
+    usize::try_from(start)
+        .ok()
+        .zip(usize::try_from(end).ok())
+        .and_then(|(s, e)| buffer.get(s..e))
+        .ok_or_else(|| {
+            format!(
+                "buffer view {view_index} covers bytes {start}..{end} but buffer {buffer_index} has {}",
+                buffer.len()
+            )
+        })
+}
+
 pub(crate) fn load_buffers(
     file: &Path,
     root: &json::Root,

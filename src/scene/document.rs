@@ -20,7 +20,9 @@ const OTHER_SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_variants",
     "EXT_mesh_gpu_instancing",
     "EXT_texture_webp",
+    "KHR_texture_basisu",
     "EXT_meshopt_compression",
+    "KHR_draco_mesh_compression",
 ];
 
 /// Whether bounce imports extension `name` (an unsupported one is ignored with a warning when

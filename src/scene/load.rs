@@ -14,6 +14,7 @@ use super::camera;
 use super::container;
 use super::deform::{self, Deformation};
 use super::document;
+use super::draco;
 use super::error::{label, SceneError};
 use super::instancing::{self, Instancing};
 use super::light;
@@ -144,13 +145,13 @@ pub(crate) fn load_with(
         })?;
     let mut buffers = container::load_buffers(path, &root, container.bin);
     let budget = HostBudget::for_input(input_bytes(path, bytes.len(), &root, &buffers));
-    meshopt::decompress(&mut root, &mut buffers, &budget).map_err(|(object, cause)| {
-        SceneError::Object {
+    meshopt::decompress(&mut root, &mut buffers, &budget)
+        .and_then(|()| draco::decompress(&mut root, &mut buffers, &budget))
+        .map_err(|(object, cause)| SceneError::Object {
             file: file.clone(),
             object,
             cause,
-        }
-    })?;
+        })?;
     let quantization = root
         .extensions_used
         .iter()

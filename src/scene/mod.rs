@@ -13,6 +13,7 @@ mod camera;
 mod container;
 mod deform;
 mod document;
+mod draco;
 mod environment_map;
 mod error;
 mod instancing;

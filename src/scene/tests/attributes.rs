@@ -64,7 +64,7 @@ fn write_scene(dir: &std::path::Path) -> std::path::PathBuf {
                           "normalTexture":{{"index":1}},
                           "emissiveTexture":{{"index":2}},"emissiveFactor":[1,1,1]}}],
            "textures":[{{"source":0}},{{"source":0,"sampler":0}},
-                       {{"extensions":{{"KHR_texture_basisu":{{"source":0}}}}}}],
+                       {{"extensions":{{"MSFT_texture_dds":{{"source":0}}}}}}],
            "samplers":[{{"magFilter":9728,"wrapS":33071,"wrapT":33648}}],
            "images":[{{"uri":"{image}"}}],
            "nodes":[{{"mesh":0,"scale":[-1,1,1]}},{{"mesh":1,"translation":[3,0,0]}}],
@@ -142,11 +142,11 @@ fn textures_share_images_and_unusable_ones_are_dropped_with_a_warning() {
         scene.textures[base.texture as usize].sampler,
         Default::default()
     );
-    // The KHR_texture_basisu-only texture cannot be decoded: the emissive slot is empty.
+    // The MSFT_texture_dds-only texture cannot be decoded: the emissive slot is empty.
     assert!(m.texture(TextureSlot::Emissive).is_none());
     assert!(
         scene.warnings.iter().any(|w| w.contains(
-            "texture 2 has no PNG, JPEG or WebP source (its image comes from KHR_texture_basisu)"
+            "texture 2 has no PNG, JPEG, WebP or KTX2 source (its image comes from MSFT_texture_dds)"
         )),
         "{:?}",
         scene.warnings

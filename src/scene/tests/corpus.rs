@@ -13,7 +13,7 @@ use crate::scene::{load, SceneError};
 
 /// The corpus directory from `var`, else `default` relative to the crate; `None` (with a
 /// message saying why the test is skipped) when it does not exist.
-fn corpus_dir(var: &str, default: &str) -> Option<PathBuf> {
+pub(super) fn corpus_dir(var: &str, default: &str) -> Option<PathBuf> {
     let dir = std::env::var_os(var)
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(default));
@@ -281,68 +281,4 @@ fn the_fox_walks() {
         let rest_height = rest.bounds.max.y - rest.bounds.min.y;
         assert!(height < 1.2 * rest_height, "{height} vs {rest_height}");
     }
-}
-
-/// tests/data/fox-meshopt.glb is the Fox as gltfpack compresses it (EXT_meshopt_compression
-/// on vertices, indices and animation keys, KHR_mesh_quantization; see
-/// scripts/make_meshopt_fixture.sh). Posed mid-walk, every triangle must lie where one of the
-/// original's does, to within the quantisation (14-bit positions over the 155-unit fox,
-/// 16-bit rotations, 8-bit skin weights): a misdecoded stream or filter moves triangles by
-/// tens of units.
-#[test]
-fn a_gltfpack_compressed_fox_walks_like_the_original() {
-    use crate::scene::{load_with_options, AnimationChoice, LoadOptions};
-    let Some(dir) = corpus_dir("BOUNCE_GLTF_ASSETS", "../shared/gltf-assets") else {
-        return;
-    };
-    let packed = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fox-meshopt.glb");
-    let posed = |path: &Path| {
-        let options = LoadOptions {
-            animation: Some(AnimationChoice {
-                animation: Some("Walk".into()),
-                time: 0.35,
-            }),
-            ..LoadOptions::default()
-        };
-        load_with_options(path, &options).unwrap()
-    };
-    let (original, compressed) = (posed(&dir.join("Fox/Fox.glb")), posed(&packed));
-    assert!(compressed.warnings.is_empty(), "{:?}", compressed.warnings);
-    assert!(compressed
-        .extensions_used
-        .iter()
-        .any(|e| e == "EXT_meshopt_compression"));
-    assert_eq!(compressed.positions.len(), original.positions.len());
-    // Each compressed triangle against its nearest original one (any corner order).
-    let distance = |a: &[glam::Vec3; 3], b: &[glam::Vec3; 3]| -> f32 {
-        (0..3)
-            .map(|shift| {
-                (0..3)
-                    .map(|k| (a[k] - b[(k + shift) % 3]).length())
-                    .fold(0.0, f32::max)
-            })
-            .fold(f32::MAX, f32::min)
-    };
-    let worst = compressed
-        .positions
-        .iter()
-        .map(|t| {
-            original
-                .positions
-                .iter()
-                .map(|o| distance(t, o))
-                .fold(f32::MAX, f32::min)
-        })
-        .fold(0.0f32, f32::max);
-    // Measured: 0.022.
-    assert!(
-        worst < 0.1,
-        "a triangle is {worst} units from every original one"
-    );
-    // The texture came through too.
-    assert_eq!(compressed.images.len(), 1);
-    assert_eq!(
-        (compressed.images[0].width, compressed.images[0].height),
-        (original.images[0].width, original.images[0].height)
-    );
 }

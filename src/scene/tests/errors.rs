@@ -301,11 +301,11 @@ fn unsupported_required_extension() {
     let mut doc = Doc::default();
     let prim = fixture::cube_doc(&mut doc, Some(UNSIGNED_BYTE));
     let rest = format!(
-        r#""extensionsUsed":["KHR_draco_mesh_compression"],"extensionsRequired":["KHR_draco_mesh_compression"],{}"#,
+        r#""extensionsUsed":["EXT_lights_image_based"],"extensionsRequired":["EXT_lights_image_based"],{}"#,
         one_mesh(&prim)
     );
-    let path = fixture::write(&dir, "draco", &doc, &rest, Container::DataUri);
-    expect_error(&path, &["requires extension KHR_draco_mesh_compression"]);
+    let path = fixture::write(&dir, "ibl", &doc, &rest, Container::DataUri);
+    expect_error(&path, &["requires extension EXT_lights_image_based"]);
 }
 
 #[test]

@@ -3,6 +3,7 @@
 mod animation;
 mod attributes;
 mod bounds;
+mod compressed;
 mod corpus;
 mod errors;
 mod fixture;

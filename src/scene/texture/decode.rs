@@ -1,14 +1,17 @@
 //! A glTF image's bytes (buffer view, data URI or external file; glTF 2.0 §3.8.3) decoded to
-//! RGBA8 with the `image` crate. PNG, JPEG and WebP (EXT_texture_webp) are recognised by
-//! their signatures, whatever the declared mimeType says.
+//! RGBA8: PNG, JPEG and WebP (EXT_texture_webp) with the `image` crate, KTX2
+//! (KHR_texture_basisu) with the Basis Universal transcoder. Formats are recognised by their
+//! signatures, whatever the declared mimeType says.
 
 use std::io::Cursor;
 use std::path::Path;
 
 use gltf::json;
 
+use super::ktx2;
 use super::TextureImage;
 use crate::scene::budget::HostBudget;
+use crate::scene::container;
 use crate::scene::uri::{self, UriTarget};
 
 /// Decoding refuses images larger than this on either side (16384 is the largest texture
@@ -20,7 +23,7 @@ const MAX_SIDE: u32 = 16384;
 pub(crate) enum DecodeError {
     /// Bad data or a missing file: the scene is refused.
     Invalid(String),
-    /// A format bounce does not read (e.g. KTX2): the textures using it are ignored.
+    /// A format bounce does not read (e.g. DDS): the textures using it are ignored.
     Unsupported(String),
 }
 
@@ -34,38 +37,18 @@ fn encoded_bytes(
     let invalid = DecodeError::Invalid;
     if let Some(view_index) = image.buffer_view {
         let view_index = view_index.value();
-        let view = root
+        if root
             .buffer_views
             .get(view_index)
-            .ok_or_else(|| invalid(format!("buffer view {view_index} does not exist")))?;
-        if view.byte_stride.is_some() {
+            .is_some_and(|v| v.byte_stride.is_some())
+        {
             return Err(invalid(format!(
                 "buffer view {view_index} has a byteStride, which image data may not have"
             )));
         }
-        let buffer_index = view.buffer.value();
-        let buffer = buffers
-            .get(buffer_index)
-            .ok_or_else(|| invalid(format!("buffer {buffer_index} does not exist")))?
-            .as_ref()
-            .map_err(|cause| {
-                invalid(format!(
-                    "buffer {buffer_index} could not be loaded: {cause}"
-                ))
-            })?;
-        let start = view.byte_offset.map_or(0, |o| o.0);
-        let end = start.saturating_add(view.byte_length.0);
-        return usize::try_from(start)
-            .ok()
-            .zip(usize::try_from(end).ok())
-            .and_then(|(s, e)| buffer.get(s..e))
+        return container::view_bytes(root, buffers, view_index)
             .map(<[u8]>::to_vec)
-            .ok_or_else(|| {
-                invalid(format!(
-                    "buffer view {view_index} covers bytes {start}..{end} but buffer {buffer_index} has {}",
-                    buffer.len()
-                ))
-            });
+            .map_err(invalid);
     }
     let Some(uri) = &image.uri else {
         return Err(invalid("has neither a uri nor a bufferView".into()));
@@ -94,6 +77,15 @@ pub(crate) fn decode(
         .get(index)
         .ok_or_else(|| DecodeError::Invalid("does not exist".into()))?;
     let bytes = encoded_bytes(base, root, buffers, image)?;
+    if ktx2::is_ktx2(&bytes) {
+        let (width, height, texels) = ktx2::decode(&bytes, budget, MAX_SIDE)?;
+        return Ok(TextureImage {
+            name,
+            width,
+            height,
+            texels,
+        });
+    }
     let format = if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
         image::ImageFormat::Png
     } else if bytes.starts_with(&[0xff, 0xd8, 0xff]) {
@@ -106,7 +98,7 @@ pub(crate) fn decode(
             .as_ref()
             .map_or(String::new(), |m| format!(" (mimeType {})", m.0));
         return Err(DecodeError::Unsupported(format!(
-            "is not PNG, JPEG or WebP{declared}"
+            "is not PNG, JPEG, WebP or KTX2{declared}"
         )));
     };
     // The size from the header, charged before the texels are allocated: images can share

@@ -1,8 +1,9 @@
 //! Textures: glTF textures (an image and a sampler) resolved from the materials that use them,
-//! their PNG and JPEG images decoded to RGBA8, and a CPU twin of the kernel's sampling
+//! their PNG, JPEG, WebP and KTX2 images decoded to RGBA8, and a CPU twin of the kernel's sampling
 //! (shaders/lib/textures.wgsl) for light power estimates and tests.
 
 mod decode;
+mod ktx2;
 mod resolve;
 mod sample;
 mod srgb;

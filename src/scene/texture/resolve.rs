@@ -8,6 +8,7 @@ use gltf::json;
 use gltf::json::validation::Checked;
 
 use super::decode::{decode, DecodeError};
+use super::ktx2;
 use super::{Filter, MipMaps, Sampler, Texture, TextureImage, Wrap};
 use crate::scene::budget::HostBudget;
 use crate::scene::error::label;
@@ -15,29 +16,49 @@ use crate::scene::error::SceneError;
 use crate::scene::Material;
 
 /// Texture extensions whose images bounce cannot decode (a texture using one needs a
-/// PNG, JPEG or WebP `source` as fallback).
-const IMAGE_EXTENSIONS: &[&str] = &["KHR_texture_basisu", "MSFT_texture_dds"];
+/// PNG, JPEG, WebP or KTX2 `source` as fallback).
+const IMAGE_EXTENSIONS: &[&str] = &["MSFT_texture_dds"];
 
-/// The extension naming a WebP image in place of the texture's `source` (which, when
-/// present, is a PNG or JPEG fallback for viewers without WebP).
-pub(crate) const WEBP_EXTENSION: &str = "EXT_texture_webp";
+/// The extension naming a WebP image in place of the texture's `source`.
+const WEBP_EXTENSION: &str = "EXT_texture_webp";
 
-/// The image `texture` shows: its EXT_texture_webp source where it has one, else its own
-/// (`None` where it has neither); and, with a WebP source, its own as the fallback.
-fn texture_source(texture: &json::Texture) -> Result<(Option<usize>, Option<usize>), String> {
+/// Extensions naming an image in place of the texture's `source` (which, when present, is a
+/// fallback for viewers without them), in the order bounce prefers them where a texture has
+/// several: WebP before KTX2, whose ETC1S mode loses more of the image.
+const SOURCE_EXTENSIONS: &[&str] = &[WEBP_EXTENSION, ktx2::EXTENSION];
+
+/// The image a texture shows and what stands in for it.
+struct TextureSource {
+    /// The extension's image where the texture has one, else its own (`None`: neither).
+    image: Option<usize>,
+    /// With an extension's image, the texture's own, shown where that one cannot be used.
+    fallback: Option<usize>,
+    /// The extension `image` comes from.
+    extension: Option<&'static str>,
+}
+
+fn texture_source(texture: &json::Texture) -> Result<TextureSource, String> {
     let own = texture.source.value();
     let own = (own != u32::MAX as usize).then_some(own);
-    let webp = texture
-        .extensions
-        .as_ref()
-        .and_then(|e| e.others.get(WEBP_EXTENSION));
-    if let Some(webp) = webp {
-        return match webp.get("source").and_then(json::Value::as_u64) {
-            Some(source) => Ok((Some(source as usize), own)),
-            None => Err(format!("{WEBP_EXTENSION} has no image index as its source")),
-        };
+    let others = texture.extensions.as_ref().map(|e| &e.others);
+    let chosen = SOURCE_EXTENSIONS
+        .iter()
+        .find_map(|&name| Some((name, others?.get(name)?)));
+    let Some((extension, object)) = chosen else {
+        return Ok(TextureSource {
+            image: own,
+            fallback: None,
+            extension: None,
+        });
+    };
+    match object.get("source").and_then(json::Value::as_u64) {
+        Some(source) => Ok(TextureSource {
+            image: Some(source as usize),
+            fallback: own,
+            extension: Some(extension),
+        }),
+        None => Err(format!("{extension} has no image index as its source")),
     }
-    Ok((own, None))
 }
 
 struct Resolver<'a> {
@@ -54,7 +75,7 @@ struct Resolver<'a> {
 }
 
 /// Replaces the glTF texture indices in `materials` by indices into the returned textures,
-/// decoding their images. A texture bounce cannot use (no PNG/JPEG image) is dropped from
+/// decoding their images. A texture bounce cannot use (no PNG, JPEG, WebP or KTX2 image) is dropped from
 /// every reference with a warning; image data that is corrupt or missing is an error.
 pub(crate) fn resolve_all(
     file: &Path,
@@ -129,8 +150,11 @@ impl Resolver<'_> {
             return Err(self.error(format!("texture {index}"), "does not exist".into()));
         };
         let name = label("texture", index, texture.name.as_deref());
-        let (source, fallback) =
-            texture_source(texture).map_err(|cause| self.error(name.clone(), cause))?;
+        let TextureSource {
+            image: source,
+            fallback,
+            extension: source_extension,
+        } = texture_source(texture).map_err(|cause| self.error(name.clone(), cause))?;
         let Some(source) = source else {
             let extension = texture
                 .extensions
@@ -142,7 +166,7 @@ impl Resolver<'_> {
                 })
                 .map_or(String::new(), |k| format!(" (its image comes from {k})"));
             self.warnings.push(format!(
-                "{name} has no PNG, JPEG or WebP source{extension}; materials use their factors instead"
+                "{name} has no PNG, JPEG, WebP or KTX2 source{extension}; materials use their factors instead"
             ));
             return Ok(None);
         };
@@ -171,10 +195,11 @@ impl Resolver<'_> {
             }
         };
         let image = match (self.image(source, &name), fallback) {
-            // A WebP that cannot be used: the PNG or JPEG fallback the file offers, said once.
+            // An extension's image that cannot be used: the fallback the file offers, said once.
             (Err(_) | Ok(None), Some(fallback)) => {
+                let extension = source_extension.unwrap_or("extension");
                 self.warnings.push(format!(
-                    "{name}: its {WEBP_EXTENSION} image {source} could not be used; showing its fallback image {fallback}"
+                    "{name}: its {extension} image {source} could not be used; showing its fallback image {fallback}"
                 ));
                 self.image(fallback, &name)?
             }

@@ -27,7 +27,7 @@ fn fails(args: &[&str], expect: &[&str]) {
 #[test]
 fn a_required_extension_bounce_lacks_is_an_error_naming_it() {
     let dir = common::temp_dir("tex-required");
-    for extension in ["KHR_texture_basisu", "KHR_draco_mesh_compression"] {
+    for extension in ["MSFT_texture_dds", "KHR_materials_pbrSpecularGlossiness"] {
         let mut plane = Plane::new(Texels::distinct(2, 2));
         plane.extensions_used = vec![extension];
         plane.extensions_required = vec![extension];
@@ -38,7 +38,7 @@ fn a_required_extension_bounce_lacks_is_an_error_naming_it() {
             "which bounce does not support",
         ];
         fails(&["info", arg(&path)], &expect);
-        if extension == "KHR_texture_basisu" {
+        if extension == "MSFT_texture_dds" {
             let out = dir.join("out.exr");
             fails(&["render", arg(&path), "-o", arg(&out), "--quiet"], &expect);
             assert!(!out.exists());

@@ -1,0 +1,379 @@
+//! Compressed models against the originals they were made from: tests/data/ holds the Fox and
+//! BoxTextured as independent encoders compress them (scripts/make_compressed_fixtures.sh):
+//! EXT_meshopt_compression and KHR_draco_mesh_compression geometry must give the original's
+//! triangles within the encoders' quantisation, KHR_texture_basisu images its texels within the
+//! codecs' error. Broken data is an error naming the object, or a warning where the file offers
+//! a fallback, and mutated data never panics.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use serde_json::{json, Value};
+
+use super::corpus::corpus_dir;
+use super::fixture;
+use crate::scene::container;
+use crate::scene::{load, load_with_options, AnimationChoice, LoadOptions, Scene};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// The shared sample models' directory (`None`, with a message, where it is absent).
+fn assets() -> Option<PathBuf> {
+    corpus_dir("BOUNCE_GLTF_ASSETS", "../shared/gltf-assets")
+}
+
+/// The model at `path`, posed mid-walk.
+fn walking(path: &Path) -> Scene {
+    let options = LoadOptions {
+        animation: Some(AnimationChoice {
+            animation: Some("Walk".into()),
+            time: 0.35,
+        }),
+        ..LoadOptions::default()
+    };
+    load_with_options(path, &options).unwrap()
+}
+
+/// The largest distance from a triangle of `compressed` to the nearest triangle of
+/// `original` (each pair compared in its best corner rotation).
+fn worst_triangle_distance(compressed: &Scene, original: &Scene) -> f32 {
+    let distance = |a: &[Vec3; 3], b: &[Vec3; 3]| -> f32 {
+        (0..3)
+            .map(|shift| {
+                (0..3)
+                    .map(|k| (a[k] - b[(k + shift) % 3]).length())
+                    .fold(0.0, f32::max)
+            })
+            .fold(f32::MAX, f32::min)
+    };
+    compressed
+        .positions
+        .iter()
+        .map(|t| {
+            original
+                .positions
+                .iter()
+                .map(|o| distance(t, o))
+                .fold(f32::MAX, f32::min)
+        })
+        .fold(0.0f32, f32::max)
+}
+
+/// Checks a compressed Fox posed mid-walk against the original: same triangle count, every
+/// triangle within `bound` units of an original one (a misdecoded stream, filter or skin
+/// attribute moves triangles by tens of units on the 155-unit fox), the texture there.
+fn walks_like_the_original(file: &str, extension: &str, bound: f32) -> f32 {
+    let Some(dir) = assets() else { return 0.0 };
+    let (original, compressed) = (walking(&dir.join("Fox/Fox.glb")), walking(&data(file)));
+    assert!(compressed.warnings.is_empty(), "{:?}", compressed.warnings);
+    assert!(compressed.extensions_used.iter().any(|e| e == extension));
+    assert_eq!(compressed.positions.len(), original.positions.len());
+    let worst = worst_triangle_distance(&compressed, &original);
+    assert!(
+        worst < bound,
+        "{file}: a triangle is {worst} units from every original one"
+    );
+    assert_eq!(compressed.images.len(), 1);
+    assert_eq!(
+        (compressed.images[0].width, compressed.images[0].height),
+        (original.images[0].width, original.images[0].height)
+    );
+    worst
+}
+
+/// gltfpack: meshopt on vertices, indices and animation keys, KHR_mesh_quantization (14-bit
+/// positions, 16-bit rotations, 8-bit skin weights). Measured: 0.022.
+#[test]
+fn a_gltfpack_compressed_fox_walks_like_the_original() {
+    walks_like_the_original("fox-meshopt.glb", "EXT_meshopt_compression", 0.1);
+}
+
+/// glTF-Transform with Google's Draco encoder: 14-bit positions, 12-bit skin weights, joints
+/// as integers. A joint index off by one, or weights left unnormalised, moves whole legs.
+/// Measured: 0.0070 (a 14-bit step of the fox's 155 units is 0.0095).
+#[test]
+fn a_draco_compressed_fox_walks_like_the_original() {
+    let worst = walks_like_the_original("fox-draco.glb", "KHR_draco_mesh_compression", 0.03);
+    println!("draco fox: worst triangle {worst} units from the original's");
+}
+
+/// A GLB's JSON (as a value) and its binary chunk.
+fn split(path: &Path) -> (Value, Vec<u8>) {
+    let bytes = std::fs::read(path).unwrap();
+    let parts = container::split(path, &bytes).unwrap();
+    let json = serde_json::from_slice(parts.json).unwrap();
+    (json, parts.bin.unwrap().to_vec())
+}
+
+/// Writes `json` and `bin` as `name`.glb in `dir`.
+fn rewrite(dir: &Path, name: &str, json: &Value, bin: &[u8]) -> PathBuf {
+    fixture::write_file(
+        dir,
+        &format!("{name}.glb"),
+        &fixture::glb(&json.to_string(), bin),
+    )
+}
+
+/// The error `load` gives for `path`, as the CLI prints it.
+fn load_error(path: &Path) -> String {
+    fixture::message(&load(path).unwrap_err())
+}
+
+/// The byte range buffer view `view` covers in the binary chunk.
+fn view_range(json: &Value, view: usize) -> std::ops::Range<usize> {
+    let v = &json["bufferViews"][view];
+    let start = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+    start..start + v["byteLength"].as_u64().unwrap() as usize
+}
+
+/// A tiny deterministic generator for the mutation tests (xorshift64*).
+struct Mutations(u64);
+
+impl Mutations {
+    fn next(&mut self, below: usize) -> usize {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 33) as usize % below
+    }
+
+    /// `bytes` with a few bytes replaced at random in `range`, or cut short within it.
+    fn apply(&mut self, bytes: &mut [u8], range: std::ops::Range<usize>) {
+        if self.next(4) == 0 {
+            let cut = range.start + self.next(range.len());
+            bytes[cut..range.end].fill(0);
+            return;
+        }
+        for _ in 0..1 + self.next(4) {
+            let at = range.start + self.next(range.len());
+            bytes[at] = self.next(256) as u8;
+        }
+    }
+}
+
+/// Loads `count` mutations of the data of buffer view `view` of `path`: each must load or be
+/// refused, never panic.
+fn mutations_never_panic(path: &Path, view: usize, count: usize) -> (usize, usize) {
+    let dir = fixture::temp_dir("mutated");
+    let (json, bin) = split(path);
+    let range = view_range(&json, view);
+    let mut mutations = Mutations(0x9e37_79b9_7f4a_7c15);
+    let (mut loaded, mut refused) = (0, 0);
+    for i in 0..count {
+        let mut mutated = bin.clone();
+        mutations.apply(&mut mutated, range.clone());
+        let file = rewrite(&dir, &format!("m{i}"), &json, &mutated);
+        match load(&file) {
+            Ok(_) => loaded += 1,
+            Err(_) => refused += 1,
+        }
+    }
+    (loaded, refused)
+}
+
+/// The view holding the Fox's Draco bitstream.
+fn draco_view(json: &Value) -> usize {
+    json["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]["bufferView"]
+        .as_u64()
+        .unwrap() as usize
+}
+
+/// A change made to a document's JSON.
+type Edit = Box<dyn Fn(&mut Value)>;
+
+#[test]
+fn broken_draco_data_is_an_error_naming_the_primitive() {
+    let dir = fixture::temp_dir("draco-broken");
+    let (json, bin) = split(&data("fox-draco.glb"));
+    const DRACO: &str = "/meshes/0/primitives/0/extensions/KHR_draco_mesh_compression";
+    let position = json["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap();
+    let cases: [(&str, Edit, &str); 5] = [
+        (
+            "view",
+            Box::new(|j| *j.pointer_mut(&format!("{DRACO}/bufferView")).unwrap() = json!(999)),
+            "buffer view 999 does not exist",
+        ),
+        (
+            "id",
+            Box::new(|j| {
+                *j.pointer_mut(&format!("{DRACO}/attributes/POSITION"))
+                    .unwrap() = json!(77)
+            }),
+            "POSITION's Draco attribute 77 is not in the data",
+        ),
+        (
+            "count",
+            Box::new(move |j| {
+                let count = &mut j["accessors"][position as usize]["count"];
+                *count = json!(count.as_u64().unwrap() + 1);
+            }),
+            "but the Draco data decodes",
+        ),
+        (
+            "missing",
+            Box::new(|j| {
+                j.pointer_mut(&format!("{DRACO}/attributes"))
+                    .unwrap()
+                    .as_object_mut()
+                    .unwrap()
+                    .insert("TEXCOORD_3".into(), json!(0));
+            }),
+            "compresses attribute TEXCOORD_3, which the primitive does not have",
+        ),
+        (
+            "short",
+            Box::new(|j| {
+                let view = draco_view(j);
+                j["bufferViews"][view]["byteLength"] = json!(20);
+            }),
+            "its Draco data does not decode",
+        ),
+    ];
+    for (name, edit, expected) in cases {
+        let mut edited = json.clone();
+        edit(&mut edited);
+        let error = load_error(&rewrite(&dir, name, &edited, &bin));
+        assert!(
+            error.contains("mesh 0 primitive 0")
+                && error.contains("KHR_draco_mesh_compression")
+                && error.contains(expected),
+            "{name}: {error}"
+        );
+    }
+}
+
+#[test]
+fn mutated_draco_data_never_panics() {
+    let path = data("fox-draco.glb");
+    let (json, _) = split(&path);
+    let (loaded, refused) = mutations_never_panic(&path, draco_view(&json), 300);
+    println!("mutated Draco streams: {loaded} loaded, {refused} refused");
+    assert!(refused > 0, "no mutation was refused");
+}
+
+/// Mean absolute difference of two RGBA8 images' colour channels, in 1/255 units.
+fn mean_difference(a: &[u32], b: &[u32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let sum: u64 = a
+        .iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            let (x, y) = (x.to_le_bytes(), y.to_le_bytes());
+            (0..3).map(move |c| u64::from(x[c].abs_diff(y[c])))
+        })
+        .sum();
+    sum as f64 / (a.len() * 3) as f64
+}
+
+/// BoxTextured's texture as gltfpack's Basis Universal encoder writes it, against the PNG:
+/// same size, texels within the codec's error, and rows the right way up (the error against
+/// the PNG turned upside down is many times larger, so a flipped or garbled transcode fails).
+fn transcodes_like_the_png(file: &str, bound: f64) -> f64 {
+    let Some(dir) = assets() else { return 0.0 };
+    let original = load(&dir.join("BoxTextured/BoxTextured.glb")).unwrap();
+    let compressed = load(&data(file)).unwrap();
+    assert!(compressed.warnings.is_empty(), "{:?}", compressed.warnings);
+    assert!(compressed
+        .extensions_used
+        .iter()
+        .any(|e| e == "KHR_texture_basisu"));
+    let (png, ktx2) = (&original.images[0], &compressed.images[0]);
+    assert_eq!((ktx2.width, ktx2.height), (png.width, png.height));
+    let error = mean_difference(&ktx2.texels, &png.texels);
+    let flipped: Vec<u32> = png
+        .texels
+        .chunks_exact(png.width as usize)
+        .rev()
+        .flatten()
+        .copied()
+        .collect();
+    let flipped_error = mean_difference(&ktx2.texels, &flipped);
+    println!("{file}: mean error {error:.2}/255, {flipped_error:.2} against the flipped PNG");
+    assert!(error < bound, "{file}: mean error {error}/255");
+    assert!(
+        flipped_error > 4.0 * error,
+        "{file}: {flipped_error} flipped"
+    );
+    // The material samples it where the PNG was.
+    let slot = crate::scene::TextureSlot::BaseColor;
+    assert!(compressed.materials[0].texture(slot).is_some());
+    error
+}
+
+/// Measured: 1.91/255 (52.9 against the flipped PNG).
+#[test]
+fn etc1s_textures_transcode_like_the_png() {
+    transcodes_like_the_png("box-textured-etc1s.glb", 4.0);
+}
+
+/// Measured: 0.16/255, with Zstandard supercompression undone.
+#[test]
+fn uastc_textures_transcode_like_the_png() {
+    let uastc = transcodes_like_the_png("box-textured-uastc.glb", 0.5);
+    let etc1s = transcodes_like_the_png("box-textured-etc1s.glb", 4.0);
+    // UASTC is the higher-quality mode: a transcode that ignored the mode would not show it.
+    assert!(uastc < etc1s, "UASTC {uastc} against ETC1S {etc1s}");
+}
+
+/// The view holding the (only) KTX2 image.
+fn ktx2_view(json: &Value) -> usize {
+    json["images"][0]["bufferView"].as_u64().unwrap() as usize
+}
+
+#[test]
+fn a_broken_ktx2_image_is_an_error_or_its_fallback_is_shown() {
+    let dir = fixture::temp_dir("ktx2-broken");
+    let (json, bin) = split(&data("box-textured-etc1s.glb"));
+    let view = ktx2_view(&json);
+    let mut short = json.clone();
+    short["bufferViews"][view]["byteLength"] = json!(60);
+    let error = load_error(&rewrite(&dir, "short", &short, &bin));
+    assert!(
+        error.contains("image 'CesiumLogoFlat.png': cannot decode its KTX2 data"),
+        "{error}"
+    );
+    // With a PNG as the texture's own source (and the extension optional), the PNG stands in.
+    let colour = [9, 99, 199, 255];
+    let mut png = Vec::new();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba(colour))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let png = format!("data:image/png;base64,{}", fixture::base64(&png));
+    let mut fallback = short;
+    fallback["images"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"uri": png}));
+    fallback["textures"][0]["source"] = json!(1);
+    fallback
+        .as_object_mut()
+        .unwrap()
+        .remove("extensionsRequired");
+    let scene = load(&rewrite(&dir, "fallback", &fallback, &bin)).unwrap();
+    assert!(
+        scene.warnings.iter().any(|w| w.contains(
+            "its KHR_texture_basisu image 0 could not be used; showing its fallback image 1"
+        )),
+        "{:?}",
+        scene.warnings
+    );
+    assert_eq!(scene.images.len(), 1);
+    assert_eq!(scene.images[0].texels, [u32::from_le_bytes(colour); 4]);
+}
+
+#[test]
+fn mutated_ktx2_images_never_panic() {
+    for file in ["box-textured-etc1s.glb", "box-textured-uastc.glb"] {
+        let path = data(file);
+        let (json, _) = split(&path);
+        let (loaded, refused) = mutations_never_panic(&path, ktx2_view(&json), 200);
+        println!("{file}: mutated images {loaded} loaded, {refused} refused");
+        assert!(refused > 0, "{file}: no mutation was refused");
+    }
+}
