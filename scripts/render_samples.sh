@@ -11,7 +11,11 @@
 # - sheen-chair-peacock.png: SheenChair's "Peacock Velvet" (KHR_materials_variants);
 # - iridescence-lamp.png: IridescenceLamp's filmed glass (KHR_materials_iridescence);
 # - dispersion-test.png: DispersionTest's grid of glass cubes, dispersion 0 to 5 across,
-#   index 1 to 2.42 up (KHR_materials_dispersion).
+#   index 1 to 2.42 up (KHR_materials_dispersion);
+# - fox-draco.png: the Fox as Google's Draco encoder compresses it (KHR_draco_mesh_compression),
+#   posed like fox-walk.png;
+# - box-textured-etc1s.png, box-textured-uastc.png: BoxTextured with its texture in KTX2
+#   (KHR_texture_basisu), ETC1S and UASTC.
 set -eu
 cd "$(dirname "$0")/.."
 out="${1:-target/samples}"
@@ -29,3 +33,9 @@ $bounce render "$assets/SheenChair/SheenChair.gltf" -o "$out/sheen-chair-peacock
 $bounce render "$assets/IridescenceLamp/IridescenceLamp.gltf" -o "$out/iridescence-lamp.png" $common
 $bounce render "$assets/DispersionTest/DispersionTest.glb" -o "$out/dispersion-test.png" $common \
   --look-from 0,0.02,0.2 --look-at 0,0.02,0 --fov 30
+$bounce render tests/data/fox-draco.glb -o "$out/fox-draco.png" $common \
+  --animation Walk --frame-time 0.35 --look-from 260,40,-10 --look-at 0,40,-10
+for mode in etc1s uastc; do
+  $bounce render "tests/data/box-textured-$mode.glb" -o "$out/box-textured-$mode.png" $common \
+    --look-from 1.2,1.0,1.6 --look-at 0,0,0
+done
