@@ -222,13 +222,13 @@ mod tests {
     fn unsupported_extensions_are_marked() {
         let used = [
             "KHR_materials_sheen",
-            "KHR_draco_mesh_compression",
+            "MSFT_texture_dds",
             "KHR_lights_punctual",
         ]
         .map(String::from);
         assert_eq!(
             describe_extensions(&used),
-            "KHR_materials_sheen, KHR_draco_mesh_compression (not supported: ignored), \
+            "KHR_materials_sheen, MSFT_texture_dds (not supported: ignored), \
              KHR_lights_punctual"
         );
         assert_eq!(describe_extensions(&[]), "none");
