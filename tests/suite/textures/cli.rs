@@ -112,7 +112,7 @@ fn broken_images_are_errors_and_unknown_formats_warnings() {
     let err = common::stderr(&o);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("image 0 (used by texture 0) is not PNG, JPEG or WebP"),
+        err.contains("image 0 (used by texture 0) is not PNG, JPEG, WebP or KTX2"),
         "{err}"
     );
     assert!(common::stdout(&o).contains("textures   0"));
