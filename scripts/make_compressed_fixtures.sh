@@ -12,7 +12,9 @@
 #   skin weights, joints as integers.
 # - box-textured-etc1s.glb, box-textured-uastc.glb: BoxTextured with its PNG converted to
 #   KTX2 (KHR_texture_basisu, required) by Binomial's Basis Universal encoder, in ETC1S
-#   (BasisLZ) and in UASTC (Zstandard-supercompressed); see scripts/ktx2_fixture.mjs.
+#   (BasisLZ) and in UASTC (Zstandard-supercompressed); see scripts/image_fixture.mjs.
+# - box-textured-webp.glb: BoxTextured with its PNG as lossy WebP (EXT_texture_webp, required,
+#   quality 80) by Google's libwebp, through sharp; see scripts/image_fixture.mjs.
 #
 # Needs Node.js and npm (the packages pinned below), the shared glTF assets and, for the KTX2
 # files, the `basisu` command-line tool 1.16.4 (github.com/BinomialLLC/basis_universal, tag
@@ -26,12 +28,12 @@ scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 basisu="${BASISU:-basisu}"
 (cd "$scratch" && npm install --silent gltfpack@1.3.0 @gltf-transform/cli@4.5.1 \
-    @gltf-transform/core@4.5.1 @gltf-transform/extensions@4.5.1 >/dev/null)
+    @gltf-transform/core@4.5.1 @gltf-transform/extensions@4.5.1 sharp@0.35.6 >/dev/null)
 bin="$scratch/node_modules/.bin"
 "$bin/gltfpack" -i "$assets/Fox/Fox.glb" -o tests/data/fox-meshopt.glb -c -af 0
 "$bin/gltf-transform" draco "$assets/Fox/Fox.glb" tests/data/fox-draco.glb --method edgebreaker
 here=$(pwd)
-for mode in etc1s uastc; do
-    (cd "$scratch" && node "$here/scripts/ktx2_fixture.mjs" "$assets/BoxTextured/BoxTextured.glb" \
-        "$here/tests/data/box-textured-$mode.glb" "$basisu" "$mode")
+for mode in etc1s uastc webp; do
+    (cd "$scratch" && node "$here/scripts/image_fixture.mjs" "$assets/BoxTextured/BoxTextured.glb" \
+        "$here/tests/data/box-textured-$mode.glb" "$mode" "$basisu")
 done

@@ -14,8 +14,9 @@
 #   index 1 to 2.42 up (KHR_materials_dispersion);
 # - fox-draco.png: the Fox as Google's Draco encoder compresses it (KHR_draco_mesh_compression),
 #   posed like fox-walk.png;
-# - box-textured-etc1s.png, box-textured-uastc.png: BoxTextured with its texture in KTX2
-#   (KHR_texture_basisu), ETC1S and UASTC.
+# - box-textured-etc1s.png, box-textured-uastc.png, box-textured-webp.png: BoxTextured with
+#   its texture in KTX2 (KHR_texture_basisu), ETC1S and UASTC, and in lossy WebP
+#   (EXT_texture_webp).
 set -eu
 cd "$(dirname "$0")/.."
 out="${1:-target/samples}"
@@ -35,7 +36,7 @@ $bounce render "$assets/DispersionTest/DispersionTest.glb" -o "$out/dispersion-t
   --look-from 0,0.02,0.2 --look-at 0,0.02,0 --fov 30
 $bounce render tests/data/fox-draco.glb -o "$out/fox-draco.png" $common \
   --animation Walk --frame-time 0.35 --look-from 260,40,-10 --look-at 0,40,-10
-for mode in etc1s uastc; do
+for mode in etc1s uastc webp; do
   $bounce render "tests/data/box-textured-$mode.glb" -o "$out/box-textured-$mode.png" $common \
     --look-from 1.2,1.0,1.6 --look-at 0,0,0
 done

@@ -1,9 +1,9 @@
 //! Compressed models against the originals they were made from: tests/data/ holds the Fox and
 //! BoxTextured as independent encoders compress them (scripts/make_compressed_fixtures.sh):
 //! EXT_meshopt_compression and KHR_draco_mesh_compression geometry must give the original's
-//! triangles within the encoders' quantisation, KHR_texture_basisu images its texels within the
-//! codecs' error. Broken data is an error naming the object, or a warning where the file offers
-//! a fallback, and mutated data never panics.
+//! triangles within the encoders' quantisation, KHR_texture_basisu and EXT_texture_webp images
+//! its texels within the codecs' error. Broken data is an error naming the object, or a
+//! warning where the file offers a fallback, and mutated data never panics.
 
 use std::path::{Path, PathBuf};
 
@@ -271,21 +271,19 @@ fn mean_difference(a: &[u32], b: &[u32]) -> f64 {
     sum as f64 / (a.len() * 3) as f64
 }
 
-/// BoxTextured's texture as gltfpack's Basis Universal encoder writes it, against the PNG:
-/// same size, texels within the codec's error, and rows the right way up (the error against
-/// the PNG turned upside down is many times larger, so a flipped or garbled transcode fails).
-fn transcodes_like_the_png(file: &str, bound: f64) -> f64 {
+/// BoxTextured's texture in `file`, written by an image codec through `extension`, against
+/// the PNG: same size, texels within the codec's error, and rows the right way up (the error
+/// against the PNG turned upside down is many times larger, so a flipped or garbled decode
+/// fails).
+fn decodes_like_the_png(file: &str, extension: &str, bound: f64) -> f64 {
     let Some(dir) = assets() else { return 0.0 };
     let original = load(&dir.join("BoxTextured/BoxTextured.glb")).unwrap();
     let compressed = load(&data(file)).unwrap();
     assert!(compressed.warnings.is_empty(), "{:?}", compressed.warnings);
-    assert!(compressed
-        .extensions_used
-        .iter()
-        .any(|e| e == "KHR_texture_basisu"));
-    let (png, ktx2) = (&original.images[0], &compressed.images[0]);
-    assert_eq!((ktx2.width, ktx2.height), (png.width, png.height));
-    let error = mean_difference(&ktx2.texels, &png.texels);
+    assert!(compressed.extensions_used.iter().any(|e| e == extension));
+    let (png, decoded) = (&original.images[0], &compressed.images[0]);
+    assert_eq!((decoded.width, decoded.height), (png.width, png.height));
+    let error = mean_difference(&decoded.texels, &png.texels);
     let flipped: Vec<u32> = png
         .texels
         .chunks_exact(png.width as usize)
@@ -293,7 +291,7 @@ fn transcodes_like_the_png(file: &str, bound: f64) -> f64 {
         .flatten()
         .copied()
         .collect();
-    let flipped_error = mean_difference(&ktx2.texels, &flipped);
+    let flipped_error = mean_difference(&decoded.texels, &flipped);
     println!("{file}: mean error {error:.2}/255, {flipped_error:.2} against the flipped PNG");
     assert!(error < bound, "{file}: mean error {error}/255");
     assert!(
@@ -306,23 +304,32 @@ fn transcodes_like_the_png(file: &str, bound: f64) -> f64 {
     error
 }
 
-/// Measured: 1.91/255 (52.9 against the flipped PNG).
+/// Basis Universal in ETC1S mode (BasisLZ). Measured: 1.91/255 (52.9 against the flipped PNG).
 #[test]
 fn etc1s_textures_transcode_like_the_png() {
-    transcodes_like_the_png("box-textured-etc1s.glb", 4.0);
+    decodes_like_the_png("box-textured-etc1s.glb", "KHR_texture_basisu", 4.0);
 }
 
 /// Measured: 0.16/255, with Zstandard supercompression undone.
 #[test]
 fn uastc_textures_transcode_like_the_png() {
-    let uastc = transcodes_like_the_png("box-textured-uastc.glb", 0.5);
-    let etc1s = transcodes_like_the_png("box-textured-etc1s.glb", 4.0);
+    let uastc = decodes_like_the_png("box-textured-uastc.glb", "KHR_texture_basisu", 0.5);
+    let etc1s = decodes_like_the_png("box-textured-etc1s.glb", "KHR_texture_basisu", 4.0);
     // UASTC is the higher-quality mode: a transcode that ignored the mode would not show it.
     assert!(uastc < etc1s, "UASTC {uastc} against ETC1S {etc1s}");
 }
 
-/// The view holding the (only) KTX2 image.
-fn ktx2_view(json: &Value) -> usize {
+/// Lossy WebP from libwebp (quality 80), through `image`'s decoder: the lossless round trip
+/// in `attributes.rs` checks the format against bounce's own encoder, this one against
+/// Google's. Measured: 1.20/255 (53.4 against the flipped PNG; 11.3 against texels that
+/// had been converted by the PNG's ICC profile, which glTF says to ignore).
+#[test]
+fn lossy_webp_textures_decode_like_the_png() {
+    decodes_like_the_png("box-textured-webp.glb", "EXT_texture_webp", 2.5);
+}
+
+/// The view holding the (only) image.
+fn image_view(json: &Value) -> usize {
     json["images"][0]["bufferView"].as_u64().unwrap() as usize
 }
 
@@ -330,7 +337,7 @@ fn ktx2_view(json: &Value) -> usize {
 fn a_broken_ktx2_image_is_an_error_or_its_fallback_is_shown() {
     let dir = fixture::temp_dir("ktx2-broken");
     let (json, bin) = split(&data("box-textured-etc1s.glb"));
-    let view = ktx2_view(&json);
+    let view = image_view(&json);
     let mut short = json.clone();
     short["bufferViews"][view]["byteLength"] = json!(60);
     let error = load_error(&rewrite(&dir, "short", &short, &bin));
@@ -368,11 +375,15 @@ fn a_broken_ktx2_image_is_an_error_or_its_fallback_is_shown() {
 }
 
 #[test]
-fn mutated_ktx2_images_never_panic() {
-    for file in ["box-textured-etc1s.glb", "box-textured-uastc.glb"] {
+fn mutated_compressed_images_never_panic() {
+    for file in [
+        "box-textured-etc1s.glb",
+        "box-textured-uastc.glb",
+        "box-textured-webp.glb",
+    ] {
         let path = data(file);
         let (json, _) = split(&path);
-        let (loaded, refused) = mutations_never_panic(&path, ktx2_view(&json), 200);
+        let (loaded, refused) = mutations_never_panic(&path, image_view(&json), 200);
         println!("{file}: mutated images {loaded} loaded, {refused} refused");
         assert!(refused > 0, "{file}: no mutation was refused");
     }
