@@ -16,7 +16,10 @@
 #   posed like fox-walk.png;
 # - box-textured-etc1s.png, box-textured-uastc.png, box-textured-webp.png: BoxTextured with
 #   its texture in KTX2 (KHR_texture_basisu), ETC1S and UASTC, and in lossy WebP
-#   (EXT_texture_webp).
+#   (EXT_texture_webp);
+# - suzanne-backlit-opaque.png, suzanne-backlit-transmissive.png: Suzanne in plain wax, lit
+#   from behind by a point light over a faint grey background, without and with
+#   KHR_materials_diffuse_transmission (scripts/backlit_suzanne.py writes both scenes).
 set -eu
 cd "$(dirname "$0")/.."
 out="${1:-target/samples}"
@@ -39,4 +42,9 @@ $bounce render tests/data/fox-draco.glb -o "$out/fox-draco.png" $common \
 for mode in etc1s uastc webp; do
   $bounce render "tests/data/box-textured-$mode.glb" -o "$out/box-textured-$mode.png" $common \
     --look-from 1.2,1.0,1.6 --look-at 0,0,0
+done
+python3 scripts/backlit_suzanne.py "$assets" "$out/scenes"
+for kind in opaque transmissive; do
+  $bounce render "$out/scenes/suzanne-backlit-$kind.gltf" -o "$out/suzanne-backlit-$kind.png" \
+    $common --background 0.02,0.02,0.025
 done
