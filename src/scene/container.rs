@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use gltf::json;
+use gltf::json::validation::USize64;
 
 use super::error::SceneError;
 use super::uri::{self, UriTarget};
@@ -140,10 +141,6 @@ fn split_glb(bytes: &[u8]) -> Result<Container<'_>, String> {
     })
 }
 
-/// Loads every buffer of `root`, each cut to its declared `byteLength`.
-/// The directory of `file` resolves relative URIs; `bin` is the GLB binary chunk.
-/// A buffer that cannot be loaded is kept as its error: it only matters if data is read
-/// from it (placeholder buffers without a source are legal for some extensions).
 /// The bytes buffer view `view_index` covers in `buffers` (as `load_buffers` returned them):
 /// an error names the view or buffer that is missing, unloadable or too short.
 pub(crate) fn view_bytes<'a>(
@@ -175,6 +172,29 @@ pub(crate) fn view_bytes<'a>(
         })
 }
 
+/// Appends `bytes` to the document as a new buffer (one that a decoder made: no URI, no
+/// GLB chunk) and returns its index.
+pub(crate) fn append_buffer(
+    root: &mut json::Root,
+    buffers: &mut Vec<Result<Vec<u8>, String>>,
+    bytes: Vec<u8>,
+) -> json::Index<json::Buffer> {
+    let index = json::Index::new(root.buffers.len() as u32);
+    root.buffers.push(json::Buffer {
+        byte_length: USize64(bytes.len() as u64),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    buffers.push(Ok(bytes));
+    index
+}
+
+/// Loads every buffer of `root`, each cut to its declared `byteLength`.
+/// The directory of `file` resolves relative URIs; `bin` is the GLB binary chunk.
+/// A buffer that cannot be loaded is kept as its error: it only matters if data is read
+/// from it (placeholder buffers without a source are legal for some extensions).
 pub(crate) fn load_buffers(
     file: &Path,
     root: &json::Root,

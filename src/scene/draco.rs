@@ -138,15 +138,7 @@ impl Added {
         let mut indices = Vec::new();
         for (bytes, stride, mut accessor) in self.parts {
             let length = bytes.len() as u64;
-            let buffer = json::Index::new(root.buffers.len() as u32);
-            root.buffers.push(json::Buffer {
-                byte_length: USize64(length),
-                name: None,
-                uri: None,
-                extensions: None,
-                extras: Default::default(),
-            });
-            buffers.push(Ok(bytes));
+            let buffer = container::append_buffer(root, buffers, bytes);
             let view = json::Index::new(root.buffer_views.len() as u32);
             root.buffer_views.push(json::buffer::View {
                 buffer,

@@ -17,6 +17,7 @@ use gltf::json;
 use gltf::json::validation::USize64;
 
 use super::budget::HostBudget;
+use super::container;
 
 pub(crate) const EXTENSION: &str = "EXT_meshopt_compression";
 
@@ -301,15 +302,7 @@ pub(crate) fn decompress(
             .charge(size)
             .map_err(|why| fail(format!("decodes to {size} bytes, which {why}")))?;
         let decoded = decode(&c, bytes).map_err(fail)?;
-        let new_buffer = json::Index::new(root.buffers.len() as u32);
-        root.buffers.push(json::Buffer {
-            byte_length: USize64(size),
-            name: None,
-            uri: None,
-            extensions: None,
-            extras: Default::default(),
-        });
-        buffers.push(Ok(decoded));
+        let new_buffer = container::append_buffer(root, buffers, decoded);
         let view = &mut root.buffer_views[index];
         view.buffer = new_buffer;
         view.byte_offset = None;
