@@ -10,6 +10,10 @@
 # - fox-draco.glb: the Fox with KHR_draco_mesh_compression, by glTF-Transform with Google's
 #   Draco encoder (draco3dgltf): edgebreaker, 14-bit positions, 10-bit normals, 12-bit UVs and
 #   skin weights, joints as integers.
+# - box-colours.glb, box-colours-draco.glb: BoxTextured without its texture and with a
+#   COLOR_0 of normalised unsigned bytes (scripts/vertex_colour_fixture.mjs), and that file
+#   with KHR_draco_mesh_compression by glTF-Transform, which stores the bytes as plain
+#   integers.
 # - box-textured-etc1s.glb, box-textured-uastc.glb: BoxTextured with its PNG converted to
 #   KTX2 (KHR_texture_basisu, required) by Binomial's Basis Universal encoder, in ETC1S
 #   (BasisLZ) and in UASTC (Zstandard-supercompressed); see scripts/image_fixture.mjs.
@@ -33,6 +37,10 @@ bin="$scratch/node_modules/.bin"
 "$bin/gltfpack" -i "$assets/Fox/Fox.glb" -o tests/data/fox-meshopt.glb -c -af 0
 "$bin/gltf-transform" draco "$assets/Fox/Fox.glb" tests/data/fox-draco.glb --method edgebreaker
 here=$(pwd)
+(cd "$scratch" && node "$here/scripts/vertex_colour_fixture.mjs" \
+    "$assets/BoxTextured/BoxTextured.glb" "$here/tests/data/box-colours.glb")
+"$bin/gltf-transform" draco tests/data/box-colours.glb tests/data/box-colours-draco.glb \
+    --method edgebreaker
 for mode in etc1s uastc webp; do
     (cd "$scratch" && node "$here/scripts/image_fixture.mjs" "$assets/BoxTextured/BoxTextured.glb" \
         "$here/tests/data/box-textured-$mode.glb" "$mode" "$basisu")

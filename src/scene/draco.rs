@@ -52,9 +52,13 @@ fn parse(object: &json::Value) -> Result<Compressed, String> {
     Ok(Compressed { view, attributes })
 }
 
-/// Decodes a Draco mesh bitstream, allowing it at most `max_bytes` of attribute values.
+/// Decodes a Draco mesh bitstream, allowing it at most `max_bytes` of attribute values, and
+/// as many points and triangles as that allows (a point's position alone takes 12 bytes, a
+/// triangle's indices 12), so that no count in the stream can ask for more than the budget.
 fn decode_mesh(bytes: &[u8], max_bytes: u64) -> Result<Mesh, String> {
-    let limits = DecodeLimits::default().with_max_decoded_bytes(max_bytes);
+    let mut limits = DecodeLimits::default().with_max_decoded_bytes(max_bytes);
+    limits.max_points = limits.max_points.min(max_bytes / 12);
+    limits.max_faces = limits.max_faces.min(max_bytes / 12);
     let mut buffer = DecoderBuffer::new(bytes).with_limits(limits);
     let mut mesh = Mesh::new();
     MeshDecoder::new()
@@ -87,17 +91,36 @@ fn meaning(attribute: &PointAttribute, mut values: Vec<f32>) -> Vec<f32> {
     values
 }
 
-/// `values` encoded as components of `component` (normalised or not), little-endian, each
-/// element padded to `stride` bytes.
+/// A Draco attribute's values for an accessor of `component` type that is `normalized` or
+/// not, and whether [`encode`] must scale them to normalised integers. Integers stored in
+/// Draco go to an integer accessor as they are, whatever either side says of normalisation:
+/// encoders (glTF-Transform among them) store a normalised `COLOR_0` or quantised `TEXCOORD_0`
+/// as plain integers without Draco's normalised flag, and the accessor gives them meaning.
+fn accessor_values(
+    attribute: &PointAttribute,
+    values: Vec<f32>,
+    component: ComponentType,
+    normalized: bool,
+) -> (Vec<f32>, bool) {
+    let stored_integers = integer_max(attribute.data_type()).is_some();
+    match (stored_integers, component) {
+        (true, ComponentType::F32) => (meaning(attribute, values), false),
+        (true, _) => (values, false),
+        (false, _) => (values, normalized),
+    }
+}
+
+/// `values` encoded as components of `component`, little-endian, each element padded to
+/// `stride` bytes; `scale` takes values in [0, 1] or [-1, 1] to normalised integers.
 fn encode(
     values: &[f32],
     components: usize,
     component: ComponentType,
-    normalized: bool,
+    scale: bool,
     stride: usize,
 ) -> Vec<u8> {
     let integer = |v: f32, min: f32, max: f32| -> f32 {
-        let v = if normalized { v * max } else { v };
+        let v = if scale { v * max } else { v };
         v.round().clamp(min, max)
     };
     let mut bytes = Vec::with_capacity(values.len() / components.max(1) * stride);
@@ -200,18 +223,43 @@ fn convert(
             .attribute_by_unique_id(*id)
             .ok_or_else(|| format!("{name}'s Draco attribute {id} is not in the data"))?;
         let components = kind.multiplicity();
+        if usize::from(attribute.num_components()) != components {
+            return Err(format!(
+                "{name}'s Draco attribute {id} has {} components, but its accessor {index} \
+                 has {components}",
+                attribute.num_components()
+            ));
+        }
         let element = components * component.size();
         let stride = element.next_multiple_of(4);
         budget
             .charge((points * stride) as u64)
             .map_err(|why| format!("{name} decodes to {} bytes, which {why}", points * stride))?;
-        let values = meaning(attribute, attribute.read_f32s(points, components));
-        let bytes = encode(&values, components, component, original.normalized, stride);
+        let (values, scale) = accessor_values(
+            attribute,
+            attribute.read_f32s(points, components),
+            component,
+            original.normalized,
+        );
+        let bytes = encode(&values, components, component, scale, stride);
         let mut accessor = original.clone();
         accessor.sparse = None;
         parts.push((bytes, (stride != element).then_some(stride), accessor));
     }
     let faces = mesh.faces();
+    if let Some(declared) = primitive.indices.as_ref() {
+        let count = root.accessors.get(declared.value()).map(|a| a.count.0);
+        if count != Some(faces.len() as u64 * 3) {
+            return Err(format!(
+                "its indices accessor {} has count {}, but the Draco data decodes {} triangles \
+                 ({} indices)",
+                declared.value(),
+                count.map_or("none".into(), |c| c.to_string()),
+                faces.len(),
+                faces.len() * 3
+            ));
+        }
+    }
     budget
         .charge(faces.len() as u64 * 12)
         .map_err(|why| format!("its triangles take {} bytes, which {why}", faces.len() * 12))?;

@@ -236,7 +236,8 @@ fn webp_textures_decode_to_the_texels_of_the_same_png() {
     assert_eq!(scene.images[0].texels, expected);
     assert!(
         scene.warnings.iter().any(|w| w.contains(
-            "texture 0: its EXT_texture_webp image 1 could not be used; showing its fallback image 0"
+            "texture 0: its EXT_texture_webp image 1 could not be used (image 1: cannot decode \
+             its WebP data: failed to fill whole buffer); showing its fallback image 0"
         )),
         "{:?}",
         scene.warnings

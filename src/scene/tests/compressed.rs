@@ -101,6 +101,46 @@ fn a_draco_compressed_fox_walks_like_the_original() {
     println!("draco fox: worst triangle {worst} units from the original's");
 }
 
+/// Normalised unsigned-byte colours through glTF-Transform's Draco encoder, which stores them
+/// as plain integers (no Draco normalised flag): every corner keeps the colour of the same
+/// corner in the uncompressed file, to the byte. Scaling the stored bytes again saturated
+/// them all to 1.
+#[test]
+fn draco_keeps_normalised_integer_colours() {
+    let original = load(&data("box-colours.glb")).unwrap();
+    let compressed = load(&data("box-colours-draco.glb")).unwrap();
+    let corners = |scene: &Scene| -> Vec<(Vec3, Vec3, glam::Vec4)> {
+        let colours = scene.attributes.colors.as_ref().expect("COLOR_0");
+        (0..scene.positions.len())
+            .flat_map(|t| (0..3).map(move |k| (t, k)))
+            .map(|(t, k)| (scene.positions[t][k], scene.normals[t][k], colours[t][k]))
+            .collect()
+    };
+    let (before, after) = (corners(&original), corners(&compressed));
+    assert_eq!(before.len(), after.len());
+    let mut distinct = std::collections::BTreeSet::new();
+    for (position, normal, colour) in &after {
+        let (_, _, expected) = before
+            .iter()
+            .min_by(|a, b| {
+                let d =
+                    |c: &(Vec3, Vec3, glam::Vec4)| c.0.distance(*position) + c.1.distance(*normal);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        assert!(
+            (*colour - *expected).abs().max_element() < 0.5 / 255.0,
+            "{position}: {colour} against {expected}"
+        );
+        distinct.insert((colour.x * 255.0).round() as u32);
+    }
+    // Mid-range bytes, several of them: the check above is not met by chance.
+    assert!(
+        distinct.len() >= 2 && !distinct.contains(&255),
+        "{distinct:?}"
+    );
+}
+
 /// A GLB's JSON (as a value) and its binary chunk.
 fn split(path: &Path) -> (Value, Vec<u8>) {
     let bytes = std::fs::read(path).unwrap();
@@ -193,7 +233,13 @@ fn broken_draco_data_is_an_error_naming_the_primitive() {
     let position = json["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
         .as_u64()
         .unwrap();
-    let cases: [(&str, Edit, &str); 5] = [
+    let texcoord = json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"]
+        .as_u64()
+        .unwrap();
+    let indices = json["meshes"][0]["primitives"][0]["indices"]
+        .as_u64()
+        .unwrap();
+    let cases: [(&str, Edit, &str); 7] = [
         (
             "view",
             Box::new(|j| *j.pointer_mut(&format!("{DRACO}/bufferView")).unwrap() = json!(999)),
@@ -233,6 +279,16 @@ fn broken_draco_data_is_an_error_naming_the_primitive() {
                 j["bufferViews"][view]["byteLength"] = json!(20);
             }),
             "its Draco data does not decode",
+        ),
+        (
+            "components",
+            Box::new(move |j| j["accessors"][texcoord as usize]["type"] = json!("VEC3")),
+            "TEXCOORD_0's Draco attribute 1 has 2 components, but its accessor 2 has 3",
+        ),
+        (
+            "indices",
+            Box::new(move |j| j["accessors"][indices as usize]["count"] = json!(3)),
+            "but the Draco data decodes 576 triangles (1728 indices)",
         ),
     ];
     for (name, edit, expected) in cases {
@@ -365,13 +421,87 @@ fn a_broken_ktx2_image_is_an_error_or_its_fallback_is_shown() {
     let scene = load(&rewrite(&dir, "fallback", &fallback, &bin)).unwrap();
     assert!(
         scene.warnings.iter().any(|w| w.contains(
-            "its KHR_texture_basisu image 0 could not be used; showing its fallback image 1"
+            "its KHR_texture_basisu image 0 could not be used (image 'CesiumLogoFlat.png': \
+             cannot decode its KTX2 data: its data format descriptor (bytes 104 + 44) lies past \
+             its end (60 bytes)); showing its fallback image 1"
         )),
         "{:?}",
         scene.warnings
     );
     assert_eq!(scene.images.len(), 1);
     assert_eq!(scene.images[0].texels, [u32::from_le_bytes(colour); 4]);
+}
+
+/// The KTX2 file of `file`, with `patch` applied at byte `at` of it, as loading reports it.
+fn ktx2_patched_error(dir: &Path, file: &str, at: usize, patch: &[u8]) -> String {
+    let (json, mut bin) = split(&data(file));
+    let range = view_range(&json, image_view(&json));
+    bin[range.start + at..range.start + at + patch.len()].copy_from_slice(patch);
+    load_error(&rewrite(dir, "patched", &json, &bin))
+}
+
+/// A damaged KTX2 header is refused before the transcoder reads it, naming the field: the
+/// transcoder trusts the header's offsets and sizes, and an offset near 2^64 made it index
+/// out of bounds (a panic), a UASTC level's declared size made it allocate freely.
+#[test]
+fn damaged_ktx2_headers_are_errors_naming_the_field() {
+    let dir = fixture::temp_dir("ktx2-header");
+    let etc1s = "box-textured-etc1s.glb";
+    let uastc = "box-textured-uastc.glb";
+    let far = u64::MAX - 8;
+    let cases: [(&str, usize, Vec<u8>, &str); 9] = [
+        (
+            etc1s,
+            12,
+            37u32.to_le_bytes().to_vec(),
+            "its vkFormat is 37",
+        ),
+        (
+            etc1s,
+            28,
+            4u32.to_le_bytes().to_vec(),
+            "it has depth 4, 0 layers and 1 faces",
+        ),
+        (
+            etc1s,
+            36,
+            6u32.to_le_bytes().to_vec(),
+            "it has depth 0, 0 layers and 6 faces",
+        ),
+        (etc1s, 20, 0u32.to_le_bytes().to_vec(), "it is 0x256 texels"),
+        (
+            etc1s,
+            40,
+            30u32.to_le_bytes().to_vec(),
+            "it declares 30 levels",
+        ),
+        (
+            etc1s,
+            64,
+            far.to_le_bytes().to_vec(),
+            "its supercompression global data (bytes 18446744073709551607",
+        ),
+        (etc1s, 80, far.to_le_bytes().to_vec(), "its level 0 (bytes"),
+        (
+            etc1s,
+            44,
+            2u32.to_le_bytes().to_vec(),
+            "supercompression scheme 2 does not fit",
+        ),
+        (
+            uastc,
+            96,
+            (1u64 << 40).to_le_bytes().to_vec(),
+            "its level 0 holds 1099511627776 bytes of UASTC blocks, not the 65536",
+        ),
+    ];
+    for (file, at, patch, cause) in cases {
+        let error = ktx2_patched_error(&dir, file, at, &patch);
+        assert!(
+            error.contains("cannot decode its KTX2 data") && error.contains(cause),
+            "{file} at {at}: {error}"
+        );
+    }
 }
 
 #[test]

@@ -195,11 +195,19 @@ impl Resolver<'_> {
             }
         };
         let image = match (self.image(source, &name), fallback) {
-            // An extension's image that cannot be used: the fallback the file offers, said once.
-            (Err(_) | Ok(None), Some(fallback)) => {
+            // An extension's image that cannot be used: the fallback the file offers, said once
+            // with the cause (an unsupported format has had its own warning already).
+            (result @ (Err(_) | Ok(None)), Some(fallback)) => {
                 let extension = source_extension.unwrap_or("extension");
+                let cause = match result {
+                    Err(SceneError::Object { object, cause, .. }) => {
+                        format!(" ({object}: {cause})")
+                    }
+                    _ => String::new(),
+                };
                 self.warnings.push(format!(
-                    "{name}: its {extension} image {source} could not be used; showing its fallback image {fallback}"
+                    "{name}: its {extension} image {source} could not be used{cause}; showing its \
+                     fallback image {fallback}"
                 ));
                 self.image(fallback, &name)?
             }
