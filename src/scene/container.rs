@@ -141,6 +141,40 @@ fn split_glb(bytes: &[u8]) -> Result<Container<'_>, String> {
     })
 }
 
+/// Buffer `index` of `buffers` (as `load_buffers` returned them): an error names the buffer
+/// that is missing or could not be loaded.
+pub(crate) fn loaded_buffer(
+    buffers: &[Result<Vec<u8>, String>],
+    index: usize,
+) -> Result<&[u8], String> {
+    buffers
+        .get(index)
+        .ok_or_else(|| format!("buffer {index} does not exist"))?
+        .as_deref()
+        .map_err(|cause| format!("buffer {index} could not be loaded: {cause}"))
+}
+
+/// The `length` bytes from `start` of `buffer` (buffer `index`), or an error saying that they
+/// lie past its end ("covers bytes a..b but buffer i has n", for the caller to prefix).
+pub(crate) fn byte_range(
+    buffer: &[u8],
+    index: usize,
+    start: u64,
+    length: u64,
+) -> Result<&[u8], String> {
+    let end = start.saturating_add(length);
+    usize::try_from(start)
+        .ok()
+        .zip(usize::try_from(end).ok())
+        .and_then(|(s, e)| buffer.get(s..e))
+        .ok_or_else(|| {
+            format!(
+                "covers bytes {start}..{end} but buffer {index} has {}",
+                buffer.len()
+            )
+        })
+}
+
 /// The bytes buffer view `view_index` covers in `buffers` (as `load_buffers` returned them):
 /// an error names the view or buffer that is missing, unloadable or too short.
 pub(crate) fn view_bytes<'a>(
@@ -152,24 +186,11 @@ pub(crate) fn view_bytes<'a>(
         .buffer_views
         .get(view_index)
         .ok_or_else(|| format!("buffer view {view_index} does not exist"))?;
-    let buffer_index = view.buffer.value();
-    let buffer = buffers
-        .get(buffer_index)
-        .ok_or_else(|| format!("buffer {buffer_index} does not exist"))?
-        .as_ref()
-        .map_err(|cause| format!("buffer {buffer_index} could not be loaded: {cause}"))?;
+    let index = view.buffer.value();
+    let buffer = loaded_buffer(buffers, index)?;
     let start = view.byte_offset.map_or(0, |o| o.0);
-    let end = start.saturating_add(view.byte_length.0);
-    usize::try_from(start)
-        .ok()
-        .zip(usize::try_from(end).ok())
-        .and_then(|(s, e)| buffer.get(s..e))
-        .ok_or_else(|| {
-            format!(
-                "buffer view {view_index} covers bytes {start}..{end} but buffer {buffer_index} has {}",
-                buffer.len()
-            )
-        })
+    byte_range(buffer, index, start, view.byte_length.0)
+        .map_err(|short| format!("buffer view {view_index} {short}"))
 }
 
 /// Appends `bytes` to the document as a new buffer (one that a decoder made: no URI, no

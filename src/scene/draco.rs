@@ -147,19 +147,38 @@ fn encode(
 
 /// What the decoded data of one primitive adds to the document.
 struct Added {
-    /// The view's bytes, its byteStride (vertex attributes only) and the accessor reading it.
-    parts: Vec<(Vec<u8>, Option<usize>, json::Accessor)>,
+    parts: Vec<Part>,
 }
 
+/// One decoded attribute, or the triangle list.
+struct Part {
+    /// The primitive's attribute it replaces; `None` for the indices.
+    slot: Option<Slot>,
+    /// The view's bytes and byteStride (vertex attributes only), and the accessor reading it.
+    bytes: Vec<u8>,
+    stride: Option<usize>,
+    accessor: json::Accessor,
+}
+
+/// An attribute's key in a primitive's `attributes`.
+type Slot = Checked<json::mesh::Semantic>;
+
 impl Added {
-    /// Appends a buffer, a view and an accessor per part; returns the accessors' indices.
+    /// Appends a buffer, a view and an accessor per part; returns each part's slot with the
+    /// index of its accessor.
     fn append(
         self,
         root: &mut json::Root,
         buffers: &mut Vec<Result<Vec<u8>, String>>,
-    ) -> Vec<json::Index<json::Accessor>> {
+    ) -> Vec<(Option<Slot>, json::Index<json::Accessor>)> {
         let mut indices = Vec::new();
-        for (bytes, stride, mut accessor) in self.parts {
+        for Part {
+            slot,
+            bytes,
+            stride,
+            mut accessor,
+        } in self.parts
+        {
             let length = bytes.len() as u64;
             let buffer = container::append_buffer(root, buffers, bytes);
             let view = json::Index::new(root.buffer_views.len() as u32);
@@ -175,7 +194,7 @@ impl Added {
             });
             accessor.buffer_view = Some(view);
             accessor.byte_offset = None;
-            indices.push(json::Index::new(root.accessors.len() as u32));
+            indices.push((slot, json::Index::new(root.accessors.len() as u32)));
             root.accessors.push(accessor);
         }
         indices
@@ -198,7 +217,7 @@ fn convert(
             Checked::Valid(s) => s.to_string() == *name,
             Checked::Invalid => false,
         });
-        let Some((_, accessor_index)) = semantic else {
+        let Some((slot, accessor_index)) = semantic else {
             return Err(format!(
                 "compresses attribute {name}, which the primitive does not have"
             ));
@@ -244,7 +263,12 @@ fn convert(
         let bytes = encode(&values, components, component, scale, stride);
         let mut accessor = original.clone();
         accessor.sparse = None;
-        parts.push((bytes, (stride != element).then_some(stride), accessor));
+        parts.push(Part {
+            slot: Some(slot.clone()),
+            bytes,
+            stride: (stride != element).then_some(stride),
+            accessor,
+        });
     }
     let faces = mesh.faces();
     if let Some(declared) = primitive.indices.as_ref() {
@@ -287,7 +311,12 @@ fn convert(
         normalized: false,
         sparse: None,
     };
-    parts.push((bytes, None, indices));
+    parts.push(Part {
+        slot: None,
+        bytes,
+        stride: None,
+        accessor: indices,
+    });
     Ok(Added { parts })
 }
 
@@ -323,18 +352,16 @@ pub(crate) fn decompress(
             let bytes = container::view_bytes(root, buffers, c.view).map_err(fail)?;
             let mesh = decode_mesh(bytes, budget.remaining()).map_err(fail)?;
             let added = convert(root, primitive, &c, &mesh, budget).map_err(fail)?;
-            let mut new = added.append(root, buffers).into_iter();
+            let new = added.append(root, buffers);
             let primitive = &mut root.meshes[m].primitives[p];
-            for (name, _) in &c.attributes {
-                let slot = primitive
-                    .attributes
-                    .iter_mut()
-                    .find(|(s, _)| matches!(s, Checked::Valid(s) if s.to_string() == *name));
-                if let (Some((_, accessor)), Some(index)) = (slot, new.next()) {
-                    *accessor = index;
+            for (slot, index) in new {
+                match slot {
+                    Some(slot) => {
+                        primitive.attributes.insert(slot, index);
+                    }
+                    None => primitive.indices = Some(index),
                 }
             }
-            primitive.indices = new.next();
             primitive.mode = Checked::Valid(json::mesh::Mode::Triangles);
         }
     }

@@ -279,25 +279,9 @@ pub(crate) fn decompress(
                 c.count, c.stride, view.byte_length.0
             )));
         }
-        let source = match buffers.get(c.buffer) {
-            Some(Ok(bytes)) => bytes,
-            Some(Err(cause)) => {
-                return Err(fail(format!(
-                    "buffer {} could not be loaded: {cause}",
-                    c.buffer
-                )))
-            }
-            None => return Err(fail(format!("buffer {} does not exist", c.buffer))),
-        };
-        let end = c.offset.saturating_add(c.length);
-        let Some(bytes) = source.get(c.offset..end) else {
-            return Err(fail(format!(
-                "covers bytes {}..{end} but buffer {} has {}",
-                c.offset,
-                c.buffer,
-                source.len()
-            )));
-        };
+        let source = container::loaded_buffer(buffers, c.buffer).map_err(fail)?;
+        let bytes = container::byte_range(source, c.buffer, c.offset as u64, c.length as u64)
+            .map_err(fail)?;
         budget
             .charge(size)
             .map_err(|why| fail(format!("decodes to {size} bytes, which {why}")))?;
